@@ -1,0 +1,13 @@
+"""rootmotion: estimate the root (hips) trajectory of human motion from its joint rotations.
+
+Data flows one way: file -> :class:`Motion` -> features -> model -> root trajectory ->
+:class:`Motion` -> file. Conventions (centimetres, Y up, quaternions w, x, y, z) are set in
+:mod:`rootmotion.motion`.
+"""
+
+from .errors import InputError, RootmotionError
+from .formats import load, save
+from .motion import Motion
+
+__version__ = "0.1.0"
+__all__ = ["Motion", "load", "save", "InputError", "RootmotionError", "__version__"]

@@ -1,0 +1,181 @@
+"""Preprocessed clips: features and root trajectories of many files, cached, and windows over them.
+
+Preprocessing (read, resample to the model's frame rate, forward kinematics, features) is
+the slow part of every run, so its result is cached in ``$ROOTMOTION_CACHE`` (default
+``~/.cache/rootmotion``) under a key made of the files (path, size, modification time), the
+settings and the feature version: a repeated run loads one .npz instead of parsing again.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import io
+import json
+import os
+import pathlib
+import sys
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import InputError, RootmotionError
+from ..features import cut_windows, motion_features, window_starts, window_targets
+from ..formats import atomic_write, load
+from ..kinematics import resample
+from .sources import contents_of
+
+FEATURE_VERSION = 1  # bump when motion_features changes, to invalidate caches
+
+
+@dataclasses.dataclass
+class Clips:
+    """Frames of many clips laid end to end; clip ``i`` is ``frames[starts[i]:starts[i+1]]``."""
+
+    files: list[str]
+    contents: list[str]
+    joint_names: list[str]  # the root and the joints below it: the features' skeleton
+    fps: float
+    features: np.ndarray  # (F, 4J + 3(J-1)) float32
+    root_positions: np.ndarray  # (F, 3) float32, world, cm
+    starts: np.ndarray  # (clips + 1,) int64
+
+    def __len__(self) -> int:
+        return len(self.files)
+
+    def clip(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """Features and root positions of one clip."""
+        frames = slice(self.starts[index], self.starts[index + 1])
+        return self.features[frames], self.root_positions[frames]
+
+    def lengths(self) -> np.ndarray:
+        return np.diff(self.starts)
+
+
+def cache_folder() -> pathlib.Path:
+    return pathlib.Path(os.environ.get("ROOTMOTION_CACHE", pathlib.Path.home() / ".cache" / "rootmotion"))
+
+
+def _cache_key(files: Sequence[pathlib.Path], fps: float) -> str:
+    entries = []
+    for file in files:
+        stat = file.stat()
+        entries.append([str(file.resolve()), stat.st_size, stat.st_mtime_ns])
+    blob = json.dumps({"version": FEATURE_VERSION, "fps": fps, "files": entries}).encode()
+    return hashlib.sha256(blob).hexdigest()[:24]
+
+
+def preprocess(
+    files: Sequence[str | os.PathLike],
+    fps: float = 60.0,
+    cache: bool = True,
+    progress: bool = True,
+) -> Clips:
+    """Features and root trajectories of ``files`` at ``fps``.
+
+    A bad file is reported on stderr and skipped. Every clip must share one skeleton (the
+    joints from the root down): a file that differs raises an InputError naming the joints.
+    """
+    files = [pathlib.Path(f) for f in files]
+    missing = [f for f in files if not f.is_file()]
+    if missing:
+        raise InputError("no such file", missing[0])
+    if not files:
+        raise InputError("no motion files to preprocess")
+    key = _cache_key(files, fps)
+    cached = cache_folder() / f"clips-{key}.npz"
+    if cache and cached.is_file():
+        try:
+            return _load_cache(cached)
+        except (OSError, ValueError, KeyError):
+            pass  # unreadable cache: rebuild it
+    features, roots, kept, joint_names, reference = [], [], [], None, None
+    from tqdm import tqdm
+
+    for file in tqdm(files, desc="preprocessing", unit="clip", disable=not progress, file=sys.stderr):
+        try:
+            motion = resample(load(file), fps)
+        except RootmotionError as error:
+            print(f"skipped: {error}", file=sys.stderr)
+            continue
+        names = [motion.joint_names[j] for j in motion.descendants()]
+        if joint_names is None:
+            joint_names, reference = names, file
+        elif names != joint_names:
+            differ = sorted(set(names) ^ set(joint_names)) or ["(same names, other order)"]
+            raise InputError(f"skeleton differs from {reference}: joints {', '.join(differ)}", file)
+        clip_features, clip_roots = motion_features(motion)
+        features.append(clip_features.astype(np.float32))
+        roots.append(clip_roots.astype(np.float32))
+        kept.append(file)
+    if not kept:
+        raise InputError("every file was unreadable", files[0])
+    clips = Clips(
+        files=[str(f) for f in kept],
+        contents=contents_of(kept),
+        joint_names=joint_names,
+        fps=float(fps),
+        features=np.concatenate(features),
+        root_positions=np.concatenate(roots),
+        starts=np.cumsum([0] + [len(f) for f in features]).astype(np.int64),
+    )
+    if cache:
+        _save_cache(clips, cached)
+    return clips
+
+
+def _save_cache(clips: Clips, path: pathlib.Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    buffer = io.BytesIO()
+    arrays = {f.name: getattr(clips, f.name) for f in dataclasses.fields(Clips)}
+    arrays = {k: (np.array(v) if isinstance(v, list) else v) for k, v in arrays.items()}
+    np.savez(buffer, **arrays)
+    atomic_write(path, buffer.getvalue())
+
+
+def _load_cache(path: pathlib.Path) -> Clips:
+    with np.load(path, allow_pickle=False) as data:
+        return Clips(
+            files=data["files"].tolist(),
+            contents=data["contents"].tolist(),
+            joint_names=data["joint_names"].tolist(),
+            fps=float(data["fps"]),
+            features=data["features"],
+            root_positions=data["root_positions"],
+            starts=data["starts"],
+        )
+
+
+class WindowDataset:
+    """Windows of ``length`` frames every ``stride`` frames over :class:`Clips`, as a
+    map-style torch dataset: item ``i`` is ``(features (N, C), target (N, 3), mask (N,))``
+    float32, float32, bool tensors, the target made relative to the window's first frame."""
+
+    def __init__(self, clips: Clips, length: int = 256, stride: int = 16):
+        self.clips, self.length, self.stride = clips, length, stride
+        index = [
+            np.stack([np.full(len(starts), clip), starts], axis=1)
+            for clip, starts in ((c, window_starts(n, length, stride)) for c, n in enumerate(clips.lengths()))
+        ]
+        self.index = np.concatenate(index)  # (W, 2): clip, first frame
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def window(self, item: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The numpy arrays of window ``item``."""
+        clip, start = self.index[item]
+        features, roots = self.clips.clip(clip)
+        (window_features,), mask = cut_windows(features, np.array([start]), self.length)
+        (window_roots,), _ = cut_windows(roots, np.array([start]), self.length)
+        target = window_targets(window_roots) * mask[0, :, None]
+        return window_features, target.astype(np.float32), mask[0]
+
+    def __getitem__(self, item: int):
+        import torch
+
+        features, target, mask = self.window(item)
+        return torch.from_numpy(features), torch.from_numpy(target), torch.from_numpy(mask)
+
+    def content(self, item: int) -> str:
+        return self.clips.contents[self.index[item, 0]]

@@ -1,0 +1,62 @@
+"""The paper's per-frame features and targets (Kisa, Endo and Kuriyama).
+
+Features, per frame, over the root and every joint below it (static joints above the root,
+such as Bandai-Namco's ``joint_Root``, carry nothing and are left out):
+
+- every joint's rotation quaternion (w, x, y, z): the root's global orientation, then each
+  other joint's local rotation; signs made continuous in time (q and -q are one rotation);
+- every non-root joint's position relative to the root, by forward kinematics, in world
+  axes (translated to the root, not rotated), centimetres.
+
+So J joints give 4J + 3(J - 1) values per frame, in that order.
+
+Target, per window: the root's world position, its horizontal components (X, Z) relative
+to the window's first frame and its height (Y) absolute, centimetres.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..kinematics import quaternions as quat
+from ..kinematics.quaternions import Array, _xp
+
+HORIZONTAL = [0, 2]  # X and Z: the ground plane (Y up)
+
+
+def num_features(num_joints: int) -> int:
+    """4J + 3(J - 1): the feature width for a skeleton of J joints (root included)."""
+    return 7 * num_joints - 3
+
+
+def features_from_kinematics(rotations: Array, positions: Array) -> Array:
+    """(..., 4J + 3(J-1)) features from a subtree's rotations and global positions (..., J, 4|3).
+
+    Joint 0 is the root: ``rotations[..., 0, :]`` its global orientation, the rest local.
+    """
+    xp = _xp(rotations)
+    relative = positions[..., 1:, :] - positions[..., :1, :]
+    flat = rotations.shape[:-2]
+    return xp.concatenate([rotations.reshape(*flat, -1), relative.reshape(*flat, -1)], axis=-1)
+
+
+def motion_features(motion) -> tuple[np.ndarray, np.ndarray]:
+    """Features (T, 4J + 3(J-1)) and root world positions (T, 3) of a :class:`~rootmotion.Motion`.
+
+    J counts the root and the joints below it.
+    """
+    global_rotations, global_positions = motion.forward_kinematics()
+    joints = motion.descendants()
+    rotations = motion.rotations[:, joints].copy()
+    rotations[:, 0] = global_rotations[:, motion.root]
+    rotations = quat.make_continuous(rotations * np.where(rotations[:1, :, :1] < 0, -1.0, 1.0))
+    features = features_from_kinematics(rotations, global_positions[:, joints])
+    return features, global_positions[:, motion.root]
+
+
+def window_targets(root_positions: Array) -> Array:
+    """Root positions (..., N, 3) with X and Z made relative to each window's first frame."""
+    xp = _xp(root_positions)
+    first = root_positions[..., :1, :]
+    offset = xp.stack([first[..., 0], xp.zeros_like(first[..., 1]), first[..., 2]], axis=-1)
+    return root_positions - offset

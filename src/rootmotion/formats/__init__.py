@@ -1,0 +1,63 @@
+"""Motion I/O: ``load`` and ``save`` pick the format from the file name.
+
+BVH (``.bvh``, ``.bvh.gz``) and AMASS (``.npz``). Writes are atomic: the data goes to a
+temporary file in the target folder, which is renamed over the target only when complete,
+so an interrupted or failed write never leaves a partial file.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+from ..errors import InputError
+from ..motion import Motion
+
+
+def _format_of(path: str) -> str:
+    lowered = path.lower()
+    if lowered.endswith((".bvh", ".bvh.gz")):
+        return "bvh"
+    if lowered.endswith(".npz"):
+        return "amass"
+    raise InputError("unknown motion format (expected .bvh, .bvh.gz or .npz)", path)
+
+
+def load(path: str | os.PathLike) -> Motion:
+    """Read a motion file. Bad input raises :class:`~rootmotion.errors.InputError`."""
+    path = os.fspath(path)
+    if _format_of(path) == "bvh":
+        from .bvh import read_bvh
+
+        return read_bvh(path)
+    from .amass import read_amass
+
+    return read_amass(path)
+
+
+def save(motion: Motion, path: str | os.PathLike, **options) -> None:
+    """Write ``motion`` to ``path`` in the format its name says (``.bvh``, ``.bvh.gz``, ``.npz``)."""
+    path = os.fspath(path)
+    if _format_of(path) == "bvh":
+        from .bvh import write_bvh
+
+        write_bvh(motion, path, **options)
+    else:
+        from .amass import write_amass
+
+        write_amass(motion, path, **options)
+
+
+def atomic_write(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename."""
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    descriptor, temporary = tempfile.mkstemp(prefix=".rootmotion-", suffix=".part", dir=folder)
+    try:
+        with os.fdopen(descriptor, "wb") as file:
+            file.write(data)
+        os.replace(temporary, path)
+    except BaseException:  # KeyboardInterrupt included: never leave the part file behind
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+        raise

@@ -1,0 +1,510 @@
+"""BVH (Biovision Hierarchy) reading and writing, plain or gzip-compressed.
+
+What the reader accepts: any hierarchy; any number and order of channels per joint,
+position channels on any joint, every Euler order (per joint: orders may differ inside one
+file), End Sites, tabs, CRLF, odd spacing, joint names with spaces or colons. Rotation
+channels are intrinsic, applied in channel order, in degrees. A joint's position channels
+replace its OFFSET (as in the Bandai-Namco files, which repeat the bone offset in them).
+
+The joint that carries the translation (the root) is the deepest joint with position
+channels at or above the joint where the rotating body begins (the common ancestor of all
+joints whose rotations move), preferring one whose position channels move. Bandai-Namco's
+``joint_Root`` sits above the moving ``Hips`` and is static in most clips but slides along
+Z in a few; either way ``Hips`` is the root and ``joint_Root``'s motion, if any, is kept as
+an animated offset.
+
+Writing keeps the hierarchy, channel layout and every channel value the motion did not
+change; changed channels are recomputed from the motion.
+
+The frame block is parsed in one vectorised pass (token counts per line from the raw bytes,
+values by ``np.fromstring``); a slower line-by-line pass runs only to name the bad line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import gzip
+import math
+import os
+import re
+import warnings
+
+import numpy as np
+
+from ..errors import InputError
+from ..kinematics import quaternions as quat
+from ..motion import Motion
+
+_POSITION = {"xposition": 0, "yposition": 1, "zposition": 2}
+_ROTATION = {"xrotation": "X", "yrotation": "Y", "zrotation": "Z"}
+_CANONICAL = {
+    **{k: k[0].upper() + "position" for k in _POSITION},
+    **{k: k[0].upper() + "rotation" for k in _ROTATION},
+}
+_WHITESPACE = np.zeros(256, dtype=bool)
+_WHITESPACE[[9, 10, 11, 12, 13, 32]] = True
+# Position channels that move less than this (cm) are a bone offset written with float noise.
+_STATIC_TOLERANCE = 1e-4
+
+
+@dataclasses.dataclass
+class BVHLayout:
+    """What a BVH file holds beyond the :class:`Motion`, to write it back as it was."""
+
+    channels: list[list[str]]  # per joint, canonical channel names in file order
+    file_offsets: np.ndarray  # (J, 3) the OFFSET lines
+    end_sites: dict[int, list[np.ndarray]]  # joint -> End Site offsets
+    values: np.ndarray  # (T, C) the frame block as read
+    rotations: np.ndarray  # (T, J, 4) as read: a joint whose rotations differ gets new values
+    root_positions: np.ndarray  # (T, 3) as read
+    offsets: np.ndarray  # offsets as read
+    frame_time: str  # the Frame Time text, kept when fps is unchanged
+    fps: float
+
+
+# ---------------------------------------------------------------------------------------
+# reading
+
+
+def read_bvh(path: str | os.PathLike) -> Motion:
+    """Read a ``.bvh`` or gzip-compressed ``.bvh.gz`` file (gzip is detected by content)."""
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as file:
+            data = file.read()
+    except OSError as error:
+        raise InputError(f"cannot read file ({error.strerror or error})", path) from None
+    try:
+        if data[:2] == b"\x1f\x8b":
+            data = gzip.decompress(data)
+    except (OSError, EOFError, gzip.BadGzipFile) as error:
+        raise InputError(f"broken gzip data ({error})", path) from None
+    try:
+        motion = parse_bvh(data)
+    except InputError as error:
+        raise error.at(path) from None
+    motion.name = _stem(path)
+    return motion
+
+
+def _stem(path: str) -> str:
+    name = os.path.basename(path)
+    for suffix in (".gz", ".bvh"):
+        if name.lower().endswith(suffix):
+            name = name[: -len(suffix)]
+    return name
+
+
+def parse_bvh(data: bytes | str) -> Motion:
+    """Parse BVH text (bytes or str). Errors are :class:`InputError` naming the line."""
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    if not data.strip():
+        raise InputError("empty file")
+    if b"\x00" in data:
+        raise InputError("binary data, not a BVH text file")
+    match = re.search(rb"^[ \t]*MOTION[ \t]*\r?$", data, flags=re.MULTILINE | re.IGNORECASE)
+    if match is None:
+        if not data.lstrip().upper().startswith(b"HIERARCHY"):
+            raise InputError("not a BVH file: it does not start with HIERARCHY", line=1)
+        raise InputError("no MOTION section (truncated file?)", line=data.count(b"\n") + 1)
+    header = _decode(data[: match.start()])
+    skeleton = _parse_hierarchy(header)
+    motion_line = header.count("\n") + 1
+    frames, frame_time, fps, first_data_line, block = _parse_motion_header(data[match.end():], motion_line)
+    num_channels = sum(len(c) for c in skeleton["channels"])
+    values = _parse_frames(block, frames, num_channels, first_data_line)
+    return _build_motion(skeleton, values, frame_time, fps)
+
+
+def _decode(data: bytes) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")  # joint names from old tools; every byte decodes
+
+
+def _numbers(tokens: list[str], count: int, what: str, line: int) -> list[float]:
+    if len(tokens) != count:
+        raise InputError(f"{what} needs {count} numbers, found {len(tokens)}", line=line)
+    try:
+        numbers = [float(t) for t in tokens]
+    except ValueError:
+        raise InputError(f"{what} has a value that is not a number: {' '.join(tokens)!r}", line=line) from None
+    if not all(math.isfinite(n) for n in numbers):
+        raise InputError(f"{what} has a NaN or infinite value", line=line)
+    return numbers
+
+
+def _parse_hierarchy(header: str) -> dict:
+    """Joints (names, parents, offsets, channels) and End Sites from the HIERARCHY text."""
+    names: list[str] = []
+    parents: list[int] = []
+    offsets: list[list[float]] = []
+    channels: list[list[str]] = []
+    end_sites: dict[int, list[np.ndarray]] = {}
+    stack: list[int | str] = []  # open braces: joint index, or "end" for an End Site
+    pending: int | str | None = None  # declared joint or End Site awaiting its "{"
+    seen_hierarchy = False
+    line_number = 0
+    for line_number, raw in enumerate(header.splitlines(), start=1):
+        tokens = raw.replace("{", " { ").replace("}", " } ").split()
+        while tokens:
+            keyword = tokens[0].upper()
+            if keyword == "HIERARCHY":
+                seen_hierarchy = True
+                tokens = tokens[1:]
+            elif keyword in ("ROOT", "JOINT"):
+                if keyword == "ROOT" and stack:
+                    raise InputError("ROOT inside another joint (unbalanced braces?)", line=line_number)
+                if keyword == "JOINT" and (not stack or stack[-1] == "end"):
+                    raise InputError("JOINT outside a joint's braces", line=line_number)
+                rest = tokens[1:]
+                name_tokens = rest[: rest.index("{")] if "{" in rest else rest
+                if not name_tokens:
+                    raise InputError(f"{keyword} without a name", line=line_number)
+                names.append(" ".join(name_tokens))
+                parents.append(stack[-1] if stack else -1)  # type: ignore[arg-type]
+                offsets.append([0.0, 0.0, 0.0])
+                channels.append([])
+                pending = len(names) - 1
+                tokens = rest[len(name_tokens):]
+            elif keyword == "END":
+                if not stack or stack[-1] == "end":
+                    raise InputError("End Site outside a joint's braces", line=line_number)
+                pending = "end"
+                tokens = tokens[2:] if len(tokens) > 1 and tokens[1].upper() == "SITE" else tokens[1:]
+                end_sites.setdefault(stack[-1], []).append(np.zeros(3))  # type: ignore[arg-type]
+            elif keyword == "{":
+                if pending is None:
+                    raise InputError("'{' without a joint before it", line=line_number)
+                stack.append(pending)
+                pending = None
+                tokens = tokens[1:]
+            elif keyword == "}":
+                if not stack:
+                    raise InputError("unbalanced braces: '}' closes nothing", line=line_number)
+                stack.pop()
+                tokens = tokens[1:]
+            elif keyword == "OFFSET":
+                if not stack:
+                    raise InputError("OFFSET outside a joint", line=line_number)
+                values = _numbers(tokens[1:4], 3, "OFFSET", line_number)
+                if stack[-1] == "end":
+                    end_sites[_last_joint(stack)][-1] = np.array(values)
+                else:
+                    offsets[stack[-1]] = values  # type: ignore[index]
+                tokens = tokens[4:]
+            elif keyword == "CHANNELS":
+                if not stack or stack[-1] == "end":
+                    raise InputError("CHANNELS outside a joint", line=line_number)
+                try:
+                    count = int(tokens[1])
+                except (IndexError, ValueError):
+                    raise InputError("CHANNELS needs a count", line=line_number) from None
+                given = tokens[2 : 2 + count]
+                if len(given) != count:
+                    raise InputError(f"CHANNELS says {count} but names {len(given)}", line=line_number)
+                unknown = [c for c in given if c.lower() not in _CANONICAL]
+                if unknown:
+                    raise InputError(f"unknown channel name {unknown[0]!r}", line=line_number)
+                canonical = [_CANONICAL[c.lower()] for c in given]
+                if len(set(canonical)) != len(canonical):
+                    raise InputError("a channel is named twice", line=line_number)
+                channels[stack[-1]] = canonical  # type: ignore[index]
+                tokens = tokens[2 + count :]
+            else:
+                raise InputError(f"unexpected {tokens[0]!r} in HIERARCHY", line=line_number)
+    if not seen_hierarchy:
+        raise InputError("not a BVH file: no HIERARCHY", line=1)
+    if stack:
+        raise InputError("unbalanced braces: a joint is not closed before MOTION", line=line_number)
+    if not names:
+        raise InputError("no joints in HIERARCHY", line=line_number)
+    return {"names": names, "parents": parents, "offsets": np.array(offsets), "channels": channels, "end_sites": end_sites}
+
+
+def _last_joint(stack: list) -> int:
+    return next(item for item in reversed(stack) if item != "end")
+
+
+def _parse_motion_header(data: bytes, motion_line: int):
+    """Frames and Frame Time lines; returns them with the raw frame block and its first line."""
+    lines = data.split(b"\n", 3)
+    # lines[0] is the rest of the MOTION line.
+    fields = {}
+    for offset, key in ((1, "frames"), (2, "frame time")):
+        line_number = motion_line + offset
+        text = _decode(lines[offset]).strip() if len(lines) > offset else ""
+        label, _, value = text.partition(":")
+        if label.strip().lower() != key:
+            raise InputError(f"expected '{key.title()}:' after MOTION", line=line_number)
+        fields[key] = (value.strip(), line_number)
+    frames_text, frames_line = fields["frames"]
+    try:
+        frames = int(frames_text)
+    except ValueError:
+        raise InputError(f"Frames is not a whole number: {frames_text!r}", line=frames_line) from None
+    if frames <= 0:
+        raise InputError("the file has zero frames", line=frames_line)
+    time_text, time_line = fields["frame time"]
+    try:
+        frame_time = float(time_text)
+    except ValueError:
+        raise InputError(f"Frame Time is not a number: {time_text!r}", line=time_line) from None
+    if not (math.isfinite(frame_time) and frame_time > 0):
+        raise InputError(f"Frame Time must be positive, got {time_text!r}", line=time_line)
+    fps = 1.0 / frame_time
+    if abs(fps - round(fps)) < 1e-3:  # "0.0333333" means 30 fps
+        fps = float(round(fps))
+    block = lines[3] if len(lines) > 3 else b""
+    return frames, time_text, fps, motion_line + 3, block
+
+
+def _parse_frames(block: bytes, frames: int, channels: int, first_line: int) -> np.ndarray:
+    """(frames, channels) float64 from the frame block, or an InputError naming the bad line."""
+    raw = np.frombuffer(block, dtype=np.uint8)
+    space = _WHITESPACE[raw]
+    token_start = ~space
+    token_start[1:] &= space[:-1]
+    line_of_byte = np.cumsum(raw == 10) - (raw == 10)  # a newline belongs to the line it ends
+    counts = np.bincount(line_of_byte[token_start], minlength=int(line_of_byte[-1]) + 1 if raw.size else 0)
+    filled = np.flatnonzero(counts)
+    wrong = filled[counts[filled] != channels]
+    if len(filled) < frames and (wrong.size == 0 or wrong[0] == filled[-1]):
+        # a short last line as well as too few lines: cut off while being written
+        raise InputError(f"truncated MOTION: {frames} frames announced, {len(filled)} found", line=first_line + (int(filled[-1]) if filled.size else 0))
+    if wrong.size:
+        line = int(wrong[0])
+        raise InputError(f"frame has {int(counts[line])} values, expected {channels}", line=first_line + line)
+    if len(filled) != frames:
+        raise InputError(f"Frames says {frames} but the file has {len(filled)} frame lines", line=first_line - 2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        try:
+            values = np.fromstring(block, dtype=np.float64, sep=" ")
+        except ValueError:
+            values = np.empty(0)
+    if values.size != frames * channels or not np.isfinite(values).all():
+        _raise_bad_value(block, first_line)
+    return values.reshape(frames, channels)
+
+
+def _raise_bad_value(block: bytes, first_line: int) -> None:
+    for number, line in enumerate(block.split(b"\n")):
+        for token in line.split():
+            try:
+                value = float(token)
+            except ValueError:
+                raise InputError(f"not a number: {_decode(token)[:40]!r}", line=first_line + number) from None
+            if not math.isfinite(value):
+                raise InputError(f"NaN or infinite value {_decode(token)!r}", line=first_line + number)
+    raise InputError("unreadable frame data", line=first_line)
+
+
+def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: float) -> Motion:
+    channels = skeleton["channels"]
+    num_joints = len(channels)
+    frames = len(values)
+    starts = np.cumsum([0] + [len(c) for c in channels])
+    rotations = np.zeros((frames, num_joints, 4))
+    rotations[..., 0] = 1.0
+    offsets = np.broadcast_to(skeleton["offsets"], (frames, num_joints, 3)).copy()
+    moving: list[int] = []
+    has_position: list[int] = []
+    rotating: list[int] = []
+    by_order: dict[str, tuple[list[int], list[np.ndarray]]] = {}
+    for joint, names in enumerate(channels):
+        columns = values[:, starts[joint] : starts[joint + 1]]
+        lowered = [n.lower() for n in names]
+        position_columns = [(i, _POSITION[n]) for i, n in enumerate(lowered) if n in _POSITION]
+        for column, axis in position_columns:
+            offsets[:, joint, axis] = columns[:, column]
+        if position_columns:
+            has_position.append(joint)
+            if np.ptp(columns[:, [c for c, _ in position_columns]], axis=0).max() > _STATIC_TOLERANCE:
+                moving.append(joint)
+        rotation_columns = [i for i, n in enumerate(lowered) if n in _ROTATION]
+        if rotation_columns:
+            order = "".join(_ROTATION[lowered[i]] for i in rotation_columns)
+            angles = np.deg2rad(columns[:, rotation_columns])
+            if np.ptp(angles, axis=0).max() > 0:
+                rotating.append(joint)
+            if len(order) < 3:  # one or two rotation channels: the missing axes stay at zero
+                missing = [a for a in "XYZ" if a not in order]
+                angles = np.concatenate([angles, np.zeros((frames, 3 - len(order)))], axis=1)
+                order += "".join(missing)
+            joints, angle_list = by_order.setdefault(order, ([], []))
+            joints.append(joint)
+            angle_list.append(angles)
+    for order, (joints, angle_list) in by_order.items():
+        rotations[:, joints] = quat.from_euler(np.stack(angle_list, axis=1), order)
+    root = _find_root(skeleton["parents"], moving, has_position, rotating)
+    root_positions = offsets[:, root].copy()
+    static = np.ptp(offsets, axis=0).max(axis=-1) <= _STATIC_TOLERANCE
+    static[root] = True
+    if static.all():
+        offsets = offsets[0]
+    layout = BVHLayout(
+        channels=channels,
+        file_offsets=skeleton["offsets"],
+        end_sites=skeleton["end_sites"],
+        values=values,
+        rotations=rotations.copy(),
+        root_positions=root_positions.copy(),
+        offsets=np.array(offsets),
+        frame_time=frame_time,
+        fps=fps,
+    )
+    return Motion(
+        fps=fps,
+        joint_names=skeleton["names"],
+        parents=np.array(skeleton["parents"]),
+        offsets=offsets,
+        rotations=rotations,
+        root_positions=root_positions,
+        root=root,
+        source=layout,
+    )
+
+
+def _find_root(parents: list[int], moving: list[int], has_position: list[int], rotating: list[int]) -> int:
+    def chain(joint: int) -> list[int]:  # joint and its ancestors, top first
+        path = []
+        while joint >= 0:
+            path.append(joint)
+            joint = parents[joint]
+        return path[::-1]
+
+    body = chain(rotating[0]) if rotating else [0]
+    for joint in rotating[1:]:
+        other = chain(joint)
+        common = 0
+        while common < min(len(body), len(other)) and body[common] == other[common]:
+            common += 1
+        body = body[:common]
+    for candidates in (moving, has_position):
+        above = [j for j in body if j in candidates]
+        if above:
+            return above[-1]
+    return moving[0] if moving else (has_position[0] if has_position else 0)
+
+
+# ---------------------------------------------------------------------------------------
+# writing
+
+
+def default_layout(motion: Motion) -> BVHLayout:
+    """A conventional layout for a motion that did not come from BVH: 6 channels on the
+    root, ZXY rotations everywhere, a zero End Site under every leaf."""
+    rotation_channels = ["Zrotation", "Xrotation", "Yrotation"]
+    channels = [
+        (["Xposition", "Yposition", "Zposition"] if j == motion.root else []) + rotation_channels
+        for j in range(motion.num_joints)
+    ]
+    has_child = np.zeros(motion.num_joints, dtype=bool)
+    has_child[motion.parents[motion.parents >= 0]] = True
+    offsets = motion.offsets if motion.offsets.ndim == 2 else motion.offsets[0]
+    return BVHLayout(
+        channels=channels,
+        file_offsets=offsets,
+        end_sites={j: [np.zeros(3)] for j in np.flatnonzero(~has_child)},
+        values=np.zeros((0, 0)),
+        rotations=np.zeros((0, motion.num_joints, 4)),
+        root_positions=np.zeros((0, 3)),
+        offsets=np.zeros(0),
+        frame_time="",
+        fps=motion.fps,
+    )
+
+
+def frame_values(motion: Motion, layout: BVHLayout) -> np.ndarray:
+    """(T, C) channel values for ``motion`` in ``layout``, reusing the layout's own values
+    for every joint whose rotations and translation are unchanged."""
+    frames = motion.num_frames
+    reuse = layout.values.shape[0] == frames and layout.values.shape[1] == sum(len(c) for c in layout.channels)
+    values = layout.values.copy() if reuse else np.zeros((frames, sum(len(c) for c in layout.channels)))
+    translations = motion.local_translations()
+    same_offsets = reuse and layout.offsets.shape == motion.offsets.shape and np.array_equal(layout.offsets, motion.offsets)
+    start = 0
+    for joint, names in enumerate(layout.channels):
+        lowered = [n.lower() for n in names]
+        position_columns = [(start + i, _POSITION[n]) for i, n in enumerate(lowered) if n in _POSITION]
+        if joint == motion.root:
+            positions_changed = not (reuse and np.array_equal(layout.root_positions, motion.root_positions))
+        else:
+            positions_changed = not same_offsets
+        if position_columns and positions_changed:
+            for column, axis in position_columns:
+                values[:, column] = np.round(translations[:, joint, axis], 6)
+        rotation_columns = [i for i, n in enumerate(lowered) if n in _ROTATION]
+        rotation_changed = not (reuse and np.array_equal(layout.rotations[:, joint], motion.rotations[:, joint]))
+        if rotation_columns and rotation_changed:
+            order = "".join(_ROTATION[lowered[i]] for i in rotation_columns)
+            order += "".join(a for a in "XYZ" if a not in order)
+            angles = np.rad2deg(quat.to_euler(motion.rotations[:, joint], order))
+            for i, column in enumerate(rotation_columns):
+                values[:, start + column] = np.round(angles[:, i], 6)
+        start += len(names)
+    return values
+
+
+def format_bvh(motion: Motion) -> str:
+    """The BVH text for ``motion`` (its own layout when it was read from BVH)."""
+    layout = motion.source if isinstance(motion.source, BVHLayout) and len(motion.source.channels) == motion.num_joints else default_layout(motion)
+    offsets = motion.offsets if motion.offsets.ndim == 2 else motion.offsets[0]
+    lines = ["HIERARCHY"]
+    depth_of = {}
+    children: dict[int, list[int]] = {}
+    for joint, parent in enumerate(motion.parents):
+        children.setdefault(int(parent), []).append(joint)
+
+    def emit(joint: int, depth: int) -> None:
+        pad = "\t" * depth
+        keyword = "ROOT" if motion.parents[joint] < 0 else "JOINT"
+        depth_of[joint] = depth
+        lines.append(f"{pad}{keyword} {motion.joint_names[joint]}")
+        lines.append(pad + "{")
+        # a joint with position channels gets them as its offset; keep the file's own OFFSET
+        # line where the motion did not change that joint's offset
+        file_offset = layout.file_offsets[joint] if joint < len(layout.file_offsets) else offsets[joint]
+        offset = file_offset if (joint == motion.root or np.array_equal(layout.offsets, motion.offsets) or _has_position(layout, joint)) else offsets[joint]
+        lines.append(f"{pad}\tOFFSET {_num(offset[0])} {_num(offset[1])} {_num(offset[2])}")
+        names = layout.channels[joint]
+        if names:
+            lines.append(f"{pad}\tCHANNELS {len(names)} {' '.join(names)}")
+        for child in children.get(joint, []):
+            emit(child, depth + 1)
+        for site in layout.end_sites.get(joint, []):
+            lines.extend([f"{pad}\tEnd Site", f"{pad}\t{{", f"{pad}\t\tOFFSET {_num(site[0])} {_num(site[1])} {_num(site[2])}", f"{pad}\t}}"])
+        lines.append(pad + "}")
+
+    for top in children.get(-1, []):
+        emit(top, 0)
+    frame_time = layout.frame_time if (layout.frame_time and layout.fps == motion.fps) else f"{1.0 / motion.fps:.7g}"
+    lines += ["MOTION", f"Frames: {motion.num_frames}", f"Frame Time: {frame_time}"]
+    values = frame_values(motion, layout)
+    row = " ".join(["%.10g"] * values.shape[1])
+    lines.append("\n".join([row % tuple(frame) for frame in values.tolist()]))
+    return "\n".join(lines) + "\n"
+
+
+def _has_position(layout: BVHLayout, joint: int) -> bool:
+    return any(n.lower() in _POSITION for n in layout.channels[joint])
+
+
+def _num(value: float) -> str:
+    return f"{float(value):.10g}"
+
+
+def write_bvh(motion: Motion, path: str | os.PathLike, compresslevel: int = 6) -> None:
+    """Write ``motion`` as BVH; a path ending in ``.gz`` is gzip-compressed.
+
+    The file appears complete or not at all: it is written beside the target and renamed.
+    """
+    from . import atomic_write
+
+    text = format_bvh(motion).encode("utf-8")
+    if os.fspath(path).lower().endswith(".gz"):
+        text = gzip.compress(text, compresslevel=compresslevel, mtime=0)
+    atomic_write(path, text)

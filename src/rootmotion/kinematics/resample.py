@@ -1,0 +1,56 @@
+"""Resampling to another frame rate: slerp for rotations, linear for positions.
+
+Frame k of a clip sits at time k / fps. The resampled clip keeps the first frame's time
+and covers the same duration, so 30 -> 60 -> 30 fps gives back the original frames.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import quaternions as quat
+
+
+def sample_times(num_frames: int, fps: float, target_fps: float, target_frames: int | None = None) -> np.ndarray:
+    """Fractional source frame indices at which the target frames fall."""
+    if target_frames is None:
+        duration = max(num_frames - 1, 0) / fps
+        target_frames = int(np.floor(duration * target_fps + 1e-6)) + 1
+    return np.clip(np.arange(target_frames) * (fps / target_fps), 0.0, max(num_frames - 1, 0))
+
+
+def resample_arrays(
+    rotations: np.ndarray,
+    positions: np.ndarray,
+    fps: float,
+    target_fps: float,
+    target_frames: int | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Resample time-major ``rotations`` (T, ..., 4) and ``positions`` (T, ..., 3).
+
+    ``target_frames`` fixes the output length (to come back to a clip's own frames exactly).
+    """
+    times = sample_times(len(rotations), fps, target_fps, target_frames)
+    lower = np.minimum(np.floor(times).astype(np.int64), max(len(rotations) - 2, 0))
+    upper = np.minimum(lower + 1, len(rotations) - 1)
+    frac = times - lower
+    frac_r = frac.reshape(-1, *([1] * (rotations.ndim - 2)))
+    frac_p = frac.reshape(-1, *([1] * (positions.ndim - 1)))
+    new_rotations = quat.slerp(rotations[lower], rotations[upper], np.broadcast_to(frac_r, rotations[lower].shape[:-1]))
+    new_positions = positions[lower] * (1.0 - frac_p) + positions[upper] * frac_p
+    return new_rotations, new_positions
+
+
+def resample(motion, target_fps: float, target_frames: int | None = None):
+    """A :class:`~rootmotion.Motion` at ``target_fps`` (animated offsets are resampled linearly too)."""
+    if target_fps == motion.fps and target_frames in (None, motion.num_frames):
+        return motion
+    rotations, root_positions = resample_arrays(
+        motion.rotations, motion.root_positions, motion.fps, target_fps, target_frames
+    )
+    offsets = motion.offsets
+    if offsets.ndim == 3:
+        _, offsets = resample_arrays(motion.rotations, offsets, motion.fps, target_fps, target_frames)
+    return motion.replace(
+        fps=float(target_fps), rotations=rotations, root_positions=root_positions, offsets=offsets
+    )

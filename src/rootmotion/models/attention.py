@@ -1,0 +1,123 @@
+"""The proposed model of Kisa, Endo and Kuriyama: a weight-shared attention block, no FFN.
+
+Published design followed:
+- the paper: Linear embedding with bias, sinusoidal positional encoding, scaled dot-product
+  multi-head attention, the position-wise feed-forward layer removed (it adds vibration to a
+  continuous output), Layer Normalization, Leaky ReLU, a final convolution as a low-pass
+  output layer; 153,475 parameters at 165 inputs and width 128;
+- the decoder layer of the non-autoregressive Transformer (NAT, Gu et al. 2018) without its
+  encoder-decoder attention: self-attention, then positional attention (query = key = PE,
+  value = hidden state), each post-LN, ``LN(x + sublayer(x))``;
+- the Universal Transformer (Dehghani et al. 2019): the same block applied ``repeats`` times.
+
+Our choices where the paper is silent (the parameter count does not constrain them):
+- 8 heads (d_k = 16); bias-free attention projections, which the count requires;
+- LeakyReLU slope 0.2, applied after the embedding and at the end of every repeat;
+- the PE is added after the embedding's activation, once (no per-repeat timestep encoding);
+- LN non-affine, after each residual sum; no dropout; NAT's diagonal mask is not used;
+- padded frames are zeroed before the output Conv1d(k=3), whose padding is zeros, so a
+  clip's last valid frame sees the same zeros as it would without padding.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from rootmotion.models import register
+
+
+def sinusoid(length: int, width: int, device: torch.device | None = None) -> Tensor:
+    """Vaswani et al.'s fixed positional encoding ``(length, width)``: sin even, cos odd channels."""
+    position = torch.arange(length, dtype=torch.float32, device=device)[:, None]
+    frequency = torch.exp(
+        torch.arange(0, width, 2, dtype=torch.float32, device=device) * (-math.log(10000.0) / width)
+    )
+    pe = torch.zeros(length, width, device=device)
+    pe[:, 0::2] = torch.sin(position * frequency)
+    pe[:, 1::2] = torch.cos(position * frequency[: width // 2])
+    return pe
+
+
+@register("attention")
+class RootAttention(nn.Module):
+    """Self-attention + NAT positional attention, shared across ``repeats`` passes, then Conv1d(k=3).
+
+    The attentions run functionally on the weights of two ``nn.MultiheadAttention`` modules
+    (same parameters, same math) so that the positional attention's weights, which depend
+    only on the PE and the mask, are computed once per forward rather than once per repeat.
+    """
+
+    def __init__(
+        self,
+        in_features: int,
+        window: int = 256,
+        *,
+        hidden: int = 128,
+        heads: int = 8,
+        repeats: int = 3,
+        negative_slope: float = 0.2,
+    ) -> None:
+        super().__init__()
+        self.in_features = in_features
+        self.window = window
+        self.hidden = hidden
+        self.heads = heads
+        self.repeats = repeats
+        self.negative_slope = negative_slope
+        self.embed = nn.Linear(in_features, hidden)
+        self.self_attn = nn.MultiheadAttention(hidden, heads, bias=False, batch_first=True)
+        self.pos_attn = nn.MultiheadAttention(hidden, heads, bias=False, batch_first=True)
+        self.out = nn.Conv1d(hidden, 3, kernel_size=3, padding=1)
+        self.register_buffer("pe", sinusoid(window, hidden), persistent=False)
+
+    def config(self) -> dict[str, int | float]:
+        return {
+            "in_features": self.in_features,
+            "window": self.window,
+            "hidden": self.hidden,
+            "heads": self.heads,
+            "repeats": self.repeats,
+            "negative_slope": self.negative_slope,
+        }
+
+    def _split_heads(self, x: Tensor) -> Tensor:
+        """``(..., N, hidden) -> (..., heads, N, d_k)``."""
+        return x.unflatten(-1, (self.heads, -1)).transpose(-3, -2)
+
+    def _merge_heads(self, x: Tensor) -> Tensor:
+        """``(B, heads, N, d_k) -> (B, N, hidden)``."""
+        return x.transpose(1, 2).flatten(2)
+
+    def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
+        """Root positions ``(B, N, 3)`` from features ``(B, N, C)``; ``mask`` is True on real frames."""
+        n = features.shape[1]
+        pe = self.pe[:n] if n <= self.pe.shape[0] else sinusoid(n, self.hidden, features.device)
+        keep = None if mask is None else mask[:, None, None, :]  # (B, 1, 1, N): keys that count
+
+        # Positional attention: query = key = PE, so its weights are the same in every repeat.
+        w_q, w_k, w_v = self.pos_attn.in_proj_weight.chunk(3)
+        pos_q = self._split_heads(F.linear(pe, w_q))
+        pos_k = self._split_heads(F.linear(pe, w_k))
+        scores = pos_q @ pos_k.transpose(-1, -2) * (self.hidden // self.heads) ** -0.5  # (heads, N, N)
+        if keep is not None:
+            scores = scores.masked_fill(~keep, float("-inf"))  # (B, heads, N, N)
+        pos_weights = scores.softmax(-1)
+
+        h = F.leaky_relu(self.embed(features), self.negative_slope) + pe
+        for _ in range(self.repeats):
+            q, k, v = F.linear(h, self.self_attn.in_proj_weight).chunk(3, -1)
+            attended = F.scaled_dot_product_attention(
+                self._split_heads(q), self._split_heads(k), self._split_heads(v), attn_mask=keep
+            )
+            h = F.layer_norm(h + self.self_attn.out_proj(self._merge_heads(attended)), (self.hidden,))
+            attended = pos_weights @ self._split_heads(F.linear(h, w_v))
+            h = F.layer_norm(h + self.pos_attn.out_proj(self._merge_heads(attended)), (self.hidden,))
+            h = F.leaky_relu(h, self.negative_slope)
+
+        if mask is not None:
+            h = h.masked_fill(~mask[..., None], 0.0)
+        return self.out(h.transpose(1, 2)).transpose(1, 2)

@@ -1,0 +1,167 @@
+import gzip
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+import rootmotion
+from rootmotion import InputError
+from rootmotion.formats.bvh import format_bvh, parse_bvh
+
+from conftest import SAMPLE_BVH, assert_same_rotation
+
+
+def test_reads_mixed_layout(sample_bvh):
+    motion = rootmotion.load(sample_bvh)
+    assert motion.joint_names == ["mixamorig:Hips", "Left Leg", "Spine"]
+    assert list(motion.parents) == [-1, 0, 0]
+    assert motion.root == 0 and motion.num_frames == 3 and motion.fps == 30.0
+    assert motion.name == "sample"
+    np.testing.assert_allclose(motion.root_positions, [[1, 90, 2], [2, 91, 3], [3, 92, 4]])
+    # Spine's position channels (Z X Y order) replace its OFFSET
+    np.testing.assert_allclose(motion.offsets[2], [0, 20, 0])
+    # root: Z X Y intrinsic; Left Leg: X Y Z; Spine: Y Z X
+    expected_root = Rotation.from_euler("ZXY", [10, 20, 30], degrees=True).as_quat(scalar_first=True)
+    assert_same_rotation(motion.rotations[0, 0], expected_root, 1e-12)
+    expected_leg = Rotation.from_euler("XYZ", [5, 1, 0], degrees=True).as_quat(scalar_first=True)
+    assert_same_rotation(motion.rotations[1, 1], expected_leg, 1e-12)
+    expected_spine = Rotation.from_euler("YZX", [15, 2, 1], degrees=True).as_quat(scalar_first=True)
+    assert_same_rotation(motion.rotations[1, 2], expected_spine, 1e-12)
+    # FK of the leg joint, by hand
+    root = Rotation.from_quat(motion.rotations[0, 0], scalar_first=True)
+    np.testing.assert_allclose(motion.global_positions()[0, 1], [1, 90, 2] + root.apply([10, -40, 0]), atol=1e-9)
+
+
+def test_round_trip_keeps_hierarchy_and_channels(sample_bvh, tmp_path):
+    motion = rootmotion.load(sample_bvh)
+    out = tmp_path / "out.bvh.gz"
+    motion.save(out)
+    assert gzip.decompress(out.read_bytes()).startswith(b"HIERARCHY")
+    again = rootmotion.load(out)
+    assert again.joint_names == motion.joint_names
+    assert again.source.channels == motion.source.channels
+    np.testing.assert_array_equal(again.source.values, motion.source.values)
+    np.testing.assert_allclose(again.global_positions(), motion.global_positions(), atol=1e-4)
+    assert [len(s) for s in again.source.end_sites.values()] == [1, 1]
+
+
+def test_writing_changes_only_what_changed(sample_bvh, tmp_path):
+    motion = rootmotion.load(sample_bvh)
+    moved = motion.replace(root_positions=motion.root_positions + [100, 0, -50])
+    moved.save(tmp_path / "moved.bvh")
+    values = rootmotion.load(tmp_path / "moved.bvh").source.values
+    original = motion.source.values
+    np.testing.assert_allclose(values[:, :3], original[:, :3] + [100, 0, -50])
+    np.testing.assert_array_equal(values[:, 3:], original[:, 3:])
+    # a changed rotation is written in the joint's own channel order
+    turned = motion.rotations.copy()
+    turned[:, 1] = Rotation.from_euler("XYZ", [[40, -30, 60]] * 3, degrees=True).as_quat(scalar_first=True)
+    motion.replace(rotations=turned).save(tmp_path / "turned.bvh")
+    values = rootmotion.load(tmp_path / "turned.bvh").source.values
+    np.testing.assert_allclose(values[:, 6:9], [[40, -30, 60]] * 3, atol=1e-6)
+    np.testing.assert_array_equal(values[:, 9:], original[:, 9:])
+
+
+def test_motion_without_bvh_source_writes(sample_bvh, tmp_path):
+    motion = rootmotion.load(sample_bvh).replace(source=None)
+    motion.save(tmp_path / "plain.bvh")
+    again = rootmotion.load(tmp_path / "plain.bvh")
+    np.testing.assert_allclose(again.global_positions(), motion.global_positions(), atol=1e-4)
+
+
+def test_resampled_motion_writes_with_same_layout(sample_bvh, tmp_path):
+    from rootmotion.kinematics import resample
+
+    up = resample(rootmotion.load(sample_bvh), 60)
+    up.save(tmp_path / "up.bvh")
+    again = rootmotion.load(tmp_path / "up.bvh")
+    assert again.num_frames == 5 and again.fps == 60
+    np.testing.assert_allclose(again.global_positions(), up.global_positions(), atol=1e-4)
+
+
+def test_root_below_static_top_joint():
+    text = (
+        "HIERARCHY\nROOT top\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+        "JOINT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+        "End Site\n{\nOFFSET 0 10 0\n}\n}\n}\nMOTION\nFrames: 2\nFrame Time: 0.01\n"
+        "0 0 0 0 0 0 1 90 0 5 0 0\n0 0 0 0 0 0 2 91 0 6 0 0\n"
+    )
+    motion = parse_bvh(text)
+    assert motion.root == 1 and motion.fps == 100
+    np.testing.assert_allclose(motion.root_positions[:, 1], [90, 91])
+
+
+def test_gzip_detected_by_content(tmp_path):
+    path = tmp_path / "plain-name.bvh"
+    path.write_bytes(gzip.compress(SAMPLE_BVH.encode()))
+    assert rootmotion.load(path).num_frames == 3
+
+
+BAD_FILES = {
+    "truncated MOTION": (SAMPLE_BVH.rsplit("\r\n", 2)[0][:-6], "truncated"),
+    "wrong value count": (SAMPLE_BVH.replace("2 91 3 11", "2 91 3"), "line 28: frame has 14 values, expected 15"),
+    "NaN": (SAMPLE_BVH.replace("2 91 3", "2 nan 3"), "line 28: NaN or infinite"),
+    "infinite": (SAMPLE_BVH.replace("2 91 3", "2 inf 3"), "line 28"),
+    "not a number": (SAMPLE_BVH.replace("2 91 3", "2 9x1 3"), "line 28: not a number: '9x1'"),
+    "zero frames": (SAMPLE_BVH.replace("Frames: 3", "Frames: 0").split("Frame Time")[0] + "Frame Time: 0.03\r\n", "zero frames"),
+    "unknown channel": (SAMPLE_BVH.replace("Xrotation Yrotation Zrotation", "Xrotation Yrotation Wrotation"), "line 9: unknown channel name 'Wrotation'"),
+    "unbalanced open": (SAMPLE_BVH.replace("\t}\r\n}\r\nMOTION", "\t}\r\nMOTION"), "unbalanced braces"),
+    "unbalanced close": (SAMPLE_BVH.replace("\t}\r\n}\r\n", "\t}\r\n}\r\n}\r\n"), "line 24: unbalanced braces"),
+    "empty": ("", "empty file"),
+    "whitespace only": ("  \n\n", "empty file"),
+    "binary": ("\x00\x01\x02garbage", "binary"),
+    "not bvh": ("hello world\n", "not a BVH file"),
+    "no motion": (SAMPLE_BVH.split("MOTION")[0], "no MOTION"),
+    "frames not a number": (SAMPLE_BVH.replace("Frames: 3", "Frames: three"), "line 25: Frames is not a whole number"),
+    "bad frame time": (SAMPLE_BVH.replace("0.0333333", "-1"), "line 26: Frame Time must be positive"),
+    "too many frame lines": (SAMPLE_BVH.replace("Frames: 3", "Frames: 2"), "Frames says 2"),
+    "bad offset": (SAMPLE_BVH.replace("OFFSET 10 -40 0", "OFFSET 10 -40"), "line 8: OFFSET needs 3 numbers"),
+    "channel count": (SAMPLE_BVH.replace("CHANNELS 3 X", "CHANNELS 4 X"), "line 9"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_FILES))
+def test_bad_input_names_file_line_and_problem(case, tmp_path):
+    text, expected = BAD_FILES[case]
+    path = tmp_path / "bad.bvh"
+    path.write_bytes(text.encode("latin-1"))
+    with pytest.raises(InputError) as error:
+        rootmotion.load(path)
+    message = str(error.value)
+    assert message.startswith(str(path)), message
+    assert expected in message, message
+    assert "\n" not in message
+
+
+def test_missing_file_and_unknown_extension(tmp_path):
+    with pytest.raises(InputError, match="cannot read"):
+        rootmotion.load(tmp_path / "nope.bvh")
+    with pytest.raises(InputError, match="unknown motion format"):
+        rootmotion.load(tmp_path / "clip.fbx")
+
+
+def mutations():
+    """Byte-level damage to a valid file: cuts, insertions, replacements, deletions."""
+    data = SAMPLE_BVH.encode()
+    position = st.integers(0, len(data))
+    junk = st.binary(min_size=1, max_size=8) | st.sampled_from([b"{", b"}", b"nan", b"\n", b"-", b"e", b"JOINT", b"CHANNELS 2"])
+    cut = position.map(lambda i: data[:i])
+    insert = st.tuples(position, junk).map(lambda a: data[: a[0]] + a[1] + data[a[0]:])
+    replace = st.tuples(position, junk).map(lambda a: data[: a[0]] + a[1] + data[a[0] + len(a[1]):])
+    delete = st.tuples(position, st.integers(1, 20)).map(lambda a: data[: a[0]] + data[a[0] + a[1]:])
+    return cut | insert | replace | delete | st.binary(max_size=200)
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mutations())
+def test_fuzz_only_input_errors_escape(data):
+    try:
+        motion = parse_bvh(data)
+    except InputError as error:
+        assert str(error) and "\n" not in str(error)
+        return
+    # whatever parses must also write and read back
+    again = parse_bvh(format_bvh(motion))
+    assert again.num_frames == motion.num_frames
