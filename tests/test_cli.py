@@ -1,0 +1,31 @@
+import json
+import subprocess
+import sys
+
+from rootmotion.cli import main
+
+
+def test_inspect_text_and_json(sample_bvh, capsys):
+    assert main(["inspect", str(sample_bvh)]) == 0
+    out = capsys.readouterr().out
+    assert "3 frames at 30 fps" in out and "root mixamorig:Hips" in out
+    assert main(["inspect", "--json", str(sample_bvh)]) == 0
+    (row,) = json.loads(capsys.readouterr().out)
+    assert row["frames"] == 3 and row["joints"] == 3 and row["root"] == "mixamorig:Hips"
+    assert abs(row["distance_travelled_cm"] - 2 * 2**0.5) < 0.01
+
+
+def test_bad_file_is_one_line_exit_2_and_the_rest_go_on(sample_bvh, tmp_path, capsys):
+    bad = tmp_path / "broken.bvh"
+    bad.write_text(sample_bvh.read_text().replace("2 91 3", "2 nan 3"))
+    assert main(["inspect", str(bad), str(sample_bvh)]) == 2
+    captured = capsys.readouterr()
+    assert captured.err.strip().count("\n") == 0
+    assert str(bad) in captured.err and "line 28" in captured.err
+    assert "sample.bvh" in captured.out
+
+
+def test_console_entry_point_runs(sample_bvh):
+    result = subprocess.run([sys.executable, "-m", "rootmotion", "inspect", str(sample_bvh)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert "frames" in result.stdout

@@ -1,0 +1,103 @@
+import numpy as np
+import pytest
+
+import rootmotion
+from rootmotion.datasets import WindowDataset, preprocess
+from rootmotion.features import cut_windows, motion_features, num_features, window_starts, window_targets
+
+
+def test_window_starts_cover_every_frame():
+    np.testing.assert_array_equal(window_starts(300, 256, 16), [0, 16, 32, 44])
+    np.testing.assert_array_equal(window_starts(256, 256, 16), [0])
+    np.testing.assert_array_equal(window_starts(288, 256, 16), [0, 16, 32])
+    np.testing.assert_array_equal(window_starts(10, 256, 16), [0])  # short clip: one window
+    with pytest.raises(ValueError):
+        window_starts(10, 0, 16)
+
+
+def test_short_clip_is_padded_and_masked():
+    clip = np.arange(10 * 2, dtype=np.float32).reshape(10, 2) + 1
+    windows, mask = cut_windows(clip, window_starts(10, 16, 4), 16)
+    assert windows.shape == (1, 16, 2) and mask.shape == (1, 16)
+    assert mask[0, :10].all() and not mask[0, 10:].any()
+    np.testing.assert_array_equal(windows[0, :10], clip)
+    assert (windows[0, 10:] == 0).all()
+
+
+def test_windows_of_long_clip():
+    clip = np.arange(40, dtype=np.float64)[:, None]
+    windows, mask = cut_windows(clip, window_starts(40, 16, 8), 16)
+    assert mask.all()
+    np.testing.assert_array_equal(windows[:, 0, 0], [0, 8, 16, 24])
+    np.testing.assert_array_equal(windows[-1, :, 0], np.arange(24, 40))
+
+
+def test_targets_relative_horizontally_absolute_height():
+    roots = np.array([[[10.0, 90.0, -5.0], [12.0, 91.0, -4.0]]])
+    np.testing.assert_allclose(window_targets(roots), [[[0, 90, 0], [2, 91, 1]]])
+
+
+def test_features_shape_and_content(sample_bvh):
+    motion = rootmotion.load(sample_bvh)
+    features, roots = motion_features(motion)
+    joints = motion.num_joints
+    assert features.shape == (3, 4 * joints + 3 * (joints - 1)) == (3, num_features(joints))
+    # rotations first: the root's global orientation, unit quaternions
+    np.testing.assert_allclose(np.linalg.norm(features[:, :4 * joints].reshape(3, joints, 4), axis=-1), 1.0)
+    # then positions relative to the root, in world axes
+    positions = motion.global_positions()
+    np.testing.assert_allclose(features[:, 4 * joints:].reshape(3, joints - 1, 3), positions[:, 1:] - positions[:, :1])
+    np.testing.assert_allclose(roots, positions[:, 0])
+
+
+def test_features_skip_static_joints_above_the_root():
+    text = (
+        "HIERARCHY\nROOT top\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+        "JOINT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+        "JOINT Leg\n{\nOFFSET 0 -40 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n"
+        "End Site\n{\nOFFSET 0 -40 0\n}\n}\n}\n}\nMOTION\nFrames: 2\nFrame Time: 0.01\n"
+        "0 0 0 0 0 0 1 90 0 5 0 0 10 0 0\n0 0 0 0 0 0 2 91 0 6 0 0 20 0 0\n"
+    )
+    from rootmotion.formats.bvh import parse_bvh
+
+    features, roots = motion_features(parse_bvh(text))
+    assert features.shape == (2, num_features(2))
+    np.testing.assert_allclose(roots[:, 1], [90, 91])
+
+
+def test_quaternion_signs_are_continuous(sample_bvh):
+    motion = rootmotion.load(sample_bvh)
+    rotations = motion.rotations.copy()
+    rotations[1] *= -1  # the same rotations with flipped signs in one frame
+    features, _ = motion_features(motion.replace(rotations=rotations))
+    quats = features[:, :4 * motion.num_joints].reshape(3, -1, 4)
+    assert ((quats[1:] * quats[:-1]).sum(-1) > 0).all()
+
+
+def test_window_dataset_and_cache(sample_bvh, tmp_path, monkeypatch):
+    monkeypatch.setenv("ROOTMOTION_CACHE", str(tmp_path / "cache"))
+    clips = preprocess([sample_bvh], fps=60, progress=False)
+    assert clips.lengths().tolist() == [5] and clips.fps == 60
+    assert len(list((tmp_path / "cache").glob("clips-*.npz"))) == 1
+    again = preprocess([sample_bvh], fps=60, progress=False)  # from the cache
+    np.testing.assert_array_equal(again.features, clips.features)
+    assert again.files == clips.files and again.joint_names == clips.joint_names
+    dataset = WindowDataset(clips, length=8, stride=4)
+    features, target, mask = dataset[0]
+    assert features.shape == (8, clips.features.shape[1]) and target.shape == (8, 3)
+    assert mask.tolist() == [True] * 5 + [False] * 3
+    assert float(target[0, 0]) == 0 and float(target[0, 2]) == 0
+    assert (target[5:] == 0).all()
+
+
+def test_preprocess_skips_bad_files_and_rejects_other_skeletons(sample_bvh, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("ROOTMOTION_CACHE", str(tmp_path / "cache"))
+    bad = tmp_path / "bad.bvh"
+    bad.write_text("HIERARCHY\n")
+    clips = preprocess([sample_bvh, bad], progress=False, cache=False)
+    assert len(clips) == 1
+    assert "bad.bvh" in capsys.readouterr().err
+    other = tmp_path / "other.bvh"
+    other.write_text(sample_bvh.read_text().replace("Left Leg", "LeftUpLeg"))
+    with pytest.raises(rootmotion.InputError, match="LeftUpLeg"):
+        preprocess([sample_bvh, other], progress=False, cache=False)
