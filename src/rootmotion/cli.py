@@ -52,6 +52,93 @@ def _inspect(args: argparse.Namespace) -> int:
     return EXIT_BAD_INPUT if failed else 0
 
 
+_TRAIN_FLAGS = {
+    # flag: (config field, type, help)
+    "--model": ("model", str, "attention, gru or cnn"),
+    "--epochs": ("epochs", float, "epochs to train (paper: 300); fractions stop mid-epoch"),
+    "--minutes": ("minutes", float, "training-time budget in minutes"),
+    "--batch-size": ("batch_size", int, "windows per step (paper: 64)"),
+    "--lr": ("lr", float, "Adam learning rate (paper: 1e-3)"),
+    "--window": ("window", int, "frames per window (paper: 256)"),
+    "--stride": ("stride", int, "frames between windows (paper: 16)"),
+    "--fps": ("fps", float, "frame rate clips are resampled to (paper: 60)"),
+    "--grad-clip": ("grad_clip", float, "gradient norm clip (default 5.0 for gru, none otherwise)"),
+    "--train-split": ("train_split", str, "split to train on (default train)"),
+    "--val-split": ("val_split", str, "split to validate on (default val)"),
+    "--seed": ("seed", int, "random seed"),
+    "--device": ("device", str, "auto, cpu, cuda, cuda:1, ..."),
+    "--threads": ("threads", int, "CPU threads for torch"),
+    "--workers": ("workers", int, "data loader worker processes"),
+    "--out": ("out", str, "run folder (default runs/MODEL)"),
+}
+
+
+def _train_config(args: argparse.Namespace):
+    import os
+
+    from .training import TrainConfig
+
+    overrides = {field: getattr(args, field) for field, _, _ in _TRAIN_FLAGS.values()}
+    overrides["data"] = args.data
+    if args.model_option:
+        overrides["model_options"] = dict(_parse_option(o) for o in args.model_option)
+    config_file = args.config
+    if config_file is None and args.resume and args.out and os.path.exists(os.path.join(args.out, "config.json")):
+        config_file = os.path.join(args.out, "config.json")
+    if config_file:
+        return TrainConfig.from_file(config_file, **overrides)
+    return TrainConfig.from_dict({k: v for k, v in overrides.items() if v is not None})
+
+
+def _parse_option(text: str) -> tuple[str, object]:
+    key, _, value = text.partition("=")
+    for kind in (int, float):
+        try:
+            return key, kind(value)
+        except ValueError:
+            pass
+    return key, value
+
+
+def _train(args: argparse.Namespace) -> int:
+    from .training import train
+
+    try:
+        config = _train_config(args)
+    except (ValueError, OSError) as error:
+        print(f"{args.config or 'settings'}: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    run = train(config, resume=args.resume, progress=not args.quiet)
+    print(run)
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from .datasets import WindowDataset, preprocess, resolve
+    from .evaluation import evaluate, format_content_table, format_table, load_any
+
+    estimator = load_any(args.model, args.data, args.window, args.fps, args.device, progress=not args.quiet)
+    clips = preprocess(resolve(args.data, args.split), estimator.fps, progress=not args.quiet)
+    result = evaluate(estimator, WindowDataset(clips, estimator.window, args.stride), args.batch_size, args.device)
+    result["split"] = args.split
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(f"{result['model']} on {args.split}: {result['windows']} windows, {result['frames']} frames at {result['fps']:g} fps")
+        print(format_table([result]))
+        print()
+        print(format_content_table([result]))
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from .evaluation.reproduce import reproduce
+
+    out = reproduce(args.epochs, args.minutes, args.out, args.data, args.models, args.threads, progress=not args.quiet)
+    print(out / "table1.md")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -63,6 +150,40 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_argument("files", nargs="+", metavar="FILE", help=".bvh, .bvh.gz or AMASS .npz")
     inspect.add_argument("--json", action="store_true", help="print JSON for machines")
     inspect.set_defaults(run=_inspect)
+
+    train = commands.add_parser("train", help="train a model (paper defaults; resumable; torchrun for DDP)")
+    train.add_argument("--config", metavar="FILE", help="settings from a .json or .toml file; flags override it")
+    train.add_argument("--data", nargs="+", metavar="SPEC", help="bandai-namco (default), folders, files or .txt lists")
+    for flag, (field, kind, text) in _TRAIN_FLAGS.items():
+        train.add_argument(flag, dest=field, type=kind, help=text)
+    train.add_argument("--model-option", action="append", metavar="KEY=VALUE", help="a model constructor option, e.g. heads=4")
+    train.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
+    train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.set_defaults(run=_train)
+
+    evaluate = commands.add_parser("evaluate", help="metrics of a trained model or a baseline on held-out data")
+    evaluate.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a run folder, a checkpoint.pt, or a baseline: static, kinematic")
+    evaluate.add_argument("--data", nargs="+", metavar="SPEC", help="bandai-namco (default), folders, files or .txt lists")
+    evaluate.add_argument("--split", default="test", help="split to evaluate on (default test)")
+    evaluate.add_argument("--stride", type=int, default=16, help="frames between windows (default 16)")
+    evaluate.add_argument("--window", type=int, default=256, help="window length for the baselines (default 256)")
+    evaluate.add_argument("--fps", type=float, default=60.0, help="frame rate for the baselines (default 60)")
+    evaluate.add_argument("--batch-size", type=int, default=64)
+    evaluate.add_argument("--device", default="cpu")
+    evaluate.add_argument("--json", action="store_true", help="print JSON for machines")
+    evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
+    evaluate.set_defaults(run=_evaluate)
+
+    reproduce = commands.add_parser("reproduce", help="train the paper's three models, evaluate with baselines, write Table 1")
+    budget = reproduce.add_mutually_exclusive_group()
+    budget.add_argument("--epochs", type=float, help="epochs per model (default 300, the paper's)")
+    budget.add_argument("--minutes", type=float, help="training minutes per model")
+    reproduce.add_argument("--out", default="reports", help="report folder (default reports/)")
+    reproduce.add_argument("--data", nargs="+", metavar="SPEC", help="bandai-namco (default) or a folder with splits/")
+    reproduce.add_argument("--models", nargs="+", default=["attention", "gru", "cnn"], help="models to train")
+    reproduce.add_argument("--threads", type=int, help="CPU threads for torch")
+    reproduce.add_argument("--quiet", action="store_true", help="no progress bars")
+    reproduce.set_defaults(run=_reproduce)
     return parser
 
 

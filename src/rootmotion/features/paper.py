@@ -60,3 +60,22 @@ def window_targets(root_positions: Array) -> Array:
     first = root_positions[..., :1, :]
     offset = xp.stack([first[..., 0], xp.zeros_like(first[..., 1]), first[..., 2]], axis=-1)
     return root_positions - offset
+
+
+def split_features(features: Array, num_joints: int) -> tuple[Array, Array]:
+    """Rotations (..., J, 4) and root-relative positions (..., J-1, 3) back out of features."""
+    rotations = features[..., : 4 * num_joints].reshape(*features.shape[:-1], num_joints, 4)
+    relative = features[..., 4 * num_joints :].reshape(*features.shape[:-1], num_joints - 1, 3)
+    return rotations, relative
+
+
+FOOT_WORDS = ("foot", "ankle", "toe")
+
+
+def foot_joints(joint_names: list[str]) -> list[int]:
+    """Indices (into ``joint_names``, root first) of the joints that touch the ground: names
+    with foot, ankle or toe in them (Foot_L, LeftToeBase, left_ankle, ...)."""
+    feet = [i for i, name in enumerate(joint_names) if any(w in name.lower() for w in FOOT_WORDS)]
+    if not feet:
+        raise ValueError(f"no foot joints (names with {', '.join(FOOT_WORDS)}) in {', '.join(joint_names)}")
+    return feet

@@ -1,0 +1,126 @@
+"""Evaluation of any estimator (trained model or baseline) on windows of held-out clips."""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from typing import Any
+
+import numpy as np
+import torch
+
+from ..datasets import WindowDataset, preprocess, resolve
+from ..errors import InputError
+from ..features import foot_joints, split_features
+from ..models import count_parameters
+from ..models.baselines import BASELINES
+from ..models.estimator import load_estimator
+from .metrics import window_metrics
+
+METRICS = [
+    "mse_cm2",
+    "horizontal_error_cm",
+    "vertical_error_cm",
+    "jitter_m_s3",
+    "jitter_true_m_s3",
+    "foot_sliding_cm",
+    "foot_sliding_true_cm",
+]
+
+
+def check_skeleton(expected: list[str], found: list[str], where: str) -> None:
+    """Refuse clips whose skeleton is not the one the estimator was trained on."""
+    if expected != found:
+        missing = [j for j in expected if j not in found]
+        extra = [j for j in found if j not in expected]
+        detail = "; ".join(filter(None, [
+            f"missing {', '.join(missing)}" if missing else "",
+            f"not in the model: {', '.join(extra)}" if extra else "",
+        ])) or "same joints in another order"
+        raise InputError(f"skeleton does not match the model's ({len(expected)} joints): {detail}", where)
+
+
+def load_any(spec: str, data: list[str] | None = None, window: int = 256, fps: float = 60.0, device: str = "cpu", progress: bool = True):
+    """A trained estimator from a run folder or checkpoint, or a baseline by name (fitted on
+    the training split of ``data``)."""
+    if spec in BASELINES:
+        clips = preprocess(resolve(data, "train"), fps, progress=progress)
+        return BASELINES[spec].fit(clips, window)
+    return load_estimator(spec, device)
+
+
+@torch.no_grad()
+def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: str | torch.device = "cpu") -> dict[str, Any]:
+    """Metrics per window, averaged overall and per content (walk, run, ...)."""
+    check_skeleton(estimator.joint_names, dataset.clips.joint_names, "evaluation data")
+    joints = len(dataset.clips.joint_names)
+    feet = [j - 1 for j in foot_joints(dataset.clips.joint_names)]
+    estimator = estimator.to(device).eval()
+    per_window: dict[str, list[np.ndarray]] = defaultdict(list)
+    model_seconds, frames = 0.0, 0
+    for features, target, mask in torch.utils.data.DataLoader(dataset, batch_size=batch_size):
+        started = time.perf_counter()
+        estimate = estimator(features.to(device), mask.to(device)).cpu()
+        model_seconds += time.perf_counter() - started
+        frames += int(mask.sum())
+        _, relative = split_features(features.numpy().astype(np.float64), joints)
+        metrics = window_metrics(estimate.numpy().astype(np.float64), target.numpy().astype(np.float64), mask.numpy(), relative[:, :, feet], dataset.clips.fps)
+        for name, values in metrics.items():
+            per_window[name].append(values)
+    values = {name: np.concatenate(parts) for name, parts in per_window.items()}
+    contents = np.array([dataset.content(i) for i in range(len(dataset))])
+
+    def summarise(selection: np.ndarray) -> dict[str, float]:
+        summary = {name: float(np.nanmean(values[name][selection])) if np.isfinite(values[name][selection]).any() else float("nan") for name in METRICS}
+        summary["windows"] = int(selection.sum())
+        return summary
+
+    return {
+        "model": getattr(estimator, "model_name", type(estimator).__name__),
+        "parameters": count_parameters(estimator),
+        "windows": len(dataset),
+        "frames": frames,
+        "fps": dataset.clips.fps,
+        "frames_per_s": frames / max(model_seconds, 1e-9),
+        "overall": summarise(np.ones(len(dataset), dtype=bool)),
+        "per_content": {c: summarise(contents == c) for c in sorted(set(contents))},
+    }
+
+
+_COLUMNS = [
+    ("mse_cm2", "MSE (cm²)", ".2f"),
+    ("horizontal_error_cm", "horiz. error (cm)", ".2f"),
+    ("vertical_error_cm", "vert. error (cm)", ".2f"),
+    ("jitter_m_s3", "jitter (m/s³)", ".1f"),
+    ("foot_sliding_cm", "foot sliding (cm/frame)", ".3f"),
+]
+
+
+def _row(cells: list[str]) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
+def format_table(results: list[dict[str, Any]]) -> str:
+    """Markdown: one row per estimator with its overall metrics, then the ground truth's own
+    jitter and sliding (the floor any estimate is compared against)."""
+    header = ["model", "parameters", *(title for _, title, _ in _COLUMNS), "frames/s"]
+    lines = [_row(header), _row(["---"] * len(header))]
+    for result in results:
+        overall = result["overall"]
+        cells = [format(overall[key], spec) for key, _, spec in _COLUMNS]
+        lines.append(_row([result["model"], f"{result['parameters']:,}", *cells, f"{result['frames_per_s']:,.0f}"]))
+    if results:
+        truth = results[0]["overall"]
+        lines.append(_row(["ground truth", "", "0", "0", "0", f"{truth['jitter_true_m_s3']:.1f}", f"{truth['foot_sliding_true_cm']:.3f}", ""]))
+    return "\n".join(lines)
+
+
+def format_content_table(results: list[dict[str, Any]], metric: str = "mse_cm2") -> str:
+    """Markdown: one row per content (walk, run, ...), one column per estimator."""
+    contents = sorted({c for r in results for c in r["per_content"]})
+    lines = [_row(["content", "windows", *(r["model"] for r in results)]), _row(["---"] * (len(results) + 2))]
+    for content in contents:
+        windows = next(r["per_content"][content]["windows"] for r in results if content in r["per_content"])
+        cells = [f"{r['per_content'].get(content, {}).get(metric, float('nan')):.2f}" for r in results]
+        lines.append(_row([content, str(windows), *cells]))
+    return "\n".join(lines)

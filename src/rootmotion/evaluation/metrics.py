@@ -1,0 +1,76 @@
+"""Per-window metrics of an estimated root trajectory, on arrays (W, N, ...) with masks (W, N).
+
+Units: positions in cm; MSE in cm^2 over the 3 coordinates (the paper's metric); jitter in
+m/s^3; foot sliding in cm per frame at the evaluation frame rate. Every metric is averaged
+over a window's valid frames first, then over windows.
+
+Foot contact (for sliding) is judged on the ground truth: a foot point is in contact from
+frame t to t+1 when it moves slower than ``CONTACT_SPEED`` (cm/s, so the rule holds at any
+frame rate) and sits within ``CONTACT_HEIGHT`` cm of the lowest that point gets in the
+window. Sliding is then how far the estimate moves that point horizontally per frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+CONTACT_SPEED = 20.0  # cm/s, between HuMoR's 15 and GVHMR's 25
+CONTACT_HEIGHT = 10.0  # cm above the point's lowest height in the window
+
+
+def _mean_over(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Mean of ``values`` (W, N) over the True frames of ``mask`` (W, N); NaN for none."""
+    counts = mask.sum(axis=1)
+    sums = np.where(mask, values, 0.0).sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+
+
+def position_errors(estimate: np.ndarray, target: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
+    error = estimate - target
+    return {
+        "mse_cm2": _mean_over((error**2).mean(axis=-1), mask),
+        "horizontal_error_cm": _mean_over(np.linalg.norm(error[..., [0, 2]], axis=-1), mask),
+        "vertical_error_cm": _mean_over(np.abs(error[..., 1]), mask),
+    }
+
+
+def jitter(roots: np.ndarray, mask: np.ndarray, fps: float) -> np.ndarray:
+    """Mean norm of the third finite difference times fps^3, in m/s^3 (cm -> m)."""
+    third = np.diff(roots, n=3, axis=1)
+    valid = mask[:, 3:] & mask[:, :-3]
+    return _mean_over(np.linalg.norm(third, axis=-1) * fps**3 / 100.0, valid)
+
+
+def contacts(feet: np.ndarray, mask: np.ndarray, fps: float) -> np.ndarray:
+    """(W, N-1, F) True where a ground-truth foot point is planted from frame t to t+1."""
+    speed = np.linalg.norm(np.diff(feet, axis=1), axis=-1) * fps
+    lowest = np.where(mask[..., None], feet[..., 1], np.inf).min(axis=1, keepdims=True)
+    low = feet[:, :-1, :, 1] <= lowest + CONTACT_HEIGHT
+    valid = (mask[:, 1:] & mask[:, :-1])[..., None]
+    return (speed < CONTACT_SPEED) & low & valid
+
+
+def foot_sliding(feet: np.ndarray, planted: np.ndarray) -> np.ndarray:
+    """Mean horizontal displacement per frame (cm) of foot points (W, N, F, 3) while planted."""
+    steps = np.linalg.norm(np.diff(feet[..., [0, 2]], axis=1), axis=-1)  # (W, N-1, F)
+    counts = planted.sum(axis=(1, 2))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(counts > 0, np.where(planted, steps, 0).sum(axis=(1, 2)) / np.maximum(counts, 1), np.nan)
+
+
+def window_metrics(
+    estimate: np.ndarray, target: np.ndarray, mask: np.ndarray, feet_relative: np.ndarray, fps: float
+) -> dict[str, np.ndarray]:
+    """Every metric per window. ``feet_relative`` (W, N, F, 3): foot points relative to the root,
+    which with a root trajectory gives the feet in the world."""
+    true_feet = target[:, :, None, :] + feet_relative
+    estimated_feet = estimate[:, :, None, :] + feet_relative
+    planted = contacts(true_feet, mask, fps)
+    return {
+        **position_errors(estimate, target, mask),
+        "jitter_m_s3": jitter(estimate, mask, fps),
+        "jitter_true_m_s3": jitter(target, mask, fps),
+        "foot_sliding_cm": foot_sliding(estimated_feet, planted),
+        "foot_sliding_true_cm": foot_sliding(true_feet, planted),
+    }

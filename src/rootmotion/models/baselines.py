@@ -1,0 +1,75 @@
+"""Two non-learned baselines that run through the same evaluation path as the networks.
+
+- ``static``: the root stays where the window starts, at the training data's mean height.
+- ``kinematic``: the method the paper argues against. The lowest foot point is the stance
+  foot and stays planted from one frame to the next, which moves the root by the opposite
+  of that foot's motion relative to the root; the root's height puts the lowest foot point
+  at its usual contact height. Exact while one foot is truly planted (walking), wrong in
+  flight phases (running, dashing), where no foot is on the ground.
+
+Each takes features (B, N, C) and a mask and returns root positions (B, N, 3) in cm, with
+X and Z relative to the window's first frame, like the networks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from ..features import foot_joints, split_features
+
+
+class StaticBaseline(nn.Module):
+    model_name = "static"
+
+    def __init__(self, joint_names: list[str], fps: float, window: int, height: float):
+        super().__init__()
+        self.joint_names, self.fps, self.window, self.height = list(joint_names), fps, window, float(height)
+
+    @classmethod
+    def fit(cls, clips, window: int = 256) -> "StaticBaseline":
+        return cls(clips.joint_names, clips.fps, window, float(clips.root_positions[:, 1].mean()))
+
+    def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
+        roots = torch.zeros(*features.shape[:-1], 3, dtype=features.dtype, device=features.device)
+        roots[..., 1] = self.height
+        return roots
+
+
+class KinematicBaseline(nn.Module):
+    model_name = "kinematic"
+
+    def __init__(self, joint_names: list[str], fps: float, window: int, contact_height: float):
+        super().__init__()
+        self.joint_names, self.fps, self.window = list(joint_names), fps, window
+        self.contact_height = float(contact_height)
+        self.feet = [j - 1 for j in foot_joints(self.joint_names)]  # into the relative positions
+
+    @classmethod
+    def fit(cls, clips, window: int = 256) -> "KinematicBaseline":
+        """Calibrate the one number it needs: the height of the lowest foot point in contact."""
+        joints = len(clips.joint_names)
+        _, relative = split_features(clips.features, joints)
+        feet = [j - 1 for j in foot_joints(clips.joint_names)]
+        lowest = (relative[:, feet, 1] + clips.root_positions[:, 1:2]).min(axis=1)
+        return cls(clips.joint_names, clips.fps, window, float(np.median(lowest)))
+
+    def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
+        _, relative = split_features(features, len(self.joint_names))
+        feet = relative[..., self.feet, :]  # (B, N, F, 3) foot points relative to the root
+        stance = feet[..., 1].argmin(dim=-1)  # (B, N) the lowest foot point in each frame
+        planted = torch.gather(feet[..., :-1, :, :], -2, stance[..., :-1, None, None].expand(-1, -1, 1, 3))
+        following = torch.gather(feet[..., 1:, :, :], -2, stance[..., :-1, None, None].expand(-1, -1, 1, 3))
+        steps = -(following - planted)[..., 0, :]  # root moves opposite to the planted foot
+        if mask is not None:
+            steps = steps * mask[..., 1:, None]
+        horizontal = torch.cumsum(steps, dim=-2)
+        roots = torch.zeros(*features.shape[:-1], 3, dtype=features.dtype, device=features.device)
+        roots[..., 1:, 0] = horizontal[..., 0]
+        roots[..., 1:, 2] = horizontal[..., 2]
+        roots[..., 1] = self.contact_height - feet[..., 1].min(dim=-1).values
+        return roots
+
+
+BASELINES = {"static": StaticBaseline, "kinematic": KinematicBaseline}

@@ -1,0 +1,94 @@
+"""A trained model with everything needed to use it: normalisation, skeleton, frame rate.
+
+The networks see standardised features and predict standardised targets (network-friendly
+scales), while the estimator maps back to centimetres, so the training loss is the paper's
+MSE on the root position in cm^2. A checkpoint stores the estimator whole: model name and
+constructor arguments, weights, normalisation, the features' joint names and the fps.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+from typing import Any
+
+import torch
+from torch import Tensor, nn
+
+from . import build
+
+
+class RootEstimator(nn.Module):
+    """Features (B, N, C) and mask (B, N) -> root positions (B, N, 3) in centimetres."""
+
+    def __init__(
+        self,
+        model_name: str,
+        model_config: dict[str, Any],
+        joint_names: list[str],
+        fps: float,
+        feature_mean: Tensor,
+        feature_std: Tensor,
+        target_mean: Tensor,
+        target_std: Tensor,
+    ):
+        super().__init__()
+        self.model_name = model_name
+        self.model = build(model_name, **model_config)
+        self.joint_names = list(joint_names)
+        self.fps = float(fps)
+        self.register_buffer("feature_mean", torch.as_tensor(feature_mean, dtype=torch.float32))
+        self.register_buffer("feature_std", torch.as_tensor(feature_std, dtype=torch.float32).clamp_min(1e-6))
+        self.register_buffer("target_mean", torch.as_tensor(target_mean, dtype=torch.float32))
+        self.register_buffer("target_std", torch.as_tensor(target_std, dtype=torch.float32).clamp_min(1e-6))
+
+    @property
+    def window(self) -> int:
+        return self.model.window
+
+    def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
+        normalised = (features - self.feature_mean) / self.feature_std
+        if mask is not None:
+            normalised = normalised.masked_fill(~mask[..., None], 0.0)
+        return self.model(normalised, mask) * self.target_std + self.target_mean
+
+    def description(self) -> dict[str, Any]:
+        """Everything but the weights: enough to rebuild the estimator."""
+        return {
+            "model_name": self.model_name,
+            "model_config": self.model.config(),
+            "joint_names": self.joint_names,
+            "fps": self.fps,
+        }
+
+    def checkpoint(self) -> dict[str, Any]:
+        return {"estimator": self.description(), "estimator_state": self.state_dict()}
+
+    @classmethod
+    def from_checkpoint(cls, checkpoint: dict[str, Any]) -> "RootEstimator":
+        state = checkpoint["estimator_state"]
+        estimator = cls(
+            **checkpoint["estimator"],
+            feature_mean=state["feature_mean"],
+            feature_std=state["feature_std"],
+            target_mean=state["target_mean"],
+            target_std=state["target_std"],
+        )
+        estimator.load_state_dict(state)
+        return estimator.eval()
+
+
+def load_estimator(path: str | os.PathLike, device: str | torch.device = "cpu") -> RootEstimator:
+    """A :class:`RootEstimator` from a checkpoint file, or from a run folder's checkpoint."""
+    from ..errors import InputError
+
+    path = os.fspath(path)
+    if os.path.isdir(path):
+        path = os.path.join(path, "checkpoint.pt")
+    try:
+        checkpoint = torch.load(path, map_location=device, weights_only=True)
+        return RootEstimator.from_checkpoint(checkpoint).to(device)
+    except FileNotFoundError:
+        raise InputError("no such checkpoint", path) from None
+    except (KeyError, RuntimeError, ValueError, OSError, EOFError, pickle.UnpicklingError) as error:
+        raise InputError(f"not a rootmotion checkpoint ({type(error).__name__}: {str(error)[:80]})", path) from None

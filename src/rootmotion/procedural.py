@@ -1,0 +1,595 @@
+"""Procedural walking and running clips whose root trajectory and foot contacts are known exactly.
+
+Why: captured data may not be redistributed with the package, yet the README, the
+``rootmotion demo`` command and the tests need motion. These clips are built so that the
+answers are known: the root (``Hips``) trajectory is returned alongside the motion, the
+ankle of a stance foot does not move at all (so a "planted foot" baseline must recover the
+root exactly on a walk), and a run has real flight phases in which the root is ballistic
+(where such a baseline must fail).
+
+Skeleton. The hierarchy and joint order are the Bandai-Namco capture skeleton's (a static
+``joint_Root`` at the origin above the moving ``Hips``), so models trained on that data can
+be fed these clips after a rest-pose conversion. The rest pose is our own clean Y-up T-pose,
+facing +Z, left side at +X. Proportions are fractions of standing height H, after Drillis
+and Contini's segment table (as printed in Winter, *Biomechanics and Motor Control of Human
+Movement*): ankle 0.039 H above the floor, knee 0.285 H, hip joints 0.530 H and 0.10 H
+apart, pelvis (``Hips``) 0.550 H, ``Spine`` 0.60 H, ``Chest`` 0.70 H, shoulders 0.818 H and
+0.26 H apart, ``Neck`` 0.82 H, ``Head`` (skull base) 0.89 H, upper arm 0.186 H, forearm
+0.146 H, ankle to the ball of the foot (``Toes``, on the floor) 0.08 H forward. As there is
+no joint at the top of the head and the pelvis-to-hip bones run sideways,
+:meth:`Motion.skeleton_height` reports about 0.97 H.
+
+Gait model. Footprints are planned on the ground, alternating left and right along a path
+of constant curvature; footprint k has its mid-stance at time m_k, when the hips pass over
+it. Each foot stays flat with its ankle fixed for its whole contact (``duty`` steps long,
+centred on mid-stance): 1.1 steps in a walk (10 % double support per step; real walking has
+about 20 %, but a foot that is planted flat, with no heel or toe roll, cannot sweep that
+far without a deep crouch) and 1 - ``flight_fraction`` steps in a run. Swing feet move from
+one footprint to the next by a smoothstep forward, a lift peaking at 40 % of the swing, and
+a pitch that clears the toes. The hips follow the path at the gait speed, sway towards the
+stance foot and face along the path. Height: a walk bobs like a compass gait (highest at
+mid-stance); a run follows a spring-mass shape, a C2 quartic around each mid-stance (lowest
+there) joined to the exact ballistic parabola of the flight (g = 981 cm/s^2). The level of
+that curve is chosen from the feet, frame by frame, as the highest smooth curve that keeps
+every hip-ankle distance within 99 % of the leg's length, so the legs never over-extend;
+then analytic two-bone IK (knee bending forward) reaches every ankle target exactly. The
+trunk counter-rotates against the pelvis, arms hang and swing against the legs with bent
+elbows, and the head stays level, facing along the path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Callable
+
+import numpy as np
+
+from .kinematics import quaternions as quat
+from .motion import Motion
+
+__all__ = [
+    "SKELETON_NAMES",
+    "SKELETON_PARENTS",
+    "GRAVITY_CM_S2",
+    "ProceduralClip",
+    "skeleton",
+    "walk",
+    "run",
+    "walk_clip",
+    "run_clip",
+    "demo_clip",
+]
+
+SKELETON_NAMES: tuple[str, ...] = (
+    "joint_Root", "Hips", "Spine", "Chest", "Neck", "Head",
+    "Shoulder_L", "UpperArm_L", "LowerArm_L", "Hand_L",
+    "Shoulder_R", "UpperArm_R", "LowerArm_R", "Hand_R",
+    "UpperLeg_L", "LowerLeg_L", "Foot_L", "Toes_L",
+    "UpperLeg_R", "LowerLeg_R", "Foot_R", "Toes_R",
+)  # fmt: skip
+SKELETON_PARENTS: tuple[int, ...] = (-1, 0, 1, 2, 3, 4, 3, 6, 7, 8, 3, 10, 11, 12, 1, 14, 15, 16, 1, 18, 19, 20)
+
+GRAVITY_CM_S2 = 981.0
+_J = {name: index for index, name in enumerate(SKELETON_NAMES)}
+_SIDES = ("L", "R")  # footprint k is a left foot when k is even
+_REACH = 0.99  # the hip-ankle distance never exceeds this fraction of thigh + shank
+
+# Rest pose, in fractions of standing height: each joint's offset from its parent (left side;
+# the right side mirrors X).
+_OFFSETS = {
+    "Hips": (0.0, 0.550, 0.0),
+    "Spine": (0.0, 0.050, 0.0),
+    "Chest": (0.0, 0.100, 0.0),
+    "Neck": (0.0, 0.120, 0.0),
+    "Head": (0.0, 0.070, 0.0),
+    "Shoulder": (0.020, 0.118, 0.0),
+    "UpperArm": (0.095, 0.0, 0.0),
+    "LowerArm": (0.186, 0.0, 0.0),
+    "Hand": (0.146, 0.0, 0.0),
+    "UpperLeg": (0.050, -0.020, 0.0),
+    "LowerLeg": (0.0, -0.245, 0.0),
+    "Foot": (0.0, -0.246, 0.0),
+    "Toes": (0.0, -0.039, 0.080),
+}
+
+
+def skeleton(height_cm: float = 165.0) -> np.ndarray:
+    """(22, 3) rest offsets in centimetres for a person ``height_cm`` tall (T-pose, Y up, facing +Z).
+
+    ``joint_Root`` sits at the origin; the Hips offset is the pelvis's standing height.
+    """
+    if not (height_cm > 0 and math.isfinite(height_cm)):
+        raise ValueError(f"height_cm must be positive, got {height_cm}")
+    offsets = np.zeros((len(SKELETON_NAMES), 3))
+    for index, name in enumerate(SKELETON_NAMES[1:], start=1):
+        base, _, side = name.partition("_")
+        offset = np.array(_OFFSETS[base])
+        if side == "R":
+            offset[0] = -offset[0]
+        offsets[index] = offset * height_cm
+    return offsets
+
+
+@dataclasses.dataclass(frozen=True)
+class ProceduralClip:
+    """A generated motion with its ground truth.
+
+    ``contacts`` (T, 2) bool is [left, right]: the foot is planted, its ankle fixed in the
+    world. ``root_positions`` (T, 3) is the Hips' world position in centimetres.
+    """
+
+    motion: Motion
+    contacts: np.ndarray
+    root_positions: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class _Style:
+    """One gait's constants. Lengths are fractions of standing height, angles radians."""
+
+    step_length_cm: float
+    speed_cm_s: float
+    duty: float  # each foot's planted time, in steps
+    lift: float  # peak ankle lift in swing
+    width: float  # footprint distance from the path's centre line
+    sway: float  # hips' sideways sway towards the stance foot
+    pelvis_yaw: float
+    pelvis_roll: float
+    thorax_yaw: float
+    lean: float  # trunk's forward lean
+    arm_swing: float
+    elbow: float
+    elbow_swing: float
+    toe_out: float
+
+
+def _walk_style(step_length_cm: float, speed_cm_s: float) -> _Style:
+    d = math.radians
+    return _Style(step_length_cm, speed_cm_s, duty=1.1, lift=0.07, width=0.03, sway=0.012,
+                  pelvis_yaw=d(5), pelvis_roll=d(3), thorax_yaw=d(4), lean=d(3),
+                  arm_swing=d(16), elbow=d(20), elbow_swing=d(10), toe_out=d(6))  # fmt: skip
+
+
+def _run_style(step_length_cm: float, speed_cm_s: float, flight_fraction: float) -> _Style:
+    d = math.radians
+    return _Style(step_length_cm, speed_cm_s, duty=1.0 - flight_fraction, lift=0.15, width=0.015, sway=0.004,
+                  pelvis_yaw=d(6), pelvis_roll=d(3), thorax_yaw=d(8), lean=d(8),
+                  arm_swing=d(35), elbow=d(80), elbow_swing=d(15), toe_out=d(4))  # fmt: skip
+
+
+def _blend(walk: _Style, run: _Style, mix: np.ndarray) -> dict[str, np.ndarray]:
+    """Each style field at ``mix`` (0 walk, 1 run), as arrays like ``mix``.
+
+    Between the two, the height turns into a run's first (:func:`_run_weight`), the duty
+    reaches 1 (a grounded run) at mix 0.6 and shortens into flight phases after that, and
+    step length and speed pick up from mix 0.4 only, so that no step of the transition
+    sweeps the planted foot further than the walk or the run does.
+    """
+    fields = {f.name: (1 - mix) * getattr(walk, f.name) + mix * getattr(run, f.name) for f in dataclasses.fields(_Style)}
+    fields["duty"] = np.where(
+        mix <= 0.6,
+        walk.duty + (1.0 - walk.duty) * np.clip(mix / 0.6, 0, 1),
+        1.0 + (run.duty - 1.0) * np.clip((mix - 0.6) / 0.4, 0, 1),
+    )
+    pace = _smoothstep((mix - 0.4) / 0.6)
+    for name in ("step_length_cm", "speed_cm_s"):
+        fields[name] = (1 - pace) * getattr(walk, name) + pace * getattr(run, name)
+    return fields
+
+
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3 - 2 * x)
+
+
+def _run_weight(mix: np.ndarray) -> np.ndarray:
+    """Weight of the run's height model: 1 from mix 0.3, well before any flight phase."""
+    return _smoothstep(mix / 0.3)
+
+
+# ---------------------------------------------------------------------------------------
+# public generators
+
+
+def walk_clip(
+    seconds: float = 4.0,
+    fps: float = 60.0,
+    speed_cm_s: float = 130.0,
+    step_length_cm: float = 65.0,
+    height_cm: float = 165.0,
+    turn_deg_per_s: float = 0.0,
+    seed: int | None = None,
+) -> ProceduralClip:
+    """A walk with its ground truth; ``turn_deg_per_s`` > 0 curves to the left."""
+    style = _walk_style(step_length_cm, speed_cm_s)
+    return _generate("procedural-walk", seconds, fps, height_cm, style, style, lambda t: np.zeros_like(t), turn_deg_per_s, seed)
+
+
+def run_clip(
+    seconds: float = 3.0,
+    fps: float = 60.0,
+    speed_cm_s: float = 350.0,
+    step_length_cm: float = 130.0,
+    height_cm: float = 165.0,
+    flight_fraction: float = 0.3,
+    turn_deg_per_s: float = 0.0,
+    seed: int | None = None,
+) -> ProceduralClip:
+    """A run with its ground truth: ``flight_fraction`` of every step has both feet off the ground."""
+    if not 0.0 <= flight_fraction < 1.0:
+        raise ValueError(f"flight_fraction must be in [0, 1), got {flight_fraction}")
+    style = _run_style(step_length_cm, speed_cm_s, flight_fraction)
+    return _generate("procedural-run", seconds, fps, height_cm, style, style, lambda t: np.ones_like(t), turn_deg_per_s, seed)
+
+
+def walk(
+    seconds: float = 4.0,
+    fps: float = 60.0,
+    speed_cm_s: float = 130.0,
+    step_length_cm: float = 65.0,
+    height_cm: float = 165.0,
+    turn_deg_per_s: float = 0.0,
+    seed: int | None = None,
+) -> Motion:
+    """The motion of :func:`walk_clip`."""
+    return walk_clip(seconds, fps, speed_cm_s, step_length_cm, height_cm, turn_deg_per_s, seed).motion
+
+
+def run(
+    seconds: float = 3.0,
+    fps: float = 60.0,
+    speed_cm_s: float = 350.0,
+    step_length_cm: float = 130.0,
+    height_cm: float = 165.0,
+    flight_fraction: float = 0.3,
+    turn_deg_per_s: float = 0.0,
+    seed: int | None = None,
+) -> Motion:
+    """The motion of :func:`run_clip`."""
+    return run_clip(seconds, fps, speed_cm_s, step_length_cm, height_cm, flight_fraction, turn_deg_per_s, seed).motion
+
+
+def demo_clip(fps: float = 60.0) -> ProceduralClip:
+    """4 s of walking, a 2.5 s transition that speeds up into a run, then 3 s of running.
+
+    In the transition the height first turns into a run's (a grounded run) and only then do
+    the contacts shorten into flight phases, so every flight phase is ballistic here too.
+    """
+    start, length = 4.0, 2.5
+
+    def mix(t: np.ndarray) -> np.ndarray:
+        return _smoothstep((t - start) / length)
+
+    walk_style = _walk_style(65.0, 130.0)
+    run_style = _run_style(130.0, 350.0, 0.3)
+    return _generate("procedural-walk-run", start + length + 3.0, fps, 165.0, walk_style, run_style, mix, 0.0, None)
+
+
+# ---------------------------------------------------------------------------------------
+# the generator
+
+
+def _generate(
+    name: str,
+    seconds: float,
+    fps: float,
+    height: float,
+    walk_style: _Style,
+    run_style: _Style,
+    mix: Callable[[np.ndarray], np.ndarray],
+    turn_deg_per_s: float,
+    seed: int | None,
+) -> ProceduralClip:
+    """Plan footprints, place feet and hips, then solve the joints (see the module docstring).
+
+    ``mix(t)`` (0 walk, 1 run) picks the gait over time; a turning clip keeps one gait.
+    """
+    for label, value in (("seconds", seconds), ("fps", fps), ("height_cm", height)):
+        if not (value > 0 and math.isfinite(value)):
+            raise ValueError(f"{label} must be positive, got {value}")
+    for style in (walk_style, run_style):
+        if not (style.speed_cm_s > 0 and style.step_length_cm > 0):
+            raise ValueError("speed_cm_s and step_length_cm must be positive")
+    if not math.isfinite(turn_deg_per_s):
+        raise ValueError(f"turn_deg_per_s must be finite, got {turn_deg_per_s}")
+    offsets = skeleton(height)
+    frames = int(round(seconds * fps)) + 1
+    t = np.arange(frames) / fps
+    curvature = math.radians(turn_deg_per_s) / walk_style.speed_cm_s  # radians per cm of path
+    rng = np.random.default_rng(seed) if seed is not None else None
+    plan = _plan(t[-1], walk_style, run_style, mix, curvature, height, rng)
+
+    # the hips follow the path, sway towards the stance foot and face along the path
+    g = mix(t)
+    style = _blend(walk_style, run_style, g)
+    phase = _smooth(t, plan["mid"], np.pi * np.arange(len(plan["mid"])))  # k * pi at footprint k's mid-stance
+    progress = _smooth(t, plan["mid"], plan["progress"])
+    heading = curvature * progress
+    hips_xz = _path(progress, curvature) + (style["sway"] * height * np.cos(phase))[:, None] * _left(heading)
+    hips_rotation = quat.multiply(
+        quat.about_axis("Y", heading + style["pelvis_yaw"] * np.sin(phase)),
+        quat.about_axis("Z", style["pelvis_roll"] * np.cos(phase)),
+    )
+
+    feet = [_foot_track(t, plan, side, offsets) for side in range(2)]
+    contacts = np.stack([foot["contact"] for foot in feet], axis=1)
+
+    # height: the gait's shape, raised as far as the legs allow
+    leg = -(offsets[_J["LowerLeg_L"], 1] + offsets[_J["Foot_L"], 1])
+    reach = _REACH * leg
+    limit = np.minimum(*(_height_limit(foot, hips_xz, hips_rotation, offsets[_J[f"UpperLeg_{side}"]], reach) for side, foot in zip(_SIDES, feet)))
+    half_sweep = np.minimum(style["duty"] * style["step_length_cm"] / 2, leg)
+    bob = 0.5 * (leg - np.sqrt(leg**2 - half_sweep**2))  # compass gait: the leg pivots over the ankle
+    weight = _run_weight(g)
+    shape = (1 - weight) * bob * np.cos(2 * phase) + weight * _run_height(t, plan["mid"], plan["contact"])
+    window = int(math.ceil(plan["step_time"].max() * fps))
+    floor = _straight_in_flight(_floor_curve(limit - shape, window), ~contacts.any(axis=1))
+    hips_y = floor + shape
+    hips = np.stack([hips_xz[:, 0], hips_y, hips_xz[:, 1]], axis=1)
+
+    rotations = quat.identity((frames, len(SKELETON_NAMES)))
+    rotations[:, _J["Hips"]] = hips_rotation
+    _trunk(rotations, hips_rotation, heading, phase, style)
+    _arms(rotations, phase, style)
+    for side, foot in zip(_SIDES, feet):
+        _leg(rotations, side, hips, hips_rotation, foot, offsets)
+    motion = Motion(
+        fps=float(fps),
+        joint_names=list(SKELETON_NAMES),
+        parents=np.array(SKELETON_PARENTS),
+        offsets=offsets,
+        rotations=quat.make_continuous(rotations),
+        root_positions=hips,
+        root=_J["Hips"],
+        name=name,
+    )
+    return ProceduralClip(motion=motion, contacts=contacts, root_positions=hips.copy())
+
+
+def _plan(
+    end: float,
+    walk_style: _Style,
+    run_style: _Style,
+    mix: Callable[[np.ndarray], np.ndarray],
+    curvature: float,
+    height: float,
+    rng: np.random.Generator | None,
+) -> dict[str, np.ndarray]:
+    """Footprints from four steps before the clip to four after it.
+
+    Per footprint k: ``mid`` (mid-stance time), ``progress`` along the path, ``contact``
+    (planted duration, centred on mid), ``step_time``, ``position`` (ankle, (K, 3)),
+    ``yaw``, ``lift`` (cm) and ``mix``.
+    """
+    first = _blend(walk_style, run_style, mix(np.zeros(1)))
+    last = _blend(walk_style, run_style, mix(np.full(1, end)))
+    longest = max(float(s["step_length_cm"][0] / s["speed_cm_s"][0]) for s in (first, last))
+    mids, progress, steps = [-4 * longest], [-4 * longest * float(first["speed_cm_s"][0])], []
+    while mids[-1] <= end + 4 * longest or len(mids) % 2:  # whole strides
+        style = _blend(walk_style, run_style, mix(np.full(1, mids[-1])))
+        length, duration = float(style["step_length_cm"][0]), float(style["step_length_cm"][0] / style["speed_cm_s"][0])
+        if rng is not None:  # a little natural variation in step length and cadence
+            length *= 1 + 0.03 * rng.standard_normal()
+            duration *= 1 + 0.02 * rng.standard_normal()
+        steps.append(duration)
+        mids.append(mids[-1] + duration)
+        progress.append(progress[-1] + length)
+    mid, s = np.array(mids), np.array(progress)
+    step_time = np.append(steps, steps[-1])
+    k_mix = mix(mid)
+    style = _blend(walk_style, run_style, k_mix)
+    side = np.where(np.arange(len(mid)) % 2 == 0, 1.0, -1.0)  # +1 left, -1 right
+    width, toe_out = style["width"] * height, style["toe_out"]
+    if rng is not None:
+        width = width + 0.006 * height * rng.standard_normal(len(mid))
+        toe_out = toe_out + math.radians(2) * rng.standard_normal(len(mid))
+    heading = curvature * s
+    position = _path(s, curvature) + (side * width)[:, None] * _left(heading)
+    ankle_height = -(_OFFSETS["Toes"][1]) * height
+    return {
+        "mid": mid,
+        "progress": s,
+        "contact": style["duty"] * step_time,
+        "step_time": step_time,
+        "position": np.stack([position[:, 0], np.full(len(mid), ankle_height), position[:, 1]], axis=1),
+        "yaw": heading + side * toe_out,
+        "lift": style["lift"] * height,
+        "mix": k_mix,
+    }
+
+
+# ---------------------------------------------------------------------------------------
+# pieces
+
+
+def _smooth(t: np.ndarray, knots: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """C1 cubic through (knots, values) with derivative-matched slopes; exact on straight lines."""
+    slopes = np.gradient(values, knots, axis=0)
+    i = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(knots) - 2)
+    h = knots[i + 1] - knots[i]
+    u = (t - knots[i]) / h
+    if values.ndim > 1:
+        u, h = u[:, None], h[:, None]
+    u2, u3 = u * u, u * u * u
+    return (
+        (2 * u3 - 3 * u2 + 1) * values[i]
+        + (u3 - 2 * u2 + u) * h * slopes[i]
+        + (3 * u2 - 2 * u3) * values[i + 1]
+        + (u3 - u2) * h * slopes[i + 1]
+    )
+
+
+def _path(progress: np.ndarray, curvature: float) -> np.ndarray:
+    """(…, 2) ground position (x, z) after ``progress`` cm along a circle of ``curvature`` from the origin, facing +Z."""
+    turned = curvature * progress
+    x = progress * np.sin(turned / 2) * np.sinc(turned / (2 * np.pi))  # (1 - cos)/curvature
+    z = progress * np.sinc(turned / np.pi)  # sin/curvature
+    return np.stack([x, z], axis=-1)
+
+
+def _left(heading: np.ndarray) -> np.ndarray:
+    """(…, 2) unit (x, z) to the left of ``heading`` (0 faces +Z, left is +X)."""
+    return np.stack([np.cos(heading), -np.sin(heading)], axis=-1)
+
+
+def _foot_track(t: np.ndarray, plan: dict[str, np.ndarray], side: int, offsets: np.ndarray) -> dict[str, np.ndarray]:
+    """One foot's ``ankle`` (T, 3), ``rotation`` (T, 4) and ``contact`` (T,): planted flat on a
+    footprint, or swinging to the next on a smooth lift (toes kept above the floor)."""
+    ours = np.arange(side, len(plan["mid"]), 2)
+    down = plan["mid"][ours] - plan["contact"][ours] / 2
+    up = plan["mid"][ours] + plan["contact"][ours] / 2
+    j = np.clip(np.searchsorted(down, t, side="right") - 1, 0, len(ours) - 2)
+    contact = t <= up[j]
+    u = np.where(contact, 0.0, (t - up[j]) / (down[j + 1] - up[j]))
+    u = np.clip(u, 0.0, 1.0)
+    forward = u * u * (3 - 2 * u)
+    bump = 4 * u * (1 - u)  # the foot leaves and lands with vertical speed, as after a toe-off push
+    a, b = ours[j], ours[j + 1]
+    ankle = plan["position"][a] + forward[:, None] * (plan["position"][b] - plan["position"][a])
+    lift = plan["lift"][a] * bump
+    ankle[:, 1] += lift
+    toe = float(np.linalg.norm(offsets[_J["Toes_L"]]))
+    # the toes drop at most toe * pitch below the ankle's lift: pitch <= 0.8 lift / toe keeps them up
+    pitch = np.minimum(math.radians(25), 0.8 * plan["lift"][a] / toe) * bump * np.cos(np.pi * u)
+    yaw = plan["yaw"][a] + forward * (plan["yaw"][b] - plan["yaw"][a])
+    rotation = quat.multiply(quat.about_axis("Y", yaw), quat.about_axis("X", pitch))
+    return {"ankle": ankle, "rotation": rotation, "contact": contact, "yaw": yaw}
+
+
+def _height_limit(foot: dict, hips_xz: np.ndarray, hips_rotation: np.ndarray, hip_offset: np.ndarray, reach: float) -> np.ndarray:
+    """(T,) the highest the hips can be with this foot's ankle within ``reach`` of its hip joint."""
+    hip_offset = quat.rotate(hips_rotation, hip_offset)
+    across = np.linalg.norm(foot["ankle"][:, [0, 2]] - hips_xz - hip_offset[:, [0, 2]], axis=-1)
+    if np.any(across >= reach):
+        raise ValueError("steps too long for the legs: lower step_length_cm or flight_fraction")
+    return foot["ankle"][:, 1] + np.sqrt(reach**2 - across**2) - hip_offset[:, 1]
+
+
+def _run_height(t: np.ndarray, mid: np.ndarray, contact: np.ndarray) -> np.ndarray:
+    """Relative hips height of a spring-mass run: lowest at each mid-stance, a C2 quartic to
+    take-off, the exact ballistic parabola in flight, and the mirror quartic to the next
+    mid-stance. Where contacts overlap (no flight) the quartics meet with zero velocity."""
+    g = GRAVITY_CM_S2
+    step = np.diff(mid)
+    ta, tb = contact[:-1] / 2, contact[1:] / 2
+    scale = np.minimum(1.0, step / (ta + tb))
+    ta, tb = ta * scale, tb * scale
+    v0 = g * (step - ta - tb) / 2  # take-off (and landing) vertical speed
+    rise_a, rise_b = ta * (5 * v0 + g * ta) / 8, tb * (5 * v0 + g * tb) / 8
+    level = np.concatenate([[0.0], np.cumsum(rise_a - rise_b)])  # mid-stance heights
+
+    def quartic(x: np.ndarray, half: np.ndarray, v: np.ndarray) -> np.ndarray:
+        # even in x, matching height rise, speed v and acceleration -g at x = half
+        return (3 * v + g * half) / (4 * half) * x**2 - (g * half + v) / (8 * half**3) * x**4
+
+    i = np.clip(np.searchsorted(mid, t, side="right") - 1, 0, len(step) - 1)
+    after, before = t - mid[i], mid[i + 1] - t
+    airborne = after - ta[i]
+    return np.where(
+        after < ta[i],
+        level[i] + quartic(after, ta[i], v0[i]),
+        np.where(
+            before < tb[i],
+            level[i + 1] + quartic(before, tb[i], v0[i]),
+            level[i] + rise_a[i] + v0[i] * airborne - g / 2 * airborne**2,
+        ),
+    )
+
+
+def _floor_curve(limit: np.ndarray, window: int) -> np.ndarray:
+    """A smooth curve at or below ``limit`` everywhere; constant where ``limit`` repeats
+    with a period of at most 2 * window + 1 frames.
+
+    A moving minimum over 2 * window + 1 frames, then two moving means whose combined reach
+    is ``window``: every mean only averages minima of windows that contain the frame itself.
+    """
+    low = np.lib.stride_tricks.sliding_window_view(np.pad(limit, window, mode="edge"), 2 * window + 1).min(axis=-1)
+    half = window // 2
+    kernel = np.full(2 * half + 1, 1.0 / (2 * half + 1))
+    for _ in range(2):
+        low = np.convolve(np.pad(low, half, mode="edge"), kernel, mode="valid")
+    return low
+
+
+def _straight_in_flight(floor: np.ndarray, airborne: np.ndarray) -> np.ndarray:
+    """``floor`` made affine over each flight phase (from the last frame on the ground to the
+    first), so that the height keeps exactly the ballistic curve's acceleration there."""
+    index = np.arange(len(floor))
+    last = np.maximum.accumulate(np.where(airborne, -1, index))
+    following = np.minimum.accumulate(np.where(airborne, len(floor), index)[::-1])[::-1]
+    last = np.where(last < 0, following, last)  # a clip starting or ending in the air
+    following = np.where(following >= len(floor), last, following)
+    span = np.maximum(following - last, 1)
+    return floor[last] + (floor[following] - floor[last]) * (index - last) / span
+
+
+def _trunk(rotations: np.ndarray, hips: np.ndarray, heading: np.ndarray, phase: np.ndarray, style: dict) -> None:
+    """Spine and chest turn the thorax against the pelvis and lean it forward; neck and head
+    bring the head back level, facing along the path."""
+    chest = quat.multiply(quat.about_axis("Y", heading - style["thorax_yaw"] * np.sin(phase)), quat.about_axis("X", style["lean"]))
+    head = quat.about_axis("Y", heading)
+    half = np.full(len(heading), 0.5)
+    spine, neck = quat.slerp(hips, chest, half), quat.slerp(chest, head, half)
+    chain = [("Hips", hips), ("Spine", spine), ("Chest", chest), ("Neck", neck), ("Head", head)]
+    for (_, parent), (joint, child) in zip(chain, chain[1:]):
+        rotations[:, _J[joint]] = quat.multiply(quat.conjugate(parent), child)
+
+
+def _arms(rotations: np.ndarray, phase: np.ndarray, style: dict) -> None:
+    """Arms hang a little out from the body, swing against the legs (the left arm forward
+    while the right foot is), plumb on average, elbows bent and bending more going forward."""
+    for side, sign in (("L", 1.0), ("R", -1.0)):
+        forward = sign * style["arm_swing"] * np.sin(phase)  # left arm back at left touchdown
+        hang = quat.about_axis("Z", np.full(len(phase), -sign * math.radians(85)))
+        rotations[:, _J[f"UpperArm_{side}"]] = quat.multiply(quat.about_axis("X", style["lean"] - forward), hang)
+        elbow = style["elbow"] + style["elbow_swing"] * forward / style["arm_swing"]
+        rotations[:, _J[f"LowerArm_{side}"]] = quat.about_axis("Y", -sign * elbow)
+
+
+def _leg(
+    rotations: np.ndarray, side: str, hips: np.ndarray, hips_rotation: np.ndarray, foot: dict, offsets: np.ndarray
+) -> None:
+    """Hip, knee and ankle rotations that put the ankle on its target and the foot in its orientation."""
+    hip = hips + quat.rotate(hips_rotation, offsets[_J[f"UpperLeg_{side}"]])
+    facing = quat.rotate(hips_rotation, np.array([0.0, 0.0, 1.0]))
+    forward = facing + np.stack([np.sin(foot["yaw"]), np.zeros_like(foot["yaw"]), np.cos(foot["yaw"])], axis=-1)
+    thigh, flex = _two_bone(
+        hip,
+        foot["ankle"],
+        forward,
+        float(np.linalg.norm(offsets[_J[f"LowerLeg_{side}"]])),
+        float(np.linalg.norm(offsets[_J[f"Foot_{side}"]])),
+    )
+    knee = quat.about_axis("X", flex)
+    rotations[:, _J[f"UpperLeg_{side}"]] = quat.multiply(quat.conjugate(hips_rotation), thigh)
+    rotations[:, _J[f"LowerLeg_{side}"]] = knee
+    rotations[:, _J[f"Foot_{side}"]] = quat.multiply(quat.conjugate(quat.multiply(thigh, knee)), foot["rotation"])
+
+
+def _two_bone(
+    hip: np.ndarray, ankle: np.ndarray, forward: np.ndarray, thigh: float, shank: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Analytic two-bone IK for bones along -Y at rest with the knee hinged about X.
+
+    Returns the thigh's global rotation and the knee flexion (radians): the knee lies in the
+    plane of hip, ankle and ``forward``, on the ``forward`` side.
+    """
+    delta = ankle - hip
+    distance = np.linalg.norm(delta, axis=-1)
+    along = delta / distance[:, None]
+    hip_angle = np.arccos(np.clip((thigh**2 + distance**2 - shank**2) / (2 * thigh * distance), -1, 1))
+    flex = np.pi - np.arccos(np.clip((thigh**2 + shank**2 - distance**2) / (2 * thigh * shank), -1, 1))
+    # a frame whose -Y runs from hip to ankle and whose +Z faces forward: the shortest arc
+    # from -Y, then a twist about the hip-ankle line
+    down = np.array([0.0, -1.0, 0.0])
+    axis = np.cross(down, along)
+    sine = np.linalg.norm(axis, axis=-1)
+    angle = np.arctan2(sine, along @ down)
+    arc = quat.from_axis_angle(axis * np.where(sine > 1e-12, angle / np.maximum(sine, 1e-12), 1.0)[:, None])
+    front = quat.rotate(arc, np.array([0.0, 0.0, 1.0]))
+    target = forward - np.sum(forward * along, axis=-1, keepdims=True) * along
+    target /= np.linalg.norm(target, axis=-1, keepdims=True)
+    twist = np.arctan2(np.sum(np.cross(front, target) * along, axis=-1), np.sum(front * target, axis=-1))
+    frame = quat.multiply(quat.from_axis_angle(along * twist[:, None]), arc)
+    return quat.multiply(frame, quat.about_axis("X", -hip_angle)), flex

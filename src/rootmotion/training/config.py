@@ -1,0 +1,64 @@
+"""Training settings: the paper's defaults, overridable from a config file and from flags.
+
+The effective configuration is saved with every run (``config.json``), so a run can be
+reproduced and resumed from its folder alone.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import tomllib
+from typing import Any
+
+
+@dataclasses.dataclass
+class TrainConfig:
+    model: str = "attention"
+    model_options: dict[str, Any] = dataclasses.field(default_factory=dict)
+    data: list[str] = dataclasses.field(default_factory=lambda: ["bandai-namco"])
+    train_split: str | None = "train"
+    val_split: str | None = "val"
+    fps: float = 60.0  # the paper: 120 fps capture downsampled to 60
+    window: int = 256
+    stride: int = 16
+    batch_size: int = 64
+    epochs: float = 300  # the paper's budget; a fraction stops mid-epoch
+    minutes: float | None = None  # wall-clock training budget; whichever comes first
+    lr: float = 1e-3
+    betas: tuple[float, float] = (0.9, 0.999)
+    grad_clip: float | None = None  # the paper clips the GRU at 5.0 (the default for "gru")
+    seed: int = 0
+    device: str = "auto"
+    threads: int | None = None
+    workers: int = 0
+    checkpoint_minutes: float = 5.0  # also checkpoint mid-epoch this often
+    out: str | None = None
+
+    def __post_init__(self) -> None:
+        self.betas = tuple(self.betas)  # type: ignore[assignment]
+        if isinstance(self.data, str):
+            self.data = [self.data]
+        if self.grad_clip is None and self.model == "gru":
+            self.grad_clip = 5.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> "TrainConfig":
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown training settings: {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+        return cls(**values)
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike, **overrides: Any) -> "TrainConfig":
+        """Settings from a .json or .toml file, then ``overrides`` (None values ignored)."""
+        path = os.fspath(path)
+        with open(path, "rb") as file:
+            values = tomllib.load(file) if path.endswith(".toml") else json.load(file)
+        values.update({k: v for k, v in overrides.items() if v is not None})
+        return cls.from_dict(values)

@@ -1,0 +1,355 @@
+"""The training loop: the paper's recipe (Adam, MSE on the root position in cm^2), made
+resumable, budgeted and distributable.
+
+- Budget: ``epochs`` (may be fractional) and/or ``minutes`` of training time, whichever
+  ends first; time spent in earlier, resumed parts of the run counts.
+- Resumable: checkpoints (model, optimiser, step, config, RNG states, the epoch's running
+  loss) at every epoch end, every ``checkpoint_minutes`` and at the stop. The data order of
+  an epoch depends only on the seed and the epoch, so a resumed run skips straight to the
+  step it had reached and its logs continue without a gap or a repeat.
+- Distributed: under ``torchrun`` (WORLD_SIZE > 1) it runs PyTorch DDP, gloo on CPU and
+  NCCL on CUDA; every rank takes its share of each epoch's windows.
+- Stops cleanly on a non-finite gradient (saving the last good state), as the paper
+  stopped its GRU when gradients exploded.
+
+Files in the run folder: config.json, checkpoint.pt, steps.csv (every step), metrics.csv
+(every epoch), tensorboard/, learning_curve.png and summary.json at the end.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import pathlib
+import random
+import sys
+import time
+from typing import Any
+
+import numpy as np
+import torch
+import torch.distributed as dist
+
+from ..datasets import WindowDataset, preprocess, resolve
+from ..errors import InputError
+from ..formats import atomic_write
+from ..models import count_parameters
+from ..models.estimator import RootEstimator
+from .config import TrainConfig
+
+STEP_FIELDS = ["step", "epoch", "loss", "windows_per_s", "elapsed_s"]
+EPOCH_FIELDS = ["epoch", "step", "train_loss", "val_loss", "elapsed_s"]
+
+
+def masked_mse(prediction: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Mean squared error (cm^2) over the valid frames and the 3 coordinates."""
+    weight = mask[..., None].to(prediction.dtype)
+    return ((prediction - target) ** 2 * weight).sum() / (weight.sum() * 3).clamp_min(1.0)
+
+
+class _Ranks:
+    """This process's place in a torchrun job (a job of one when not under torchrun)."""
+
+    def __init__(self, device: torch.device):
+        self.world = int(os.environ.get("WORLD_SIZE", "1"))
+        self.rank = int(os.environ.get("RANK", "0"))
+        if self.world > 1 and not dist.is_initialized():
+            dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
+        self.main = self.rank == 0
+
+    def barrier(self) -> None:
+        if self.world > 1:
+            dist.barrier()
+
+    def any(self, flag: bool) -> bool:
+        """True on every rank if ``flag`` is True on any."""
+        if self.world == 1:
+            return flag
+        value = torch.tensor([float(flag)])
+        dist.all_reduce(value, op=dist.ReduceOp.MAX)
+        return bool(value.item())
+
+
+def pick_device(name: str) -> torch.device:
+    if name == "auto":
+        if torch.cuda.is_available():
+            return torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
+        return torch.device("cpu")
+    return torch.device(name)
+
+
+def epoch_batches(windows: int, epoch: int, seed: int, batch_size: int, ranks: _Ranks) -> list[list[int]]:
+    """This rank's batches of window indices for one epoch: a fixed shuffle per (seed, epoch)."""
+    order = torch.randperm(windows, generator=torch.Generator().manual_seed(seed * 100_003 + epoch)).tolist()
+    per_rank = math.ceil(windows / ranks.world)
+    order += order[: per_rank * ranks.world - windows]  # every rank gets as many as the others
+    mine = order[ranks.rank :: ranks.world]
+    return [mine[i : i + batch_size] for i in range(0, len(mine), batch_size)]
+
+
+def normalisation(dataset: WindowDataset, seed: int, samples: int = 4096) -> dict[str, torch.Tensor]:
+    """Feature statistics over all training frames; target statistics over a sample of windows."""
+    features = dataset.clips.features
+    rng = np.random.default_rng(seed)
+    picks = rng.choice(len(dataset), size=min(samples, len(dataset)), replace=False)
+    targets, masks = zip(*((w[1], w[2]) for w in map(dataset.window, picks)))
+    valid = np.concatenate(targets)[np.concatenate(masks)]
+    return {
+        "feature_mean": torch.from_numpy(features.mean(axis=0)),
+        "feature_std": torch.from_numpy(features.std(axis=0)),
+        "target_mean": torch.from_numpy(valid.mean(axis=0)),
+        "target_std": torch.from_numpy(valid.std(axis=0)),
+    }
+
+
+@torch.no_grad()
+def evaluate_loss(estimator: torch.nn.Module, dataset: WindowDataset, batch_size: int, device: torch.device) -> float:
+    """Masked MSE (cm^2) over every window of ``dataset``, frames weighted equally."""
+    estimator.eval()
+    total, frames = 0.0, 0.0
+    for features, target, mask in torch.utils.data.DataLoader(dataset, batch_size=batch_size):
+        features, target, mask = features.to(device), target.to(device), mask.to(device)
+        prediction = estimator(features, mask)
+        total += float((((prediction - target) ** 2) * mask[..., None]).sum())
+        frames += float(mask.sum())
+    estimator.train()
+    return total / max(frames * 3, 1.0)
+
+
+def _rng_states() -> dict[str, Any]:
+    """RNG states in types that ``torch.load(weights_only=True)`` accepts."""
+    kind, keys, position, has_gauss, gauss = np.random.get_state()
+    numpy_state = [kind, torch.from_numpy(keys.astype(np.int64)), position, has_gauss, gauss]
+    states = {"python": random.getstate(), "numpy": numpy_state, "torch": torch.get_rng_state()}
+    if torch.cuda.is_available():
+        states["cuda"] = torch.cuda.get_rng_state_all()
+    return states
+
+
+def _restore_rng(states: dict[str, Any]) -> None:
+    random.setstate(states["python"])
+    kind, keys, position, has_gauss, gauss = states["numpy"]
+    np.random.set_state((kind, keys.numpy().astype(np.uint32), position, has_gauss, gauss))
+    torch.set_rng_state(states["torch"])
+    if "cuda" in states and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(states["cuda"])
+
+
+def _save(path: pathlib.Path, payload: dict[str, Any]) -> None:
+    buffer = io.BytesIO()
+    torch.save(payload, buffer)
+    atomic_write(path, buffer.getvalue())
+
+
+class _Log:
+    """CSV logs that a resumed run continues: rows past the checkpoint's step are dropped."""
+
+    def __init__(self, path: pathlib.Path, fields: list[str], keep_until_step: int | None):
+        self.path, self.fields = path, fields
+        rows = []
+        if keep_until_step is not None and path.exists():
+            with open(path, newline="") as handle:
+                rows = [r for r in csv.DictReader(handle) if int(r["step"]) <= keep_until_step]
+        with open(path, "w", newline="") as handle:
+            writer = csv.DictWriter(handle, fields)
+            writer.writeheader()
+            writer.writerows(rows)
+        self.handle = open(path, "a", newline="")
+        self.writer = csv.DictWriter(self.handle, fields)
+
+    def write(self, row: dict[str, Any]) -> None:
+        self.writer.writerow(row)
+        self.handle.flush()
+
+    def close(self) -> None:
+        self.handle.close()
+
+
+def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> pathlib.Path:
+    """Train ``config.model``; returns the run folder."""
+    device = pick_device(config.device)
+    ranks = _Ranks(device)
+    if config.threads:
+        torch.set_num_threads(config.threads)
+    out = pathlib.Path(config.out or os.path.join("runs", config.model))
+    checkpoint_path = out / "checkpoint.pt"
+    saved = None
+    if resume:
+        if not checkpoint_path.exists():
+            raise InputError("no checkpoint to resume from", checkpoint_path)
+        saved = torch.load(checkpoint_path, map_location="cpu", weights_only=True)
+    elif checkpoint_path.exists():
+        raise InputError("this run folder already holds a run: pass --resume, or another --out", out)
+    if ranks.main:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "config.json").write_text(json.dumps(config.to_dict(), indent=2) + "\n")
+    torch.manual_seed(config.seed)
+    np.random.seed(config.seed)
+    random.seed(config.seed)
+
+    def load_split(split: str | None, required: bool):
+        try:
+            files = resolve(config.data, split)
+        except (InputError, OSError):
+            if required:
+                raise
+            return None
+        if not files:
+            return None
+        # the main rank fills the cache first; the others then read it
+        if not ranks.main:
+            ranks.barrier()
+        clips = preprocess(files, config.fps, progress=progress and ranks.main)
+        if ranks.main:
+            ranks.barrier()
+        return WindowDataset(clips, config.window, config.stride)
+
+    train_set = load_split(config.train_split, required=True)
+    val_set = load_split(config.val_split, required=False) if config.val_split else None
+    in_features = train_set.clips.features.shape[1]
+    estimator = RootEstimator(
+        config.model,
+        {"in_features": in_features, "window": config.window, **config.model_options},
+        train_set.clips.joint_names,
+        config.fps,
+        **normalisation(train_set, config.seed),
+    ).to(device)
+    optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
+    step, elapsed, epoch_loss = 0, 0.0, [0.0, 0]
+    if saved is not None:
+        estimator.load_state_dict(saved["estimator_state"])
+        optimizer.load_state_dict(saved["optimizer"])
+        step, elapsed, epoch_loss = saved["step"], saved["elapsed_s"], saved["epoch_loss"]
+        _restore_rng(saved["rng"])
+    model = estimator
+    if ranks.world > 1:
+        model = torch.nn.parallel.DistributedDataParallel(estimator, device_ids=[device.index] if device.type == "cuda" else None)
+
+    steps_per_epoch = math.ceil(len(train_set) / (config.batch_size * ranks.world))
+    total_steps = max(1, math.ceil(config.epochs * steps_per_epoch))
+    budget_s = None if config.minutes is None else config.minutes * 60.0
+    status = "running"
+    logs = None
+    writer = None
+    if ranks.main:
+        logs = (
+            _Log(out / "steps.csv", STEP_FIELDS, step if saved else None),
+            _Log(out / "metrics.csv", EPOCH_FIELDS, step if saved else None),
+        )
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+
+            writer = SummaryWriter(str(out / "tensorboard"), purge_step=step + 1 if saved else None)
+        except ImportError:
+            writer = None
+
+    def checkpoint(current_status: str) -> None:
+        if ranks.main:
+            _save(
+                checkpoint_path,
+                {
+                    **estimator.checkpoint(),
+                    "optimizer": optimizer.state_dict(),
+                    "step": step,
+                    "elapsed_s": elapsed,
+                    "epoch_loss": epoch_loss,
+                    "config": config.to_dict(),
+                    "rng": _rng_states(),
+                    "status": current_status,
+                    "steps_per_epoch": steps_per_epoch,
+                },
+            )
+
+    def end_epoch(epoch: int) -> None:
+        val_loss = evaluate_loss(estimator, val_set, config.batch_size, device) if (val_set and ranks.main) else float("nan")
+        if ranks.main:
+            train_loss = epoch_loss[0] / max(epoch_loss[1], 1)
+            logs[1].write({"epoch": round(epoch, 4), "step": step, "train_loss": train_loss, "val_loss": val_loss, "elapsed_s": round(elapsed, 2)})
+            if writer:
+                writer.add_scalar("epoch/train_loss_cm2", train_loss, step)
+                if not math.isnan(val_loss):
+                    writer.add_scalar("epoch/val_loss_cm2", val_loss, step)
+        ranks.barrier()
+
+    from tqdm import tqdm
+
+    bar = tqdm(total=total_steps, initial=min(step, total_steps), desc=f"train {config.model}", unit="step",
+               disable=not (progress and ranks.main), file=sys.stderr)
+    last_checkpoint = time.monotonic()
+    model.train()
+    try:
+        while step < total_steps and status == "running":
+            epoch, first = divmod(step, steps_per_epoch)
+            batches = epoch_batches(len(train_set), epoch, config.seed, config.batch_size, ranks)[first:]
+            loader = torch.utils.data.DataLoader(train_set, batch_sampler=batches, num_workers=config.workers)
+            for features, target, mask in loader:
+                started = time.monotonic()
+                features, target, mask = features.to(device), target.to(device), mask.to(device)
+                optimizer.zero_grad(set_to_none=True)
+                loss = masked_mse(model(features, mask), target, mask)
+                loss.backward()
+                norm = torch.nn.utils.clip_grad_norm_(estimator.parameters(), config.grad_clip or float("inf"))
+                if ranks.any(not (torch.isfinite(norm) and torch.isfinite(loss))):
+                    status = f"stopped: non-finite gradient at step {step + 1}"
+                    break
+                optimizer.step()
+                step += 1
+                seconds = time.monotonic() - started
+                elapsed += seconds
+                epoch_loss[0] += float(loss.detach()) * len(features)
+                epoch_loss[1] += len(features)
+                if ranks.main:
+                    rate = len(features) * ranks.world / max(seconds, 1e-9)
+                    logs[0].write({"step": step, "epoch": round(step / steps_per_epoch, 4), "loss": float(loss.detach()), "windows_per_s": round(rate, 2), "elapsed_s": round(elapsed, 2)})
+                    if writer:
+                        writer.add_scalar("train/loss_cm2", float(loss.detach()), step)
+                    bar.update(1)
+                    bar.set_postfix(loss=f"{float(loss.detach()):.1f}", windows_s=f"{rate:.0f}")
+                out_of_time = budget_s is not None and elapsed >= budget_s
+                if ranks.any(out_of_time):
+                    status = f"stopped: time budget of {config.minutes:g} minutes"
+                if step % steps_per_epoch == 0:
+                    end_epoch(step / steps_per_epoch)
+                    epoch_loss = [0.0, 0]
+                    checkpoint("running")
+                    last_checkpoint = time.monotonic()
+                elif time.monotonic() - last_checkpoint > config.checkpoint_minutes * 60:
+                    checkpoint("running")
+                    last_checkpoint = time.monotonic()
+                if status != "running" or step >= total_steps:
+                    break
+        if status == "running":
+            status = "finished"
+        if step % steps_per_epoch and epoch_loss[1]:
+            end_epoch(step / steps_per_epoch)  # the partial last epoch gets its row too
+        checkpoint(status)
+    finally:
+        bar.close()
+        if logs:
+            for log in logs:
+                log.close()
+        if writer:
+            writer.close()
+    if ranks.main:
+        summary = {
+            "status": status,
+            "model": config.model,
+            "parameters": count_parameters(estimator),
+            "steps": step,
+            "epochs": round(step / steps_per_epoch, 4),
+            "steps_per_epoch": steps_per_epoch,
+            "train_windows": len(train_set),
+            "training_s": round(elapsed, 1),
+            "windows_per_s": round(step * config.batch_size * ranks.world / max(elapsed, 1e-9), 2),
+            "world_size": ranks.world,
+            "device": str(device),
+        }
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        from ..visualisation.curves import plot_learning_curve
+
+        plot_learning_curve(out)
+    ranks.barrier()
+    return out

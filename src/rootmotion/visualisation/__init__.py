@@ -1,0 +1,1 @@
+"""Pictures a person can check: learning curves, root trajectories, skeleton videos."""
