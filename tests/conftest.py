@@ -65,3 +65,39 @@ def assert_same_rotation(q1, q2, atol=1e-8):
     q1, q2 = np.asarray(q1), np.asarray(q2)
     err = np.minimum(np.abs(q1 - q2).max(axis=-1), np.abs(q1 + q2).max(axis=-1))
     assert err.max() <= atol, err.max()
+
+
+def write_tiny_dataset(folder, clips=6, seconds=1.2, fps=30.0):
+    """A dataset folder laid out like Bandai-Namco's: clips/, labels.csv, splits/*.txt,
+    of procedural walks and runs (known roots, real feet), small enough to train on in seconds."""
+    from rootmotion import procedural
+
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "clips").mkdir(exist_ok=True)
+    (folder / "splits").mkdir(exist_ok=True)
+    rows, names = ["file,content"], []
+    for index in range(clips):
+        content = "walk" if index % 2 == 0 else "run"
+        speed = 100.0 + 15 * index if content == "walk" else 300.0 + 20 * index
+        make = procedural.walk if content == "walk" else procedural.run
+        motion = make(seconds=seconds, fps=fps, speed_cm_s=speed)
+        name = f"clips/{content}_{index:03d}.bvh"
+        motion.save(folder / name)
+        rows.append(f"{name},{content}")
+        names.append(name)
+    (folder / "labels.csv").write_text("\n".join(rows) + "\n")
+    (folder / "splits" / "train.txt").write_text("\n".join(names[:-2]) + "\n")
+    (folder / "splits" / "val.txt").write_text(names[-2] + "\n")
+    (folder / "splits" / "test.txt").write_text(names[-1] + "\n")
+    return folder
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory):
+    return write_tiny_dataset(tmp_path_factory.mktemp("tiny-data"))
+
+
+@pytest.fixture(autouse=True)
+def _private_cache(tmp_path_factory, monkeypatch):
+    """Every test preprocesses into a cache of its own session, never the user's."""
+    monkeypatch.setenv("ROOTMOTION_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))

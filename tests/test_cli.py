@@ -29,3 +29,26 @@ def test_console_entry_point_runs(sample_bvh):
     result = subprocess.run([sys.executable, "-m", "rootmotion", "inspect", str(sample_bvh)], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert "frames" in result.stdout
+
+
+def test_generate_then_inspect(tmp_path, capsys):
+    out = tmp_path / "walk.bvh.gz"
+    assert main(["generate", "walk", "-o", str(out), "--seconds", "1", "--fps", "30"]) == 0
+    assert main(["inspect", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    (row,) = json.loads(printed[printed.index("["):])
+    assert row["frames"] == 31 and row["root"] == "Hips" and row["distance_travelled_cm"] > 100
+
+
+def test_train_and_evaluate_commands(tiny_dataset, tmp_path, capsys):
+    run = tmp_path / "run"
+    code = main(["train", "--data", str(tiny_dataset), "--window", "32", "--stride", "8", "--batch-size", "4", "--epochs", "1",
+                 "--model-option", "hidden=16", "--model-option", "heads=2", "--out", str(run), "--quiet", "--threads", "1"])
+    assert code == 0 and (run / "checkpoint.pt").exists()
+    capsys.readouterr()
+    assert main(["evaluate", str(run), "--data", str(tiny_dataset), "--stride", "8", "--json", "--quiet"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["split"] == "test" and result["parameters"] > 0
+    assert main(["evaluate", "kinematic", "--data", str(tiny_dataset), "--window", "32", "--quiet"]) == 0
+    assert "kinematic" in capsys.readouterr().out
+    assert main(["evaluate", str(tmp_path / "missing"), "--data", str(tiny_dataset), "--quiet"]) == 2

@@ -139,6 +139,19 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _generate(args: argparse.Namespace) -> int:
+    from . import procedural
+
+    if args.kind == "demo":
+        motion = procedural.demo_clip(fps=args.fps).motion
+    else:
+        length = {} if args.seconds is None else {"seconds": args.seconds}
+        motion = getattr(procedural, args.kind)(fps=args.fps, **length)
+    motion.save(args.out)
+    print(f"{args.out}: {motion.name}, {motion.num_frames} frames at {motion.fps:g} fps")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -150,6 +163,13 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_argument("files", nargs="+", metavar="FILE", help=".bvh, .bvh.gz or AMASS .npz")
     inspect.add_argument("--json", action="store_true", help="print JSON for machines")
     inspect.set_defaults(run=_inspect)
+
+    generate = commands.add_parser("generate", help="write a procedural walk or run with a known root")
+    generate.add_argument("kind", choices=["walk", "run", "demo"], help="demo: a walk that turns into a run")
+    generate.add_argument("-o", "--out", required=True, help=".bvh, .bvh.gz or .npz")
+    generate.add_argument("--seconds", type=float, help="length (walk 4 s, run 3 s by default)")
+    generate.add_argument("--fps", type=float, default=60.0, help="frame rate (default 60)")
+    generate.set_defaults(run=_generate)
 
     train = commands.add_parser("train", help="train a model (paper defaults; resumable; torchrun for DDP)")
     train.add_argument("--config", metavar="FILE", help="settings from a .json or .toml file; flags override it")

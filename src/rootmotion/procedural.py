@@ -13,8 +13,8 @@ be fed these clips after a rest-pose conversion. The rest pose is our own clean 
 facing +Z, left side at +X. Proportions are fractions of standing height H, after Drillis
 and Contini's segment table (as printed in Winter, *Biomechanics and Motor Control of Human
 Movement*): ankle 0.039 H above the floor, knee 0.285 H, hip joints 0.530 H and 0.10 H
-apart, pelvis (``Hips``) 0.550 H, ``Spine`` 0.60 H, ``Chest`` 0.70 H, shoulders 0.818 H and
-0.26 H apart, ``Neck`` 0.82 H, ``Head`` (skull base) 0.89 H, upper arm 0.186 H, forearm
+apart, pelvis (``Hips``) 0.550 H, ``Spine`` 0.60 H, ``Chest`` 0.70 H, shoulder joints 0.818 H
+and 0.23 H apart, ``Neck`` 0.82 H, ``Head`` (skull base) 0.89 H, upper arm 0.186 H, forearm
 0.146 H, ankle to the ball of the foot (``Toes``, on the floor) 0.08 H forward. As there is
 no joint at the top of the head and the pelvis-to-hip bones run sideways,
 :meth:`Motion.skeleton_height` reports about 0.97 H.
@@ -25,8 +25,9 @@ it. Each foot stays flat with its ankle fixed for its whole contact (``duty`` st
 centred on mid-stance): 1.1 steps in a walk (10 % double support per step; real walking has
 about 20 %, but a foot that is planted flat, with no heel or toe roll, cannot sweep that
 far without a deep crouch) and 1 - ``flight_fraction`` steps in a run. Swing feet move from
-one footprint to the next by a smoothstep forward, a lift peaking at 40 % of the swing, and
-a pitch that clears the toes. The hips follow the path at the gait speed, sway towards the
+one footprint to the next by a smoothstep forward and a parabolic lift (the foot leaves and
+lands with some vertical speed, as after a toe-off push; a lift starting at rest would
+lag behind the hips and force them lower), pitched so that the toes clear the floor. The hips follow the path at the gait speed, sway towards the
 stance foot and face along the path. Height: a walk bobs like a compass gait (highest at
 mid-stance); a run follows a spring-mass shape, a C2 quartic around each mid-stance (lowest
 there) joined to the exact ballistic parabola of the flight (g = 981 cm/s^2). The level of
@@ -35,6 +36,11 @@ every hip-ankle distance within 99 % of the leg's length, so the legs never over
 then analytic two-bone IK (knee bending forward) reaches every ankle target exactly. The
 trunk counter-rotates against the pelvis, arms hang and swing against the legs with bent
 elbows, and the head stays level, facing along the path.
+
+The price of exactly planted flat feet: a planted ankle must follow the hips over the whole
+contact (0.7 x 130 cm in the default run), so the default run sits low, with hips about
+15-25 % under their standing height and the knee bent up to about 85 degrees at mid-stance
+(real runners: about 45); the walk's stance knee bends 16-38 degrees.
 """
 
 from __future__ import annotations
@@ -360,13 +366,13 @@ def _plan(
 
     Per footprint k: ``mid`` (mid-stance time), ``progress`` along the path, ``contact``
     (planted duration, centred on mid), ``step_time``, ``position`` (ankle, (K, 3)),
-    ``yaw``, ``lift`` (cm) and ``mix``.
+    ``yaw`` and ``lift`` (cm).
     """
     first = _blend(walk_style, run_style, mix(np.zeros(1)))
     last = _blend(walk_style, run_style, mix(np.full(1, end)))
     longest = max(float(s["step_length_cm"][0] / s["speed_cm_s"][0]) for s in (first, last))
     mids, progress, steps = [-4 * longest], [-4 * longest * float(first["speed_cm_s"][0])], []
-    while mids[-1] <= end + 4 * longest or len(mids) % 2:  # whole strides
+    while mids[-1] <= end + 4 * longest:
         style = _blend(walk_style, run_style, mix(np.full(1, mids[-1])))
         length, duration = float(style["step_length_cm"][0]), float(style["step_length_cm"][0] / style["speed_cm_s"][0])
         if rng is not None:  # a little natural variation in step length and cadence
@@ -377,8 +383,7 @@ def _plan(
         progress.append(progress[-1] + length)
     mid, s = np.array(mids), np.array(progress)
     step_time = np.append(steps, steps[-1])
-    k_mix = mix(mid)
-    style = _blend(walk_style, run_style, k_mix)
+    style = _blend(walk_style, run_style, mix(mid))
     side = np.where(np.arange(len(mid)) % 2 == 0, 1.0, -1.0)  # +1 left, -1 right
     width, toe_out = style["width"] * height, style["toe_out"]
     if rng is not None:
@@ -395,7 +400,6 @@ def _plan(
         "position": np.stack([position[:, 0], np.full(len(mid), ankle_height), position[:, 1]], axis=1),
         "yaw": heading + side * toe_out,
         "lift": style["lift"] * height,
-        "mix": k_mix,
     }
 
 
@@ -409,8 +413,6 @@ def _smooth(t: np.ndarray, knots: np.ndarray, values: np.ndarray) -> np.ndarray:
     i = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(knots) - 2)
     h = knots[i + 1] - knots[i]
     u = (t - knots[i]) / h
-    if values.ndim > 1:
-        u, h = u[:, None], h[:, None]
     u2, u3 = u * u, u * u * u
     return (
         (2 * u3 - 3 * u2 + 1) * values[i]
@@ -514,14 +516,28 @@ def _floor_curve(limit: np.ndarray, window: int) -> np.ndarray:
 
 def _straight_in_flight(floor: np.ndarray, airborne: np.ndarray) -> np.ndarray:
     """``floor`` made affine over each flight phase (from the last frame on the ground to the
-    first), so that the height keeps exactly the ballistic curve's acceleration there."""
+    first), so that the height keeps exactly the ballistic curve's acceleration there, and
+    kept at or below itself: a line that rises above the curve is lowered, tapering back to
+    the curve over half of each neighbouring stance."""
     index = np.arange(len(floor))
-    last = np.maximum.accumulate(np.where(airborne, -1, index))
-    following = np.minimum.accumulate(np.where(airborne, len(floor), index)[::-1])[::-1]
-    last = np.where(last < 0, following, last)  # a clip starting or ending in the air
-    following = np.where(following >= len(floor), last, following)
-    span = np.maximum(following - last, 1)
-    return floor[last] + (floor[following] - floor[last]) * (index - last) / span
+    changes = np.flatnonzero(np.diff(airborne.astype(np.int8)))
+    starts = changes[airborne[changes + 1]]
+    ends = changes[~airborne[changes + 1]] + 1
+    if airborne[0]:
+        starts = np.concatenate([[0], starts])
+    if airborne[-1]:
+        ends = np.concatenate([ends, [len(floor) - 1]])
+    straight = floor.copy()
+    knots, drops = [0.0], [0.0]
+    for start, end in zip(starts, ends):
+        line = floor[start] + (floor[end] - floor[start]) * (index[start : end + 1] - start) / max(end - start, 1)
+        drop = max(0.0, float((line - floor[start : end + 1]).max()))
+        straight[start : end + 1] = line
+        knots += [(knots[-1] + start) / 2, start, end]
+        drops += [0.0, drop, drop]
+    knots += [(knots[-1] + len(floor) - 1) / 2, len(floor) - 1]
+    drops += [0.0, 0.0]
+    return straight - np.interp(index, knots, drops)
 
 
 def _trunk(rotations: np.ndarray, hips: np.ndarray, heading: np.ndarray, phase: np.ndarray, style: dict) -> None:

@@ -151,6 +151,8 @@ def _parse_hierarchy(header: str) -> dict:
         tokens = raw.replace("{", " { ").replace("}", " } ").split()
         while tokens:
             keyword = tokens[0].upper()
+            if pending is not None and keyword != "{":
+                raise InputError(f"expected '{{' after the joint or End Site, found {tokens[0]!r}", line=line_number)
             if keyword == "HIERARCHY":
                 seen_hierarchy = True
                 tokens = tokens[1:]
@@ -174,10 +176,11 @@ def _parse_hierarchy(header: str) -> dict:
                     raise InputError("End Site outside a joint's braces", line=line_number)
                 pending = "end"
                 tokens = tokens[2:] if len(tokens) > 1 and tokens[1].upper() == "SITE" else tokens[1:]
-                end_sites.setdefault(stack[-1], []).append(np.zeros(3))  # type: ignore[arg-type]
             elif keyword == "{":
                 if pending is None:
                     raise InputError("'{' without a joint before it", line=line_number)
+                if pending == "end":
+                    end_sites.setdefault(_last_joint(stack), []).append(np.zeros(3))
                 stack.append(pending)
                 pending = None
                 tokens = tokens[1:]
@@ -267,8 +270,10 @@ def _parse_frames(block: bytes, frames: int, channels: int, first_line: int) -> 
     space = _WHITESPACE[raw]
     token_start = ~space
     token_start[1:] &= space[:-1]
-    line_of_byte = np.cumsum(raw == 10) - (raw == 10)  # a newline belongs to the line it ends
-    counts = np.bincount(line_of_byte[token_start], minlength=int(line_of_byte[-1]) + 1 if raw.size else 0)
+    newlines = np.flatnonzero(raw == 10)
+    # line of each token: how many newlines come before it
+    token_lines = np.searchsorted(newlines, np.flatnonzero(token_start))
+    counts = np.bincount(token_lines, minlength=len(newlines) + 1)
     filled = np.flatnonzero(counts)
     wrong = filled[counts[filled] != channels]
     if len(filled) < frames and (wrong.size == 0 or wrong[0] == filled[-1]):

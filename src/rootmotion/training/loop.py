@@ -144,6 +144,14 @@ def _save(path: pathlib.Path, payload: dict[str, Any]) -> None:
     atomic_write(path, buffer.getvalue())
 
 
+def _step_of(row: dict[str, str]) -> float:
+    """A row's step; a row cut short by a kill counts as past every checkpoint."""
+    try:
+        return int(row["step"]) if all(row.get(k) for k in row) else math.inf
+    except (TypeError, ValueError):
+        return math.inf
+
+
 class _Log:
     """CSV logs that a resumed run continues: rows past the checkpoint's step are dropped."""
 
@@ -152,7 +160,7 @@ class _Log:
         rows = []
         if keep_until_step is not None and path.exists():
             with open(path, newline="") as handle:
-                rows = [r for r in csv.DictReader(handle) if int(r["step"]) <= keep_until_step]
+                rows = [r for r in csv.DictReader(handle) if _step_of(r) <= keep_until_step]
         with open(path, "w", newline="") as handle:
             writer = csv.DictWriter(handle, fields)
             writer.writeheader()

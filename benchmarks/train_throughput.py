@@ -1,0 +1,105 @@
+"""Training throughput of the three models at the paper configuration, beside the hardware limit.
+
+For each model: windows/s of full training steps (forward, backward, Adam) at batch 64,
+N = 256 frames, 165 inputs (the paper's 24 joints), on random data; its FLOPs per step
+counted by ``torch.utils.flop_counter``; and the machine's fp32 matmul rate measured in the
+same run, so the fraction of the limit a model reaches is visible. Models and the matmul
+probe are interleaved over rounds (the machines are noisy); the best round is reported.
+
+    python benchmarks/train_throughput.py [--models attention gru cnn] [--rounds 3] [--steps 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+
+import torch
+from torch.utils.flop_counter import FlopCounterMode
+
+from rootmotion.models import build, count_parameters
+
+
+def matmul_rate(size: int = 2048, repeats: int = 10) -> float:
+    """fp32 matmul FLOP/s on this machine, best of ``repeats``."""
+    a, b = torch.randn(size, size), torch.randn(size, size)
+    a @ b
+    best = float("inf")
+    for _ in range(repeats):
+        started = time.perf_counter()
+        a @ b
+        best = min(best, time.perf_counter() - started)
+    return 2 * size**3 / best
+
+
+def training_step(model, optimizer, features, target, mask) -> None:
+    optimizer.zero_grad(set_to_none=True)
+    loss = ((model(features, mask) - target) ** 2).mean()
+    loss.backward()
+    optimizer.step()
+
+
+def step_flops(model, features, target, mask) -> int:
+    with FlopCounterMode(display=False) as counter:
+        loss = ((model(features, mask) - target) ** 2).mean()
+        loss.backward()
+    model.zero_grad(set_to_none=True)
+    return counter.get_total_flops()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--models", nargs="+", default=["attention", "gru", "cnn"])
+    parser.add_argument("--batch", type=int, default=64)
+    parser.add_argument("--window", type=int, default=256)
+    parser.add_argument("--inputs", type=int, default=165)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--steps", type=int, default=5, help="timed steps per model per round")
+    parser.add_argument("--threads", type=int, default=None)
+    parser.add_argument("--json", help="also write the numbers here")
+    args = parser.parse_args()
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    features = torch.randn(args.batch, args.window, args.inputs)
+    target = torch.randn(args.batch, args.window, 3)
+    mask = torch.ones(args.batch, args.window, dtype=torch.bool)
+    setups = {}
+    for name in args.models:
+        model = build(name, args.inputs, args.window)
+        optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
+        training_step(model, optimizer, features, target, mask)  # warm-up
+        setups[name] = (model, optimizer, step_flops(model, features, target, mask))
+    best = {name: float("inf") for name in args.models}
+    rates = []
+    for _ in range(args.rounds):
+        rates.append(matmul_rate())
+        for name, (model, optimizer, _) in setups.items():
+            started = time.perf_counter()
+            for _ in range(args.steps):
+                training_step(model, optimizer, features, target, mask)
+            best[name] = min(best[name], (time.perf_counter() - started) / args.steps)
+    limit = max(rates)
+    print(f"machine: {platform.processor() or platform.machine()}, {torch.get_num_threads()} torch threads, torch {torch.__version__}")
+    print(f"fp32 matmul (2048x2048): {limit / 1e9:.1f} GFLOP/s (best of {args.rounds} rounds)\n")
+    print("| model | parameters | GFLOP per step (fwd+bwd) | s per step | windows/s | GFLOP/s | fraction of matmul rate |")
+    print("|---|---|---|---|---|---|---|")
+    rows = []
+    for name, (model, _, flops) in setups.items():
+        seconds = best[name]
+        row = {"model": name, "parameters": count_parameters(model), "gflop_per_step": flops / 1e9, "seconds_per_step": seconds,
+               "windows_per_s": args.batch / seconds, "gflop_per_s": flops / seconds / 1e9, "fraction": flops / seconds / limit}
+        rows.append(row)
+        print(f"| {name} | {row['parameters']:,} | {row['gflop_per_step']:.1f} | {seconds:.3f} | {row['windows_per_s']:.1f} | "
+              f"{row['gflop_per_s']:.1f} | {row['fraction']:.0%} |")
+    print(f"\nbatch {args.batch}, N = {args.window}, {args.inputs} inputs; best of {args.rounds} rounds of {args.steps} steps; "
+          "Adam's update is timed but not counted in the FLOPs")
+    if args.json:
+        with open(args.json, "w") as handle:
+            json.dump({"matmul_flops": limit, "rows": rows}, handle, indent=2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,112 @@
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+
+from rootmotion.evaluation import evaluate, load_any
+from rootmotion.datasets import WindowDataset, preprocess, resolve
+from rootmotion.training import TrainConfig, masked_mse, train
+
+
+def tiny_config(data, out, **changes):
+    settings = dict(model="attention", data=[str(data)], window=32, stride=8, batch_size=4, epochs=2,
+                    model_options={"hidden": 16, "heads": 2}, out=str(out), threads=1)
+    settings.update(changes)
+    return TrainConfig(**settings)
+
+
+def read_steps(run):
+    with open(run / "steps.csv", newline="") as handle:
+        return [int(row["step"]) for row in csv.DictReader(handle)]
+
+
+def test_masked_mse_ignores_padding():
+    prediction = torch.tensor([[[1.0, 1, 1], [100, 100, 100]]])
+    target = torch.zeros(1, 2, 3)
+    mask = torch.tensor([[True, False]])
+    assert float(masked_mse(prediction, target, mask)) == 1.0
+
+
+def test_train_writes_run_and_evaluates(tiny_dataset, tmp_path):
+    run = train(tiny_config(tiny_dataset, tmp_path / "run"), progress=False)
+    for name in ("config.json", "checkpoint.pt", "steps.csv", "metrics.csv", "learning_curve.png", "summary.json"):
+        assert (run / name).exists(), name
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["status"] == "finished" and summary["epochs"] == 2
+    assert json.loads((run / "config.json").read_text())["window"] == 32
+    losses = [float(r["train_loss"]) for r in csv.DictReader(open(run / "metrics.csv"))]
+    assert len(losses) == 2 and losses[1] < losses[0]
+    estimator = load_any(str(run))
+    result = evaluate(estimator, WindowDataset(preprocess(resolve([str(tiny_dataset)], "test"), 60.0, progress=False), 32, 8))
+    assert result["overall"]["mse_cm2"] > 0 and set(result["per_content"]) == {"run"}
+    with pytest.raises(Exception, match="--resume"):
+        train(tiny_config(tiny_dataset, run), progress=False)
+
+
+def test_fractional_epochs_and_gru_clipping(tiny_dataset, tmp_path):
+    config = tiny_config(tiny_dataset, tmp_path / "gru", model="gru", epochs=0.5, model_options={"hidden": 16})
+    assert config.grad_clip == 5.0
+    run = train(config, progress=False)
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["status"] == "finished" and 0 < summary["epochs"] <= 0.75
+
+
+def test_non_finite_gradient_stops_cleanly(tiny_dataset, tmp_path):
+    run = train(tiny_config(tiny_dataset, tmp_path / "nan", lr=1e30, epochs=5), progress=False)
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["status"].startswith("stopped: non-finite gradient"), summary["status"]
+    checkpoint = torch.load(run / "checkpoint.pt", weights_only=True)
+    assert all(torch.isfinite(v).all() for v in checkpoint["estimator_state"].values())
+
+
+def _cli(*args):
+    return [sys.executable, "-m", "rootmotion", *args]
+
+
+def test_killed_run_resumes_without_gap(tiny_dataset, tmp_path):
+    settings = tiny_config(tiny_dataset, tmp_path / "resume", epochs=6, checkpoint_minutes=0.0).to_dict()
+    config_file = tmp_path / "settings.json"
+    config_file.write_text(json.dumps(settings))
+    run = tmp_path / "resume"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    process = subprocess.Popen(_cli("train", "--config", str(config_file), "--quiet"), env=env,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if (run / "steps.csv").exists() and len(read_steps(run)) >= 5 and (run / "checkpoint.pt").exists():
+            break
+        assert process.poll() is None, process.stderr.read().decode()
+        time.sleep(0.05)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert not (run / "summary.json").exists()
+    done = subprocess.run(_cli("train", "--resume", "--out", str(run), "--quiet"), env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["status"] == "finished"
+    steps = read_steps(run)
+    assert steps == list(range(1, summary["steps"] + 1))  # no gap, no repeat
+    epochs = [float(r["epoch"]) for r in csv.DictReader(open(run / "metrics.csv"))]
+    assert epochs == [1, 2, 3, 4, 5, 6]
+
+
+def test_ddp_two_processes_gloo(tiny_dataset, tmp_path):
+    run = tmp_path / "ddp"
+    settings = tiny_config(tiny_dataset, run, epochs=2, device="cpu").to_dict()
+    config_file = tmp_path / "ddp.json"
+    config_file.write_text(json.dumps(settings))
+    command = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2",
+               "-m", "rootmotion", "train", "--config", str(config_file), "--quiet"]
+    done = subprocess.run(command, env={**os.environ, "OMP_NUM_THREADS": "1"}, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["status"] == "finished" and summary["world_size"] == 2
+    single = json.loads((train(tiny_config(tiny_dataset, tmp_path / "single", epochs=2), progress=False) / "summary.json").read_text())
+    assert summary["steps"] * 2 >= single["steps"]  # each rank takes half an epoch's windows
+    assert summary["steps"] < single["steps"]
