@@ -2,6 +2,10 @@ import json
 import subprocess
 import sys
 
+import numpy as np
+
+import rootmotion
+
 from rootmotion.cli import main
 
 
@@ -52,3 +56,35 @@ def test_train_and_evaluate_commands(tiny_dataset, tmp_path, capsys):
     assert main(["evaluate", "kinematic", "--data", str(tiny_dataset), "--window", "32", "--quiet"]) == 0
     assert "kinematic" in capsys.readouterr().out
     assert main(["evaluate", str(tmp_path / "missing"), "--data", str(tiny_dataset), "--quiet"]) == 2
+
+
+def test_estimate_batch_reports_bad_files_and_goes_on(tiny_dataset, tmp_path, capsys):
+    from rootmotion import procedural
+
+    run = tmp_path / "run"
+    assert main(["train", "--data", str(tiny_dataset), "--window", "32", "--stride", "8", "--batch-size", "4", "--epochs", "1",
+                 "--model-option", "hidden=16", "--model-option", "heads=2", "--out", str(run), "--quiet", "--threads", "1"]) == 0
+    folder = tmp_path / "in"
+    folder.mkdir()
+    procedural.walk(seconds=1.0, fps=30.0).save(folder / "walk.bvh")
+    (folder / "broken.bvh").write_text("HIERARCHY\nROOT a\n{\n")
+    capsys.readouterr()
+    code = main(["estimate", str(folder), "--model", str(run), "-o", str(tmp_path / "out"), "--csv", "--npz"])
+    captured = capsys.readouterr()
+    assert code == 2 and "broken.bvh" in captured.err and captured.err.count("\n") == 1
+    assert (tmp_path / "out" / "walk.bvh").exists() and not (tmp_path / "out" / "broken.bvh").exists()
+    assert (tmp_path / "out" / "walk.root.csv").read_text().startswith("frame,time_s,x_cm,y_cm,z_cm\n0,")
+    estimated = rootmotion.load(tmp_path / "out" / "walk.bvh")
+    original = rootmotion.load(folder / "walk.bvh")
+    assert estimated.num_frames == original.num_frames
+    np.testing.assert_array_equal(estimated.source.values[:, 9:], original.source.values[:, 9:])  # only the root moved
+    assert not list((tmp_path / "out").glob("*.part"))
+
+
+def test_estimate_without_a_shipped_model_says_so(sample_bvh, capsys):
+    import rootmotion.pretrained as pretrained
+
+    if pretrained.DEFAULT_CHECKPOINT.exists():
+        return
+    assert main(["estimate", str(sample_bvh)]) == 2
+    assert "no default model" in capsys.readouterr().err

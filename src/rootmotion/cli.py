@@ -152,6 +152,70 @@ def _generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _estimate(args: argparse.Namespace) -> int:
+    import os
+
+    import numpy as np
+
+    from .datasets import collect_files
+    from .estimation import estimate, resolve_estimator
+    from .formats import atomic_write, load
+
+    estimator = resolve_estimator(args.model)
+    inputs = collect_files(args.inputs)
+    if not inputs:
+        raise RootmotionError("no motion files in the given inputs")
+    single_file = len(inputs) == 1 and not os.path.isdir(args.inputs[0])
+    failed = 0
+    for path in inputs:
+        target = _estimate_target(path, args.out, single_file)
+        try:
+            motion = estimate(load(path), estimator, keep_start=not args.origin, keep_height=args.keep_height)
+            os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
+            motion.save(target)
+            roots = motion.global_positions()[:, motion.root]
+            stem = _strip_motion_suffix(target)
+            if args.npz:
+                import io
+
+                buffer = io.BytesIO()
+                np.savez(buffer, root_positions=roots, fps=motion.fps, root=motion.joint_names[motion.root])
+                atomic_write(stem + ".root.npz", buffer.getvalue())
+            if args.csv:
+                times = np.arange(len(roots)) / motion.fps
+                rows = [f"{i},{t:.6f},{x:.4f},{y:.4f},{z:.4f}" for i, (t, (x, y, z)) in enumerate(zip(times, roots))]
+                atomic_write(stem + ".root.csv", ("frame,time_s,x_cm,y_cm,z_cm\n" + "\n".join(rows) + "\n").encode())
+        except RootmotionError as error:
+            print(error, file=sys.stderr)
+            failed += 1
+            continue
+        print(f"{path} -> {target}")
+    return EXIT_BAD_INPUT if failed else 0
+
+
+def _strip_motion_suffix(path: str) -> str:
+    for suffix in (".bvh.gz", ".bvh", ".npz"):
+        if path.lower().endswith(suffix):
+            return path[: -len(suffix)]
+    return path
+
+
+def _estimate_target(path, out: str | None, single_file: bool) -> str:
+    """Where the estimate of ``path`` goes: OUT itself for one file named as a motion file,
+    else OUT/NAME; without OUT, NAME-root.EXT beside the input."""
+    import os
+
+    from .datasets.sources import is_motion_file
+
+    path = str(path)
+    if out is None:
+        stem = _strip_motion_suffix(path)
+        return stem + "-root" + path[len(stem):]
+    if single_file and is_motion_file(out):
+        return out
+    return os.path.join(out, os.path.basename(path))
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -170,6 +234,16 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--seconds", type=float, help="length (walk 4 s, run 3 s by default)")
     generate.add_argument("--fps", type=float, default=60.0, help="frame rate (default 60)")
     generate.set_defaults(run=_generate)
+
+    estimate = commands.add_parser("estimate", help="put an estimated root trajectory under motion files")
+    estimate.add_argument("inputs", nargs="+", metavar="INPUT", help=".bvh, .bvh.gz, AMASS .npz, or folders of them")
+    estimate.add_argument("-o", "--out", help="output file (one input) or folder; default NAME-root.EXT beside each input")
+    estimate.add_argument("--model", default="default", help="a checkpoint or run folder from rootmotion train, or default")
+    estimate.add_argument("--keep-height", action="store_true", help="keep the clip's own root height; estimate the path only")
+    estimate.add_argument("--origin", action="store_true", help="start the path above the origin instead of where the clip starts")
+    estimate.add_argument("--npz", action="store_true", help="also write the root positions as NAME.root.npz")
+    estimate.add_argument("--csv", action="store_true", help="also write the root positions as NAME.root.csv")
+    estimate.set_defaults(run=_estimate)
 
     train = commands.add_parser("train", help="train a model (paper defaults; resumable; torchrun for DDP)")
     train.add_argument("--config", metavar="FILE", help="settings from a .json or .toml file; flags override it")

@@ -14,7 +14,7 @@ from ..errors import InputError
 from ..features import foot_joints, split_features
 from ..models import count_parameters
 from ..models.baselines import BASELINES
-from ..models.estimator import load_estimator
+from ..models.estimator import check_skeleton, load_estimator
 from .metrics import window_metrics
 
 METRICS = [
@@ -26,18 +26,6 @@ METRICS = [
     "foot_sliding_cm",
     "foot_sliding_true_cm",
 ]
-
-
-def check_skeleton(expected: list[str], found: list[str], where: str) -> None:
-    """Refuse clips whose skeleton is not the one the estimator was trained on."""
-    if expected != found:
-        missing = [j for j in expected if j not in found]
-        extra = [j for j in found if j not in expected]
-        detail = "; ".join(filter(None, [
-            f"missing {', '.join(missing)}" if missing else "",
-            f"not in the model: {', '.join(extra)}" if extra else "",
-        ])) or "same joints in another order"
-        raise InputError(f"skeleton does not match the model's ({len(expected)} joints): {detail}", where)
 
 
 def load_any(spec: str, data: list[str] | None = None, window: int = 256, fps: float = 60.0, device: str = "cpu", progress: bool = True):

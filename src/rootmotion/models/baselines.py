@@ -1,8 +1,8 @@
 """Two non-learned baselines that run through the same evaluation path as the networks.
 
 - ``static``: the root stays where the window starts, at the training data's mean height.
-- ``kinematic``: the method the paper argues against. The lowest foot point is the stance
-  foot and stays planted from one frame to the next, which moves the root by the opposite
+- ``kinematic``: the method the paper argues against. The lowest foot point (over the two
+  frames of a step) is the stance foot and stays planted from one frame to the next, which moves the root by the opposite
   of that foot's motion relative to the root; the root's height puts the lowest foot point
   at its usual contact height. Exact while one foot is truly planted (walking), wrong in
   flight phases (running, dashing), where no foot is on the ground.
@@ -58,9 +58,11 @@ class KinematicBaseline(nn.Module):
     def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
         _, relative = split_features(features, len(self.joint_names))
         feet = relative[..., self.feet, :]  # (B, N, F, 3) foot points relative to the root
-        stance = feet[..., 1].argmin(dim=-1)  # (B, N) the lowest foot point in each frame
-        planted = torch.gather(feet[..., :-1, :, :], -2, stance[..., :-1, None, None].expand(-1, -1, 1, 3))
-        following = torch.gather(feet[..., 1:, :, :], -2, stance[..., :-1, None, None].expand(-1, -1, 1, 3))
+        # the stance point of step t -> t+1: the lowest over both frames, so that a foot
+        # lifting off (or landing) loses a tie with the one that stays down
+        stance = (feet[..., :-1, :, 1] + feet[..., 1:, :, 1]).argmin(dim=-1)[..., None, None].expand(-1, -1, 1, 3)
+        planted = torch.gather(feet[..., :-1, :, :], -2, stance)
+        following = torch.gather(feet[..., 1:, :, :], -2, stance)
         steps = -(following - planted)[..., 0, :]  # root moves opposite to the planted foot
         if mask is not None:
             steps = steps * mask[..., 1:, None]

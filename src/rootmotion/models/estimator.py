@@ -15,6 +15,7 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
+from ..errors import InputError
 from . import build
 
 
@@ -78,10 +79,20 @@ class RootEstimator(nn.Module):
         return estimator.eval()
 
 
+def check_skeleton(expected: list[str], found: list[str], where: str) -> None:
+    """Refuse clips whose skeleton is not the one the estimator was trained on."""
+    if expected != found:
+        missing = [j for j in expected if j not in found]
+        extra = [j for j in found if j not in expected]
+        detail = "; ".join(filter(None, [
+            f"missing {', '.join(missing)}" if missing else "",
+            f"not in the model: {', '.join(extra)}" if extra else "",
+        ])) or "same joints in another order"
+        raise InputError(f"skeleton does not match the model's ({len(expected)} joints): {detail}", where)
+
+
 def load_estimator(path: str | os.PathLike, device: str | torch.device = "cpu") -> RootEstimator:
     """A :class:`RootEstimator` from a checkpoint file, or from a run folder's checkpoint."""
-    from ..errors import InputError
-
     path = os.fspath(path)
     if os.path.isdir(path):
         path = os.path.join(path, "checkpoint.pt")

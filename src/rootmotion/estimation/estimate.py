@@ -1,0 +1,94 @@
+"""Estimate the root trajectory of a whole clip and put it under the clip.
+
+The clip is resampled to the model's frame rate, its features computed, covered by
+overlapping windows whose estimates are stitched (:mod:`.stitch`), and the trajectory is
+resampled back onto the clip's own frames. Only the root's translation changes.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+import torch
+
+from ..errors import InputError
+from ..features import HORIZONTAL, motion_features
+from ..kinematics import resample, resample_arrays
+from ..kinematics import quaternions as quat
+from ..models.estimator import check_skeleton, load_estimator
+from ..motion import Motion
+from .stitch import stitch_windows
+
+DEFAULT_MODEL = "default"
+
+
+def resolve_estimator(model: Any = None, device: str = "cpu"):
+    """An estimator from what a user passes: None or "default" (the shipped model), a
+    checkpoint or run folder path, or an estimator object."""
+    if model is None or model == DEFAULT_MODEL:
+        from ..pretrained import default_model_path
+
+        model = default_model_path()
+    if isinstance(model, (str, os.PathLike)):
+        return load_estimator(model, device)
+    return model
+
+
+def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_size: int = 64) -> np.ndarray:
+    """The estimated world root positions (T, 3) in cm on the clip's own frames."""
+    joints = [motion.joint_names[j] for j in motion.descendants()]
+    check_skeleton(estimator.joint_names, joints, motion.name or "clip")
+    resampled = resample(motion, estimator.fps)
+    features, _ = motion_features(resampled)
+    length = estimator.window
+    hop = hop or max(length // 2, 1)
+
+    @torch.no_grad()
+    def predict(windows: np.ndarray, masks: np.ndarray) -> np.ndarray:
+        return estimator(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks)).double().numpy()
+
+    roots = stitch_windows(predict, features, length, hop, batch_size)
+    if resampled.num_frames != motion.num_frames or estimator.fps != motion.fps:
+        identity = quat.identity((len(roots), 1))
+        _, roots = resample_arrays(identity, roots, estimator.fps, motion.fps, motion.num_frames)
+    return roots
+
+
+def estimate(
+    motion: Motion,
+    model: Any = None,
+    keep_start: bool = True,
+    keep_height: bool = False,
+    hop: int | None = None,
+    batch_size: int = 64,
+) -> Motion:
+    """The clip with an estimated root trajectory.
+
+    ``keep_start`` places the estimate where the clip's root started (on the ground
+    plane); otherwise it starts above the origin. ``keep_height`` keeps the clip's own root
+    height and estimates only the horizontal path. ``model`` is None (the shipped default),
+    a checkpoint or run folder, or a loaded estimator.
+    """
+    if motion.num_frames == 0:
+        raise InputError("the clip has no frames", motion.name or None)
+    estimator = resolve_estimator(model)
+    roots = root_trajectory(motion, estimator, hop, batch_size)
+    global_rotations, global_positions = motion.forward_kinematics()
+    original = global_positions[:, motion.root]
+    roots[:, HORIZONTAL] -= roots[0, HORIZONTAL]
+    if keep_start:
+        roots[:, HORIZONTAL] += original[0, HORIZONTAL]
+    if keep_height:
+        roots[:, 1] = original[:, 1]
+    return motion.replace(root_positions=_to_parent_frame(motion, roots, global_rotations, global_positions))
+
+
+def _to_parent_frame(motion: Motion, world: np.ndarray, global_rotations, global_positions) -> np.ndarray:
+    """World root positions as the root's translation in its parent's frame."""
+    parent = motion.parents[motion.root]
+    if parent < 0:
+        return world
+    inverse = quat.conjugate(global_rotations[:, parent])
+    return quat.rotate(inverse, world - global_positions[:, parent])

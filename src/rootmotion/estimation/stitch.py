@@ -1,0 +1,58 @@
+"""Covering a clip of any length with overlapping windows and stitching their estimates.
+
+A model answers per window, with the root's horizontal position relative to the window's
+first frame. Laid end to end, windows would each jump back to the origin. Instead window
+k+1 is placed where the trajectory so far already is: shifted horizontally by the mean
+difference over the frames the two share, then cross-faded over that overlap. Heights are
+absolute and are cross-faded as they are. The result is one continuous trajectory with
+no seam larger than the motion's own frame-to-frame steps.
+
+Windows are consumed one batch at a time, so memory for the estimates stays flat in the
+clip's length.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Iterator
+
+import numpy as np
+
+from ..features import HORIZONTAL, cut_windows, window_starts
+
+
+def batches_of_windows(features: np.ndarray, length: int, hop: int, batch_size: int) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Batches ``(starts, windows (B, length, C), masks (B, length))`` covering every frame."""
+    starts = window_starts(len(features), length, hop)
+    for first in range(0, len(starts), batch_size):
+        chunk = starts[first : first + batch_size]
+        windows, masks = cut_windows(features, chunk, length)
+        yield chunk, windows, masks
+
+
+def stitch_windows(
+    predict: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    features: np.ndarray,
+    length: int,
+    hop: int,
+    batch_size: int = 64,
+) -> np.ndarray:
+    """Root positions (T, 3) for a whole clip from a per-window ``predict(windows, masks)``
+    that returns (B, length, 3) with X and Z relative to each window's first frame."""
+    frames = len(features)
+    roots = np.zeros((frames, 3))
+    covered = 0  # frames [0, covered) hold the trajectory so far
+    for starts, windows, masks in batches_of_windows(features, length, hop, batch_size):
+        estimates = predict(windows, masks)
+        for start, estimate in zip(starts.tolist(), estimates):
+            end = min(start + length, frames)
+            estimate = np.asarray(estimate[: end - start], dtype=np.float64)
+            overlap = max(covered - start, 0)
+            if overlap:
+                shared = slice(start, start + overlap)
+                shift = (roots[shared][:, HORIZONTAL] - estimate[:overlap, HORIZONTAL]).mean(axis=0)
+                estimate[:, HORIZONTAL] += shift
+                fade = (np.arange(1, overlap + 1) / (overlap + 1))[:, None]
+                roots[shared] = (1.0 - fade) * roots[shared] + fade * estimate[:overlap]
+            roots[start + overlap : end] = estimate[overlap:]
+            covered = max(covered, end)
+    return roots

@@ -1,0 +1,96 @@
+import numpy as np
+import pytest
+import torch
+
+import rootmotion
+from rootmotion import procedural
+from rootmotion.datasets import preprocess
+from rootmotion.estimation import estimate, stitch_windows
+from rootmotion.features import window_targets
+from rootmotion.kinematics import resample
+from rootmotion.models.baselines import KinematicBaseline
+
+
+def oracle(truth, length, offsets=None):
+    """A perfect per-window estimator, optionally with a per-window height offset."""
+    def predict(windows, masks):
+        # windows carry the frame index in channel 0
+        out = []
+        for window, mask in zip(windows, masks):
+            frames = window[:, 0].astype(int)
+            roots = window_targets(truth[frames][None])[0]
+            if offsets is not None:
+                roots = roots + offsets[frames[0]]
+            out.append(np.where(mask[:, None], roots, 0.0))
+        return np.stack(out)
+    return predict
+
+
+def test_stitching_a_perfect_estimator_gives_the_truth():
+    frames = 1000
+    truth = np.cumsum(np.random.default_rng(0).normal(size=(frames, 3)), axis=0)
+    features = np.arange(frames, dtype=np.float64)[:, None]
+    stitched = stitch_windows(oracle(truth, 64), features, 64, 16, batch_size=7)
+    np.testing.assert_allclose(stitched[:, [0, 2]] - stitched[0, [0, 2]], truth[:, [0, 2]] - truth[0, [0, 2]], atol=1e-9)
+    np.testing.assert_allclose(stitched[:, 1], truth[:, 1], atol=1e-9)
+
+
+def test_stitched_windows_have_no_seams():
+    frames = 2000
+    t = np.arange(frames) / 60
+    truth = np.stack([150 * t, 90 + 3 * np.sin(2 * np.pi * 2 * t), 20 * np.sin(t)], axis=1)  # walking forward
+    offsets = np.random.default_rng(1).normal(scale=5.0, size=(frames, 3))  # each window a bit wrong
+    features = np.arange(frames, dtype=np.float64)[:, None]
+    stitched = stitch_windows(oracle(truth, 256, offsets), features, 256, 128)
+    steps = np.linalg.norm(np.diff(stitched, axis=0), axis=1)
+    true_steps = np.linalg.norm(np.diff(truth, axis=0), axis=1)
+    # no seam: the cross-fade spreads a window's 5 cm disagreement over 128 frames
+    assert steps.max() <= 1.05 * true_steps.max()
+    drift = np.linalg.norm((stitched - stitched[0] - truth + truth[0])[:, [0, 2]], axis=1)
+    assert drift.max() < 60  # windows are placed where the trajectory already is
+
+
+@pytest.fixture(scope="module")
+def kinematic():
+    clip = procedural.walk(seconds=2.0)
+    from rootmotion.features import motion_features
+
+    features, roots = motion_features(clip)
+
+    class Clips:  # what KinematicBaseline.fit reads
+        joint_names = [clip.joint_names[j] for j in clip.descendants()]
+        fps = clip.fps
+
+    Clips.features, Clips.root_positions = features, roots
+    return KinematicBaseline.fit(Clips, window=128)
+
+
+@pytest.mark.parametrize("seconds", [0.5, 12.0])  # one padded window; many stitched windows
+def test_planted_walk_is_recovered_exactly_by_the_kinematic_baseline(kinematic, seconds):
+    clip = procedural.walk_clip(seconds=seconds)
+    wrong = clip.motion.replace(root_positions=np.zeros_like(clip.motion.root_positions))
+    estimated = estimate(wrong.replace(root_positions=wrong.root_positions + [0, 0, 0]), kinematic, keep_start=False)
+    truth = clip.motion.global_positions()[:, 1]
+    roots = estimated.global_positions()[:, 1]
+    np.testing.assert_allclose(roots[:, [0, 2]] - roots[0, [0, 2]], truth[:, [0, 2]] - truth[0, [0, 2]], atol=1e-3)
+    np.testing.assert_allclose(roots[:, 1], truth[:, 1], atol=1e-3)
+    # only the root translation changed
+    np.testing.assert_array_equal(estimated.rotations, clip.motion.rotations)
+
+
+def test_other_frame_rates_come_back_on_their_own_frames(kinematic):
+    clip = procedural.walk_clip(seconds=3.0, fps=30.0)
+    estimated = estimate(clip.motion, kinematic)
+    assert estimated.num_frames == clip.motion.num_frames and estimated.fps == 30.0
+    truth = clip.motion.global_positions()[:, 1]
+    np.testing.assert_allclose(estimated.global_positions()[0, 1, [0, 2]], truth[0, [0, 2]], atol=1e-9)  # keep_start
+    assert np.abs(estimated.global_positions()[:, 1] - truth).max() < 1.0
+
+
+def test_keep_height_and_skeleton_mismatch(kinematic, sample_bvh):
+    clip = procedural.walk_clip(seconds=1.0)
+    raised = clip.motion.replace(root_positions=clip.motion.root_positions + [0, 50, 0])
+    kept = estimate(raised, kinematic, keep_height=True)
+    np.testing.assert_allclose(kept.root_positions[:, 1], raised.root_positions[:, 1])
+    with pytest.raises(rootmotion.InputError, match="skeleton does not match"):
+        estimate(rootmotion.load(sample_bvh), kinematic)
