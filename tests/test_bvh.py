@@ -165,3 +165,26 @@ def test_fuzz_only_input_errors_escape(data):
     # whatever parses must also write and read back
     again = parse_bvh(format_bvh(motion))
     assert again.num_frames == motion.num_frames
+
+
+def test_interrupted_write_leaves_nothing(sample_bvh, tmp_path, monkeypatch):
+    import os
+
+    motion = rootmotion.load(sample_bvh)
+    tmp_path = tmp_path / "out"
+    tmp_path.mkdir()
+    target = tmp_path / "out.bvh"
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(os, "replace", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        motion.save(target)
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.undo()
+    target.write_text("previous content")
+    monkeypatch.setattr(os, "replace", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        motion.save(target)
+    assert target.read_text() == "previous content" and len(list(tmp_path.iterdir())) == 1

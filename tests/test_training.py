@@ -110,3 +110,20 @@ def test_ddp_two_processes_gloo(tiny_dataset, tmp_path):
     single = json.loads((train(tiny_config(tiny_dataset, tmp_path / "single", epochs=2), progress=False) / "summary.json").read_text())
     assert summary["steps"] * 2 >= single["steps"]  # each rank takes half an epoch's windows
     assert summary["steps"] < single["steps"]
+
+
+def test_reproduce_writes_the_report(tiny_dataset, tmp_path):
+    from rootmotion.evaluation.reproduce import reproduce
+
+    out = reproduce(epochs=1, out=tmp_path / "reports", data=[str(tiny_dataset)], models=["attention"], threads=1, progress=False)
+    table = (out / "table1.md").read_text()
+    assert "1 epochs per model" in table
+    for row in ("proposed (attention)", "static baseline", "kinematic baseline", "ground truth"):
+        assert row in table, row
+    results = json.loads((out / "results.json").read_text())
+    assert [r["model"] for r in results["results"]] == ["attention", "static", "kinematic"]
+    assert (out / "learning_curves.png").stat().st_size > 0 and (out / "trajectories.png").stat().st_size > 0
+    # issued again, it reuses the finished run instead of training anew
+    before = (out / "runs" / "attention" / "checkpoint.pt").stat().st_mtime_ns
+    reproduce(epochs=1, out=out, data=[str(tiny_dataset)], models=["attention"], threads=1, progress=False)
+    assert (out / "runs" / "attention" / "checkpoint.pt").stat().st_mtime_ns == before

@@ -124,7 +124,7 @@ def plot_clips(
     drift = figure.add_subplot(grid[1, 1], sharex=height)
 
     # feet first, underneath the paths: faint dots where the reference plants each foot
-    for index, ((label, motion, _), p) in enumerate(zip(clips, positions)):
+    for index, ((label, motion, _), p) in reversed(list(enumerate(zip(clips, positions)))):  # the reference's on top
         ours = [motion.joint_names.index(n) if n in motion.joint_names else -1 for n in feet_names]
         for column, joint in enumerate(ours):
             if joint < 0:
@@ -149,7 +149,7 @@ def plot_clips(
         height.plot(time, root[:, 1], color=colour(index), linewidth=width, label=legend)
         if index:
             distance = np.linalg.norm(root[:, [0, 2]] - roots[0][:, [0, 2]], axis=-1)
-            summary = f"{label}: mean {distance.mean():.1f} cm, max {distance.max():.1f} cm at {time[distance.argmax()]:.2f} s"
+            summary = f"{label}\nmean {distance.mean():.1f} cm, max {distance.max():.1f} cm at {time[distance.argmax()]:.2f} s"
             if feet:
                 ours = [motion.joint_names.index(n) for n in feet_names if n in motion.joint_names]
                 if len(ours) == len(feet):

@@ -32,10 +32,10 @@ def plot_trajectories(
             side.plot(time, roots[:, 1], linewidth=1.3, label=name)
         top.plot(truth[0, 0], truth[0, 2], "o", color="black")
         top.set_aspect("equal", adjustable="datalim")
-        top.set_title(f"{title}: path from above")
+        top.set_title(f"{title}\npath from above", fontsize=10)
         top.set_xlabel("X (cm)")
         top.set_ylabel("Z (cm)")
-        side.set_title(f"{title}: root height")
+        side.set_title("root height", fontsize=10)
         side.set_xlabel("time (s)")
         side.set_ylabel("Y (cm)")
         for axis in (top, side):
