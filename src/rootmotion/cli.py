@@ -216,6 +216,10 @@ def _estimate_target(path, out: str | None, single_file: bool) -> str:
     return os.path.join(out, os.path.basename(path))
 
 
+def _add_data_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--data", nargs="+", metavar="SPEC", help="bandai-namco (default; its standard split), a folder with splits/, or files, folders and .txt lists")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -247,7 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     train = commands.add_parser("train", help="train a model (paper defaults; resumable; torchrun for DDP)")
     train.add_argument("--config", metavar="FILE", help="settings from a .json or .toml file; flags override it")
-    train.add_argument("--data", nargs="+", metavar="SPEC", help="bandai-namco (default), folders, files or .txt lists")
+    _add_data_argument(train)
     for flag, (field, kind, text) in _TRAIN_FLAGS.items():
         train.add_argument(flag, dest=field, type=kind, help=text)
     train.add_argument("--model-option", action="append", metavar="KEY=VALUE", help="a model constructor option, e.g. heads=4")
@@ -257,7 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     evaluate = commands.add_parser("evaluate", help="metrics of a trained model or a baseline on held-out data")
     evaluate.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a run folder, a checkpoint.pt, or a baseline: static, kinematic")
-    evaluate.add_argument("--data", nargs="+", metavar="SPEC", help="bandai-namco (default), folders, files or .txt lists")
+    _add_data_argument(evaluate)
     evaluate.add_argument("--split", default="test", help="split to evaluate on (default test)")
     evaluate.add_argument("--stride", type=int, default=16, help="frames between windows (default 16)")
     evaluate.add_argument("--window", type=int, default=256, help="window length for the baselines (default 256)")
@@ -273,7 +277,7 @@ def build_parser() -> argparse.ArgumentParser:
     budget.add_argument("--epochs", type=float, help="epochs per model (default 300, the paper's)")
     budget.add_argument("--minutes", type=float, help="training minutes per model")
     reproduce.add_argument("--out", default="reports", help="report folder (default reports/)")
-    reproduce.add_argument("--data", nargs="+", metavar="SPEC", help="bandai-namco (default) or a folder with splits/")
+    _add_data_argument(reproduce)
     reproduce.add_argument("--models", nargs="+", default=["attention", "gru", "cnn"], help="models to train")
     reproduce.add_argument("--threads", type=int, help="CPU threads for torch")
     reproduce.add_argument("--quiet", action="store_true", help="no progress bars")

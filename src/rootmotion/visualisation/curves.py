@@ -1,4 +1,4 @@
-"""Learning curves of a training run, from its CSV logs."""
+"""Learning curves of training runs, from their CSV logs."""
 
 from __future__ import annotations
 
@@ -13,43 +13,9 @@ def _read(path: pathlib.Path) -> list[dict[str, float]]:
         return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(handle)]
 
 
-def plot_learning_curve(run: str | pathlib.Path, out: str | pathlib.Path | None = None) -> pathlib.Path:
-    """learning_curve.png: per-step training loss (and its moving average) and per-epoch
-    validation loss, in cm^2 on a log scale, against epochs."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    run = pathlib.Path(run)
-    steps, epochs = _read(run / "steps.csv"), _read(run / "metrics.csv")
-    figure, axes = plt.subplots(figsize=(7, 4), dpi=110)
-    if steps:
-        x = np.array([s["epoch"] for s in steps])
-        loss = np.array([s["loss"] for s in steps])
-        axes.plot(x, loss, color="tab:blue", alpha=0.25, linewidth=0.8, label="train (step)")
-        width = max(1, len(loss) // 50)
-        smooth = np.convolve(loss, np.ones(width) / width, mode="valid")
-        axes.plot(x[width - 1 :], smooth, color="tab:blue", label=f"train (mean of {width} steps)")
-    val = [(e["epoch"], e["val_loss"]) for e in epochs if e["val_loss"] == e["val_loss"]]
-    if val:
-        axes.plot(*zip(*val), "o-", color="tab:orange", label="validation")
-    axes.set_yscale("log")
-    axes.set_xlabel("epoch")
-    axes.set_ylabel("MSE of the root position (cm²)")
-    axes.set_title(f"learning curve: {run.name}")
-    axes.grid(True, which="both", alpha=0.3)
-    axes.legend()
-    figure.tight_layout()
-    out = pathlib.Path(out) if out else run / "learning_curve.png"
-    figure.savefig(out)
-    plt.close(figure)
-    return out
-
-
-def plot_learning_curves(runs: dict[str, str | pathlib.Path], out: str | pathlib.Path) -> pathlib.Path:
-    """Several runs in one figure: smoothed training loss and validation loss per model."""
+def plot_learning_curves(runs: dict[str, str | pathlib.Path], out: str | pathlib.Path, title: str | None = None) -> pathlib.Path:
+    """Training loss per step (faint, with a moving average) and validation loss per epoch,
+    in cm^2 on a log scale against epochs, one colour per run."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -64,13 +30,17 @@ def plot_learning_curves(runs: dict[str, str | pathlib.Path], out: str | pathlib
             x = np.array([s["epoch"] for s in steps])
             loss = np.array([s["loss"] for s in steps])
             width = max(1, len(loss) // 50)
-            axes.plot(x[width - 1 :], np.convolve(loss, np.ones(width) / width, mode="valid"), color=color, label=f"{name} train")
+            axes.plot(x, loss, color=color, alpha=0.2, linewidth=0.7)
+            smooth = np.convolve(loss, np.ones(width) / width, mode="valid")
+            axes.plot(x[width - 1 :], smooth, color=color, label=f"{name} train (mean of {width} steps)")
         val = [(e["epoch"], e["val_loss"]) for e in _read(pathlib.Path(run) / "metrics.csv") if e["val_loss"] == e["val_loss"]]
         if val:
             axes.plot(*zip(*val), "o--", color=color, label=f"{name} validation")
     axes.set_yscale("log")
     axes.set_xlabel("epoch")
     axes.set_ylabel("MSE of the root position (cm²)")
+    if title:
+        axes.set_title(title)
     axes.grid(True, which="both", alpha=0.3)
     axes.legend(fontsize=8)
     figure.tight_layout()
@@ -78,3 +48,9 @@ def plot_learning_curves(runs: dict[str, str | pathlib.Path], out: str | pathlib
     figure.savefig(out)
     plt.close(figure)
     return out
+
+
+def plot_learning_curve(run: str | pathlib.Path) -> pathlib.Path:
+    """A run's own learning_curve.png."""
+    run = pathlib.Path(run)
+    return plot_learning_curves({run.name: run}, run / "learning_curve.png", f"learning curve: {run.name}")
