@@ -220,6 +220,54 @@ def _add_data_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", nargs="+", metavar="SPEC", help="bandai-namco (default; its standard split), a folder with splits/, or files, folders and .txt lists")
 
 
+def _load_compared(clip: str, compare: Sequence[str] | None):
+    """The reference motion with its label, and {label: (path, motion)} of the compared ones
+    (labels are file names, or the paths as given where two files share a name)."""
+    import os
+
+    from .formats import load
+
+    paths = [clip, *(compare or [])]
+    names = [os.path.basename(p) for p in paths]
+    labels: list[str] = []
+    for path, name in zip(paths, names):
+        label = name if names.count(name) == 1 else path
+        while label in labels:
+            label += "'"
+        labels.append(label)
+    motions = [load(path) for path in paths]
+    others = {label: (path, motion) for label, path, motion in zip(labels[1:], paths[1:], motions[1:])}
+    return motions[0], labels[0], others
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from .visualisation.plot import plot_clips
+
+    reference, label, others = _load_compared(args.clip, args.compare)
+    out = plot_clips(reference, {name: motion for name, (_, motion) in others.items()}, args.out, args.title, label)
+    print(out)
+    return 0
+
+
+def _render(args: argparse.Namespace) -> int:
+    import math
+
+    from .errors import InputError
+    from .visualisation.render import joint_differences, render_clips
+
+    if args.fps is not None and not (args.fps > 0 and math.isfinite(args.fps)):
+        raise InputError(f"--fps must be a positive number, got {args.fps:g}")
+    reference, label, others = _load_compared(args.clip, args.compare)
+    for path, motion in others.values():
+        difference = joint_differences(reference, motion)
+        if difference:
+            raise InputError(f"joints differ from {args.clip}: {difference}", path)
+    motions = {label: reference, **{name: motion for name, (_, motion) in others.items()}}
+    out = render_clips(motions, args.out, fps=args.fps, layout=args.layout, progress=not args.quiet)
+    print(out)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -282,6 +330,22 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--threads", type=int, help="CPU threads for torch")
     reproduce.add_argument("--quiet", action="store_true", help="no progress bars")
     reproduce.set_defaults(run=_reproduce)
+
+    plot = commands.add_parser("plot", help="picture of the root path and height of a clip against others (where they drift, where feet slide)")
+    plot.add_argument("clip", metavar="CLIP", help="the reference (ground truth or the input): .bvh, .bvh.gz or .npz")
+    plot.add_argument("--compare", nargs="+", metavar="OTHER", help="clips to draw against it, e.g. estimates")
+    plot.add_argument("-o", "--out", required=True, help="image file: .png, .pdf, .svg, ...")
+    plot.add_argument("--title", help="title above the panels")
+    plot.set_defaults(run=_plot)
+
+    render = commands.add_parser("render", help="skeleton video of a clip and others on a floor, in a following camera")
+    render.add_argument("clip", metavar="CLIP", help="the reference (ground truth or the input): .bvh, .bvh.gz or .npz")
+    render.add_argument("--compare", nargs="+", metavar="OTHER", help="clips on the same skeleton to draw with it, e.g. estimates")
+    render.add_argument("-o", "--out", required=True, help="video file: .mp4 or .gif")
+    render.add_argument("--layout", choices=["overlay", "side"], default="overlay", help="one scene (default) or side by side")
+    render.add_argument("--fps", type=float, help="video frame rate (default: the clip's, at most 30)")
+    render.add_argument("--quiet", action="store_true", help="no progress bar")
+    render.set_defaults(run=_render)
     return parser
 
 

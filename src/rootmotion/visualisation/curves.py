@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 import pathlib
 
+from . import save_figure
+
 
 def _read(path: pathlib.Path) -> list[dict[str, float]]:
     if not path.exists():
@@ -44,10 +46,9 @@ def plot_learning_curves(runs: dict[str, str | pathlib.Path], out: str | pathlib
     axes.grid(True, which="both", alpha=0.3)
     axes.legend(fontsize=8)
     figure.tight_layout()
-    out = pathlib.Path(out)
-    figure.savefig(out)
+    save_figure(figure, out)
     plt.close(figure)
-    return out
+    return pathlib.Path(out)
 
 
 def plot_learning_curve(run: str | pathlib.Path) -> pathlib.Path:

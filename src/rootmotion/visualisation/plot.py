@@ -14,7 +14,6 @@ faces +Z walks up the page with its left side on the left, and a left turn bends
 
 from __future__ import annotations
 
-import io
 import os
 import pathlib
 
@@ -22,6 +21,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..motion import Motion
+from . import save_figure
 
 # Reference first, then matplotlib's cycle without red, which the videos keep for sliding feet.
 COLOURS = ("black", "C0", "C1", "C2", "C4", "C5", "C6", "C8", "C9", "C7")
@@ -99,7 +99,6 @@ def plot_clips(
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
 
-    from ..formats import atomic_write
 
     figure = Figure(figsize=(13, 7.5), dpi=100)
     out, extension = check_image_path(out, figure)
@@ -194,7 +193,4 @@ def plot_clips(
         figure.suptitle(title)
     figure.tight_layout()
 
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format=extension)
-    atomic_write(out, buffer.getvalue())
-    return out
+    return save_figure(figure, out, extension)

@@ -8,6 +8,8 @@ import pathlib
 
 import numpy as np
 
+from . import save_figure
+
 
 def plot_trajectories(
     examples: list[tuple[str, np.ndarray, dict[str, np.ndarray]]],
@@ -32,6 +34,7 @@ def plot_trajectories(
             side.plot(time, roots[:, 1], linewidth=1.3, label=name)
         top.plot(truth[0, 0], truth[0, 2], "o", color="black")
         top.set_aspect("equal", adjustable="datalim")
+        top.invert_xaxis()  # seen from above (Y towards the viewer), +X is to the left when +Z is up
         top.set_title(f"{title}\npath from above", fontsize=10)
         top.set_xlabel("X (cm)")
         top.set_ylabel("Z (cm)")
@@ -42,7 +45,6 @@ def plot_trajectories(
             axis.grid(True, alpha=0.3)
         top.legend(fontsize=8)
     figure.tight_layout()
-    out = pathlib.Path(out)
-    figure.savefig(out)
+    save_figure(figure, out)
     plt.close(figure)
-    return out
+    return pathlib.Path(out)
