@@ -1,7 +1,6 @@
 """The reader over every real capture file in the shared Bandai-Namco data (skipped without it)."""
 
 import numpy as np
-import pytest
 
 from rootmotion.datasets import resolve
 from rootmotion.formats.bvh import format_bvh, parse_bvh, read_bvh

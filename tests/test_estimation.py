@@ -1,13 +1,10 @@
 import numpy as np
 import pytest
-import torch
 
 import rootmotion
 from rootmotion import procedural
-from rootmotion.datasets import preprocess
 from rootmotion.estimation import estimate, stitch_windows
 from rootmotion.features import window_targets
-from rootmotion.kinematics import resample
 from rootmotion.models.baselines import KinematicBaseline
 
 

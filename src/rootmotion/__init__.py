@@ -10,4 +10,14 @@ from .formats import load, save
 from .motion import Motion
 
 __version__ = "0.1.0"
-__all__ = ["Motion", "load", "save", "InputError", "RootmotionError", "__version__"]
+__all__ = ["Motion", "load", "save", "estimate", "InputError", "RootmotionError", "__version__"]
+
+
+def estimate(motion: Motion, model=None, **options) -> Motion:
+    """``motion`` with an estimated root trajectory (see :func:`rootmotion.estimation.estimate`).
+
+    Imported on first use: reading and writing files needs no torch.
+    """
+    from .estimation import estimate as _estimate
+
+    return _estimate(motion, model, **options)

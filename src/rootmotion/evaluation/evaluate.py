@@ -10,7 +10,6 @@ import numpy as np
 import torch
 
 from ..datasets import WindowDataset, preprocess, resolve
-from ..errors import InputError
 from ..features import foot_joints, split_features
 from ..models import count_parameters
 from ..models.baselines import BASELINES

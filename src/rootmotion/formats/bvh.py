@@ -459,7 +459,6 @@ def format_bvh(motion: Motion) -> str:
     layout = motion.source if isinstance(motion.source, BVHLayout) and len(motion.source.channels) == motion.num_joints else default_layout(motion)
     offsets = motion.offsets if motion.offsets.ndim == 2 else motion.offsets[0]
     lines = ["HIERARCHY"]
-    depth_of = {}
     children: dict[int, list[int]] = {}
     for joint, parent in enumerate(motion.parents):
         children.setdefault(int(parent), []).append(joint)
@@ -467,7 +466,6 @@ def format_bvh(motion: Motion) -> str:
     def emit(joint: int, depth: int) -> None:
         pad = "\t" * depth
         keyword = "ROOT" if motion.parents[joint] < 0 else "JOINT"
-        depth_of[joint] = depth
         lines.append(f"{pad}{keyword} {motion.joint_names[joint]}")
         lines.append(pad + "{")
         # a joint with position channels gets them as its offset; keep the file's own OFFSET

@@ -123,7 +123,7 @@ def plot_clips(
     drift = figure.add_subplot(grid[1, 1], sharex=height)
 
     # feet first, underneath the paths: faint dots where the reference plants each foot
-    for index, ((label, motion, _), p) in reversed(list(enumerate(zip(clips, positions)))):  # the reference's on top
+    for index, ((_, motion, _), p) in reversed(list(enumerate(zip(clips, positions)))):  # the reference's on top
         ours = [motion.joint_names.index(n) if n in motion.joint_names else -1 for n in feet_names]
         for column, joint in enumerate(ours):
             if joint < 0:

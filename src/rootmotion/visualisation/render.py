@@ -221,7 +221,7 @@ class _Scene:
             axis.add_collection(floor)
             self.floors.append(floor)
             self.axes.append(axis)
-        for index, clip in enumerate(clips):
+        for index in range(len(clips)):
             axis = self.axes[index if layout == "side" else 0]
             reference = index == 0
             actor = {
