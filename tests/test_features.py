@@ -101,3 +101,25 @@ def test_preprocess_skips_bad_files_and_rejects_other_skeletons(sample_bvh, tmp_
     other.write_text(sample_bvh.read_text().replace("Left Leg", "LeftUpLeg"))
     with pytest.raises(rootmotion.InputError, match="LeftUpLeg"):
         preprocess([sample_bvh, other], progress=False, cache=False)
+
+
+def test_turning_features_matches_a_turned_clip():
+    from rootmotion import procedural
+    from rootmotion.features import turn_about_vertical
+    from rootmotion.kinematics import quaternions as quat
+
+    clip = procedural.walk(seconds=1.0)
+    angle = 0.7
+    yaw = quat.about_axis("Y", np.array(angle))
+    # turn the whole clip about the vertical through its first root position
+    hips = clip.root
+    start = clip.root_positions[0] * [1, 0, 1]
+    turned_rotations = clip.rotations.copy()
+    turned_rotations[:, hips] = quat.multiply(yaw, clip.rotations[:, hips])
+    turned = clip.replace(rotations=turned_rotations, root_positions=quat.rotate(yaw, clip.root_positions - start) + start)
+    features, roots = motion_features(clip)
+    expected_features, expected_roots = motion_features(turned)
+    joints = (features.shape[1] + 3) // 7
+    got_features, got_targets = turn_about_vertical(features[None], window_targets(roots[None]), np.array([angle]), joints)
+    np.testing.assert_allclose(got_features[0], expected_features, atol=1e-9)
+    np.testing.assert_allclose(got_targets[0], window_targets(expected_roots[None])[0], atol=1e-9)

@@ -127,3 +127,9 @@ def test_reproduce_writes_the_report(tiny_dataset, tmp_path):
     before = (out / "runs" / "attention" / "checkpoint.pt").stat().st_mtime_ns
     reproduce(epochs=1, out=out, data=[str(tiny_dataset)], models=["attention"], threads=1, progress=False)
     assert (out / "runs" / "attention" / "checkpoint.pt").stat().st_mtime_ns == before
+
+
+def test_yaw_augmentation_trains(tiny_dataset, tmp_path):
+    run = train(tiny_config(tiny_dataset, tmp_path / "yaw", augment_yaw=True, epochs=1), progress=False)
+    assert json.loads((run / "config.json").read_text())["augment_yaw"] is True
+    assert json.loads((run / "summary.json").read_text())["status"] == "finished"

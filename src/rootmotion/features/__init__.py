@@ -7,6 +7,7 @@ from .paper import (
     motion_features,
     num_features,
     split_features,
+    turn_about_vertical,
     window_targets,
 )
 from .windows import cut_windows, window_starts
@@ -16,6 +17,7 @@ __all__ = [
     "features_from_kinematics",
     "foot_joints",
     "split_features",
+    "turn_about_vertical",
     "motion_features",
     "num_features",
     "window_targets",

@@ -79,3 +79,22 @@ def foot_joints(joint_names: list[str]) -> list[int]:
     if not feet:
         raise ValueError(f"no foot joints (names with {', '.join(FOOT_WORDS)}) in {', '.join(joint_names)}")
     return feet
+
+
+def turn_about_vertical(features: Array, targets: Array, angles: Array, num_joints: int) -> tuple[Array, Array]:
+    """Features and targets of the same windows turned by ``angles`` (radians, one per window)
+    about the vertical axis through each window's first root position.
+
+    What the clip would give had it been captured facing another way: the root's global
+    orientation and the root-relative positions turn, local rotations do not, and neither
+    does the height. Used to augment training data, whose clips mostly face a few directions.
+    """
+    xp = _xp(features)
+    rotations, relative = split_features(features, num_joints)
+    yaw = quat.about_axis("Y", angles)  # (W, 4)
+    root = quat.multiply(yaw[:, None, :], rotations[..., 0, :])
+    turned_relative = quat.rotate(yaw[:, None, None, :], relative)
+    flat = features.shape[:-1]
+    rotations = xp.concatenate([root[..., None, :], rotations[..., 1:, :]], axis=-2)
+    features = xp.concatenate([rotations.reshape(*flat, -1), turned_relative.reshape(*flat, -1)], axis=-1)
+    return features, quat.rotate(yaw[:, None, :], targets)

@@ -35,6 +35,7 @@ import torch.distributed as dist
 
 from ..datasets import WindowDataset, preprocess, resolve
 from ..errors import InputError
+from ..features import turn_about_vertical
 from ..formats import atomic_write
 from ..models import count_parameters
 from ..models.estimator import RootEstimator
@@ -90,18 +91,20 @@ def epoch_batches(windows: int, epoch: int, seed: int, batch_size: int, ranks: _
     return [mine[i : i + batch_size] for i in range(0, len(mine), batch_size)]
 
 
-def normalisation(dataset: WindowDataset, seed: int, samples: int = 4096) -> dict[str, torch.Tensor]:
-    """Feature statistics over all training frames; target statistics over a sample of windows."""
-    features = dataset.clips.features
+def normalisation(dataset: WindowDataset, seed: int, augment_yaw: bool = False, samples: int = 4096) -> dict[str, torch.Tensor]:
+    """Feature and target statistics over a sample of windows (turned, if training turns them)."""
     rng = np.random.default_rng(seed)
     picks = rng.choice(len(dataset), size=min(samples, len(dataset)), replace=False)
-    targets, masks = zip(*((w[1], w[2]) for w in map(dataset.window, picks)))
-    valid = np.concatenate(targets)[np.concatenate(masks)]
+    features, targets, masks = (np.stack(parts) for parts in zip(*map(dataset.window, picks)))
+    if augment_yaw:
+        joints = len(dataset.clips.joint_names)
+        features, targets = turn_about_vertical(features, targets, rng.uniform(-np.pi, np.pi, len(picks)), joints)
+    valid_features, valid_targets = features[masks], targets[masks]
     return {
-        "feature_mean": torch.from_numpy(features.mean(axis=0)),
-        "feature_std": torch.from_numpy(features.std(axis=0)),
-        "target_mean": torch.from_numpy(valid.mean(axis=0)),
-        "target_std": torch.from_numpy(valid.std(axis=0)),
+        "feature_mean": torch.from_numpy(valid_features.mean(axis=0)),
+        "feature_std": torch.from_numpy(valid_features.std(axis=0)),
+        "target_mean": torch.from_numpy(valid_targets.mean(axis=0)),
+        "target_std": torch.from_numpy(valid_targets.std(axis=0)),
     }
 
 
@@ -218,12 +221,13 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
     train_set = load_split(config.train_split, required=True)
     val_set = load_split(config.val_split, required=False) if config.val_split else None
     in_features = train_set.clips.features.shape[1]
+    joints = len(train_set.clips.joint_names)
     estimator = RootEstimator(
         config.model,
         {"in_features": in_features, "window": config.window, **config.model_options},
         train_set.clips.joint_names,
         config.fps,
-        **normalisation(train_set, config.seed),
+        **normalisation(train_set, config.seed, config.augment_yaw),
     ).to(device)
     optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
     step, elapsed, epoch_loss = 0, 0.0, [0.0, 0]
@@ -295,6 +299,9 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
             loader = torch.utils.data.DataLoader(train_set, batch_sampler=batches, num_workers=config.workers)
             for features, target, mask in loader:
                 started = time.monotonic()
+                if config.augment_yaw:
+                    angles = (torch.rand(len(features)) * 2 - 1) * math.pi
+                    features, target = turn_about_vertical(features, target, angles, joints)
                 features, target, mask = features.to(device), target.to(device), mask.to(device)
                 optimizer.zero_grad(set_to_none=True)
                 loss = masked_mse(model(features, mask), target, mask)
