@@ -62,6 +62,7 @@ _TRAIN_FLAGS = {
     "--window": ("window", int, "frames per window (paper: 256)"),
     "--stride": ("stride", int, "frames between windows (paper: 16)"),
     "--fps": ("fps", float, "frame rate clips are resampled to (paper: 60)"),
+    "--representation": ("representation", str, "paper (default) or heading: what the network sees and predicts"),
     "--grad-clip": ("grad_clip", float, "gradient norm clip (default 5.0 for gru, none otherwise)"),
     "--train-split": ("train_split", str, "split to train on (default train)"),
     "--val-split": ("val_split", str, "split to validate on (default val)"),

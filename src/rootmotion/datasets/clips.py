@@ -25,7 +25,7 @@ from ..formats import atomic_write, load
 from ..kinematics import resample
 from .sources import contents_of
 
-FEATURE_VERSION = 1  # bump when motion_features changes, to invalidate caches
+FEATURE_VERSION = 2  # bump when motion_features changes, to invalidate caches
 
 
 @dataclasses.dataclass
@@ -35,6 +35,7 @@ class Clips:
     files: list[str]
     contents: list[str]
     joint_names: list[str]  # the root and the joints below it: the features' skeleton
+    parents: np.ndarray  # (J,) their parents, as indices into joint_names (-1 for the root)
     fps: float
     features: np.ndarray  # (F, 4J + 3(J-1)) float32
     root_positions: np.ndarray  # (F, 3) float32, world, cm
@@ -98,9 +99,12 @@ def preprocess(
         except RootmotionError as error:
             print(f"skipped: {error}", file=sys.stderr)
             continue
-        names = [motion.joint_names[j] for j in motion.descendants()]
+        subtree = motion.descendants()
+        names = [motion.joint_names[j] for j in subtree]
         if joint_names is None:
             joint_names, reference = names, file
+            position = {int(j): i for i, j in enumerate(subtree)}
+            parents = np.array([position.get(int(motion.parents[j]), -1) for j in subtree])
         elif names != joint_names:
             differ = sorted(set(names) ^ set(joint_names)) or ["(same names, other order)"]
             raise InputError(f"skeleton differs from {reference}: joints {', '.join(differ)}", file)
@@ -114,6 +118,7 @@ def preprocess(
         files=[str(f) for f in kept],
         contents=contents_of(kept),
         joint_names=joint_names,
+        parents=parents,
         fps=float(fps),
         features=np.concatenate(features),
         root_positions=np.concatenate(roots),
@@ -139,6 +144,7 @@ def _load_cache(path: pathlib.Path) -> Clips:
             files=data["files"].tolist(),
             contents=data["contents"].tolist(),
             joint_names=data["joint_names"].tolist(),
+            parents=data["parents"],
             fps=float(data["fps"]),
             features=data["features"],
             root_positions=data["root_positions"],

@@ -1,7 +1,8 @@
 """A trained model with everything needed to use it: normalisation, skeleton, frame rate.
 
-The networks see standardised features and predict standardised targets (network-friendly
-scales), while the estimator maps back to centimetres, so the training loss is the paper's
+The networks see standardised inputs and predict standardised outputs (network-friendly
+scales) of a representation (:mod:`rootmotion.features.representations`), while the
+estimator takes the paper's features and maps back to root positions in centimetres, so the training loss is the paper's
 MSE on the root position in cm^2. A checkpoint stores the estimator whole: model name and
 constructor arguments, weights, normalisation, the features' joint names and the fps.
 """
@@ -16,6 +17,7 @@ import torch
 from torch import Tensor, nn
 
 from ..errors import InputError
+from ..features.representations import make_representation
 from . import build
 
 
@@ -32,11 +34,15 @@ class RootEstimator(nn.Module):
         feature_std: Tensor,
         target_mean: Tensor,
         target_std: Tensor,
+        representation: dict[str, Any] | None = None,
+        parents: list[int] | None = None,
     ):
         super().__init__()
         self.model_name = model_name
         self.model = build(model_name, **model_config)
         self.joint_names = list(joint_names)
+        self.parents = None if parents is None else [int(p) for p in parents]
+        self.representation = make_representation(representation, self.joint_names, self.parents)
         self.fps = float(fps)
         self.register_buffer("feature_mean", torch.as_tensor(feature_mean, dtype=torch.float32))
         self.register_buffer("feature_std", torch.as_tensor(feature_std, dtype=torch.float32).clamp_min(1e-6))
@@ -48,10 +54,12 @@ class RootEstimator(nn.Module):
         return self.model.window
 
     def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
-        normalised = (features - self.feature_mean) / self.feature_std
+        inputs, context = self.representation.encode(features, mask)
+        normalised = (inputs - self.feature_mean) / self.feature_std
         if mask is not None:
             normalised = normalised.masked_fill(~mask[..., None], 0.0)
-        return self.model(normalised, mask) * self.target_std + self.target_mean
+        outputs = self.model(normalised, mask) * self.target_std + self.target_mean
+        return self.representation.decode(outputs, context)
 
     def description(self) -> dict[str, Any]:
         """Everything but the weights: enough to rebuild the estimator."""
@@ -60,6 +68,8 @@ class RootEstimator(nn.Module):
             "model_config": self.model.config(),
             "joint_names": self.joint_names,
             "fps": self.fps,
+            "representation": self.representation.config(),
+            "parents": self.parents,
         }
 
     def checkpoint(self) -> dict[str, Any]:

@@ -29,6 +29,7 @@ class TrainConfig:
     lr: float = 1e-3
     betas: tuple[float, float] = (0.9, 0.999)
     grad_clip: float | None = None  # the paper clips the GRU at 5.0 (the default for "gru")
+    representation: str = "paper"  # or "heading" (ours): see rootmotion.features.representations
     augment_yaw: bool = False  # turn each window by a random angle about the vertical (not the paper's)
     seed: int = 0
     device: str = "auto"

@@ -36,6 +36,7 @@ import torch.distributed as dist
 from ..datasets import WindowDataset, preprocess, resolve
 from ..errors import InputError
 from ..features import turn_about_vertical
+from ..features.representations import make_representation
 from ..formats import atomic_write
 from ..models import count_parameters
 from ..models.estimator import RootEstimator
@@ -91,15 +92,19 @@ def epoch_batches(windows: int, epoch: int, seed: int, batch_size: int, ranks: _
     return [mine[i : i + batch_size] for i in range(0, len(mine), batch_size)]
 
 
-def normalisation(dataset: WindowDataset, seed: int, augment_yaw: bool = False, samples: int = 4096) -> dict[str, torch.Tensor]:
-    """Feature and target statistics over a sample of windows (turned, if training turns them)."""
+def normalisation(dataset: WindowDataset, representation, seed: int, augment_yaw: bool = False, samples: int = 4096) -> dict[str, torch.Tensor]:
+    """Statistics of the network's inputs and outputs over a sample of windows (turned, if
+    training turns them)."""
     rng = np.random.default_rng(seed)
     picks = rng.choice(len(dataset), size=min(samples, len(dataset)), replace=False)
-    features, targets, masks = (np.stack(parts) for parts in zip(*map(dataset.window, picks)))
+    features, targets, masks = (torch.from_numpy(np.stack(parts)) for parts in zip(*map(dataset.window, picks)))
     if augment_yaw:
         joints = len(dataset.clips.joint_names)
-        features, targets = turn_about_vertical(features, targets, rng.uniform(-np.pi, np.pi, len(picks)), joints)
-    valid_features, valid_targets = features[masks], targets[masks]
+        angles = torch.from_numpy(rng.uniform(-np.pi, np.pi, len(picks))).float()
+        features, targets = turn_about_vertical(features, targets, angles, joints)
+    inputs, context = representation.encode(features, masks)
+    outputs = representation.encode_targets(features, targets, context)
+    valid_features, valid_targets = inputs[masks].double().numpy(), outputs[masks].double().numpy()
     return {
         "feature_mean": torch.from_numpy(valid_features.mean(axis=0)),
         "feature_std": torch.from_numpy(valid_features.std(axis=0)),
@@ -220,14 +225,17 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
 
     train_set = load_split(config.train_split, required=True)
     val_set = load_split(config.val_split, required=False) if config.val_split else None
-    in_features = train_set.clips.features.shape[1]
     joints = len(train_set.clips.joint_names)
+    parents = train_set.clips.parents.tolist()
+    representation = make_representation({"name": config.representation}, train_set.clips.joint_names, parents)
     estimator = RootEstimator(
         config.model,
-        {"in_features": in_features, "window": config.window, **config.model_options},
+        {"in_features": representation.width(), "window": config.window, **config.model_options},
         train_set.clips.joint_names,
         config.fps,
-        **normalisation(train_set, config.seed, config.augment_yaw),
+        **normalisation(train_set, representation, config.seed, config.augment_yaw),
+        representation=representation.config(),
+        parents=parents,
     ).to(device)
     optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
     step, elapsed, epoch_loss = 0, 0.0, [0.0, 0]

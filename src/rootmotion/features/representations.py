@@ -1,0 +1,148 @@
+"""What a network sees and predicts, derived inside the estimator from the paper's features.
+
+Every estimator takes the paper's features (see :mod:`.paper`) and returns root positions
+in cm, X and Z relative to the window's first frame. Between the two, a representation
+decides the network's inputs and outputs:
+
+- ``paper``: the features as they are in, positions out (Kisa et al.).
+- ``heading`` (ours, after the root-velocity representations of Holden et al.'s PFNN and
+  NeMF): only root-relative joint positions are used, turned into each frame's heading
+  frame (facing from the hip joints, yaw only) and divided by the leg length. The network
+  sees those positions, their velocities and the heading's turn rate, and predicts the
+  root's displacement per frame in the heading frame and its height, both in leg lengths;
+  the estimator turns the displacements back to world axes and sums them. Nothing depends
+  on which way the clip faces, on the rig's local joint axes (the quaternions are not
+  used), or on the body's size, so it carries over to other rigs with the same joints and
+  to other people.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import torch
+from torch import Tensor
+
+from .paper import foot_joints, split_features
+
+_LEFT = re.compile(r"(^|[^a-z])l($|[^a-z])|left")
+_RIGHT = re.compile(r"(^|[^a-z])r($|[^a-z])|right")
+
+
+def side_of(name: str) -> str | None:
+    """'left', 'right' or None from a joint name (Foot_L, LeftUpLeg, left_hip, l_knee, ...)."""
+    lowered = name.lower()
+    left, right = bool(_LEFT.search(lowered)), bool(_RIGHT.search(lowered))
+    return "left" if left and not right else "right" if right and not left else None
+
+
+class PaperRepresentation:
+    name = "paper"
+
+    def __init__(self, joint_names: list[str], parents: list[int] | None = None):
+        self.joints = len(joint_names)
+
+    def width(self) -> int:
+        return 7 * self.joints - 3
+
+    def encode(self, features: Tensor, mask: Tensor | None) -> tuple[Tensor, Any]:
+        return features, None
+
+    def encode_targets(self, features: Tensor, targets: Tensor, context: Any) -> Tensor:
+        return targets
+
+    def decode(self, outputs: Tensor, context: Any) -> Tensor:
+        return outputs
+
+    def config(self) -> dict[str, Any]:
+        return {"name": self.name}
+
+
+class HeadingRepresentation(PaperRepresentation):
+    name = "heading"
+
+    def __init__(self, joint_names: list[str], parents: list[int] | None = None):
+        super().__init__(joint_names)
+        if parents is None:
+            raise ValueError("the heading representation needs the skeleton's parents")
+        feet = set(foot_joints(joint_names))
+        children_of_root = [j for j, p in enumerate(parents) if p == 0]
+        legs: dict[str, list[int]] = {}
+        for top in children_of_root:
+            chain, joint = [0, top], top
+            while joint not in feet:
+                below = [j for j, p in enumerate(parents) if p == joint]
+                if not below:
+                    break
+                joint = below[0]
+                chain.append(joint)
+            side = side_of(joint_names[top])
+            if joint in feet and side and side not in legs:
+                legs[side] = chain
+        if set(legs) != {"left", "right"}:
+            raise ValueError(f"cannot find a left and a right leg (root child down to a foot) in {', '.join(joint_names)}")
+        self.legs = legs  # root, hip, ..., foot, in subtree indices
+
+    def width(self) -> int:
+        return 6 * (self.joints - 1) + 1
+
+    def encode(self, features: Tensor, mask: Tensor | None) -> tuple[Tensor, Any]:
+        _, relative = split_features(features, self.joints)
+        positions = torch.cat([torch.zeros_like(relative[..., :1, :]), relative], dim=-2)  # root first
+        left_hip, right_hip = positions[..., self.legs["left"][1], :], positions[..., self.legs["right"][1], :]
+        across = right_hip - left_hip
+        # facing = up x (right - left), on the ground plane
+        facing_x, facing_z = across[..., 2], -across[..., 0]
+        heading = torch.atan2(facing_x, facing_z)  # (B, N) about +Y, 0 when facing +Z
+        cos, sin = torch.cos(heading)[..., None], torch.sin(heading)[..., None]
+        scale = self._leg_length(positions, mask)  # (B, 1, 1)
+        local = _turn(relative, cos[..., None], -sin[..., None]) / scale[..., None]
+        step = torch.diff(relative, dim=1, prepend=relative[:, :1])
+        velocity = _turn(step, cos[..., None], -sin[..., None]) / scale[..., None]
+        turn = torch.remainder(torch.diff(heading, dim=1, prepend=heading[:, :1]) + torch.pi, 2 * torch.pi) - torch.pi
+        inputs = torch.cat([local.flatten(-2), velocity.flatten(-2), turn[..., None]], dim=-1)
+        return inputs, (cos, sin, scale)
+
+    def encode_targets(self, features: Tensor, targets: Tensor, context: Any) -> Tensor:
+        cos, sin, scale = context
+        step = torch.diff(targets, dim=1, prepend=targets[:, :1])
+        turned = _turn(step, cos, -sin)
+        return torch.stack([turned[..., 0], targets[..., 1], turned[..., 2]], dim=-1) / scale
+
+    def decode(self, outputs: Tensor, context: Any) -> Tensor:
+        cos, sin, scale = context
+        outputs = outputs * scale
+        step = torch.stack([outputs[..., 0], torch.zeros_like(outputs[..., 0]), outputs[..., 2]], dim=-1)
+        world = _turn(step, cos, sin)
+        world = torch.cat([torch.zeros_like(world[:, :1]), world[:, 1:]], dim=1)  # the window starts at 0
+        horizontal = torch.cumsum(world, dim=1)
+        return torch.stack([horizontal[..., 0], outputs[..., 1], horizontal[..., 2]], dim=-1)
+
+    def _leg_length(self, positions: Tensor, mask: Tensor | None) -> Tensor:
+        lengths = []
+        for chain in self.legs.values():
+            bones = positions[..., chain[2:], :] - positions[..., chain[1:-1], :]
+            lengths.append(bones.norm(dim=-1).sum(dim=-1))  # hip to foot, (B, N)
+        length = torch.stack(lengths).mean(dim=0)
+        weight = torch.ones_like(length) if mask is None else mask.to(length.dtype)
+        return ((length * weight).sum(dim=1) / weight.sum(dim=1).clamp_min(1.0)).clamp_min(1e-3)[:, None, None]
+
+
+def _turn(vectors: Tensor, cos: Tensor, sin: Tensor) -> Tensor:
+    """Rotate (..., 3) vectors about +Y by the angle whose cosine and sine are given."""
+    x, y, z = vectors[..., 0], vectors[..., 1], vectors[..., 2]
+    cos, sin = cos[..., 0], sin[..., 0]
+    return torch.stack([cos * x + sin * z, y, -sin * x + cos * z], dim=-1)
+
+
+REPRESENTATIONS = {r.name: r for r in (PaperRepresentation, HeadingRepresentation)}
+
+
+def make_representation(config: dict[str, Any] | None, joint_names: list[str], parents: list[int] | None):
+    config = dict(config or {"name": "paper"})
+    name = config.pop("name")
+    try:
+        return REPRESENTATIONS[name](joint_names, parents, **config)
+    except KeyError:
+        raise ValueError(f"unknown representation {name!r}; known: {', '.join(REPRESENTATIONS)}") from None
