@@ -88,3 +88,22 @@ def test_estimate_without_a_shipped_model_says_so(sample_bvh, capsys):
         return
     assert main(["estimate", str(sample_bvh)]) == 2
     assert "no default model" in capsys.readouterr().err
+
+
+def test_demo_writes_everything(tiny_dataset, tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["train", "--data", str(tiny_dataset), "--window", "32", "--stride", "8", "--batch-size", "4", "--epochs", "1",
+                 "--representation", "heading", "--model-option", "hidden=16", "--model-option", "heads=2",
+                 "--out", str(run), "--quiet", "--threads", "1"]) == 0
+    out = tmp_path / "demo"
+    assert main(["demo", "--model", str(run), "--out", str(out), "--no-video", "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "kinematic baseline" in printed and "ground truth" in printed
+    report = json.loads((out / "metrics.json").read_text())
+    assert set(report["metrics"]) == {"model", "kinematic baseline"}
+    for name in ("demo-input.bvh", "demo-truth.bvh", "demo-model.bvh", "demo-kinematic.bvh", "demo.png"):
+        assert (out / name).stat().st_size > 0, name
+    truth = rootmotion.load(out / "demo-truth.bvh")
+    kinematic = rootmotion.load(out / "demo-kinematic.bvh")
+    walking = slice(0, 200)  # the walk: planted feet, so the kinematic baseline is exact
+    np.testing.assert_allclose(kinematic.global_positions()[walking, 1], truth.global_positions()[walking, 1], atol=0.05)

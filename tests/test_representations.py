@@ -3,7 +3,6 @@ import pytest
 import torch
 
 from rootmotion import procedural
-from rootmotion.datasets import WindowDataset, preprocess
 from rootmotion.features import motion_features, turn_about_vertical, window_targets
 from rootmotion.features.representations import HeadingRepresentation, make_representation, side_of
 

@@ -270,12 +270,26 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _demo(args: argparse.Namespace) -> int:
+    from .demo import format_report, run_demo
+
+    print(format_report(run_demo(args.out, args.model, video=not args.no_video, progress=not args.quiet)))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
     parser = argparse.ArgumentParser(prog="rootmotion", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"rootmotion {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    demo = commands.add_parser("demo", help="the main job end to end on a bundled procedural walk and run")
+    demo.add_argument("--out", default="rootmotion-demo", help="folder for the BVH files, plot, video and metrics")
+    demo.add_argument("--model", default="default", help="the shipped default model, or a checkpoint / run folder")
+    demo.add_argument("--no-video", action="store_true", help="skip the video")
+    demo.add_argument("--quiet", action="store_true", help="no progress bar")
+    demo.set_defaults(run=_demo)
 
     inspect = commands.add_parser("inspect", help="summarise motion files (frames, fps, root, height, distance)")
     inspect.add_argument("files", nargs="+", metavar="FILE", help=".bvh, .bvh.gz or AMASS .npz")

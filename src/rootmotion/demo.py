@@ -1,0 +1,85 @@
+"""The main job end to end, with nothing but the package: a procedural walk that turns
+into a run (known root, real flight phases) loses its root translation, gets it back from
+the default model and from the kinematic baseline, and everything is written out to look
+at: the BVH files, a plot, a video, and the metrics against the known truth.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+from typing import Any
+
+import numpy as np
+
+from . import procedural
+from .estimation import estimate, resolve_estimator
+from .evaluation.metrics import window_metrics
+from .features import foot_joints, motion_features, split_features, window_targets
+from .models.baselines import KinematicBaseline
+
+
+def kinematic_for(motion) -> KinematicBaseline:
+    """The kinematic baseline calibrated on a procedural skeleton, whose planted toes touch
+    the floor (contact height 0)."""
+    joint_names = [motion.joint_names[j] for j in motion.descendants()]
+    return KinematicBaseline(joint_names, motion.fps, 256, contact_height=0.0)
+
+
+def clip_metrics(truth, estimated) -> dict[str, float]:
+    """The evaluation metrics of a whole clip taken as one window."""
+    features, true_roots = motion_features(truth)
+    _, estimated_roots = motion_features(estimated)
+    joints = len(truth.descendants())
+    names = [truth.joint_names[j] for j in truth.descendants()]
+    _, relative = split_features(features, joints)
+    feet = [j - 1 for j in foot_joints(names)]
+    mask = np.ones((1, len(features)), dtype=bool)
+    metrics = window_metrics(window_targets(estimated_roots[None]), window_targets(true_roots[None]), mask, relative[None][:, :, feet], truth.fps)
+    return {name: float(values[0]) for name, values in metrics.items()}
+
+
+def run_demo(out: str | os.PathLike = "rootmotion-demo", model: Any = None, video: bool = True, progress: bool = True) -> dict[str, Any]:
+    from .visualisation.plot import plot_clips
+    from .visualisation.render import render_clips
+
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    truth = procedural.demo_clip(fps=60.0).motion
+    truth.name = "ground truth"
+    stripped = truth.replace(root_positions=np.zeros_like(truth.root_positions))  # the root is lost
+    estimator = resolve_estimator(model)
+    estimates = {
+        "default model" if model in (None, "default") else "model": estimate(stripped, estimator, keep_start=False),
+        "kinematic baseline": estimate(stripped, kinematic_for(truth), keep_start=False),
+    }
+    start = truth.global_positions()[0, truth.root] * [1, 0, 1]
+    estimates = {name: m.replace(root_positions=m.root_positions + start) for name, m in estimates.items()}
+    files = {"input (no root)": out / "demo-input.bvh", "ground truth": out / "demo-truth.bvh"}
+    stripped.save(files["input (no root)"])
+    truth.save(files["ground truth"])
+    for name, motion in estimates.items():
+        files[name] = out / f"demo-{name.split()[0]}.bvh"
+        motion.save(files[name])
+    files["plot"] = plot_clips(truth, estimates, out / "demo.png", title="rootmotion demo: a walk that turns into a run")
+    if video:
+        files["video"] = render_clips({"ground truth": truth, **estimates}, out / "demo.mp4", progress=progress)
+    report = {
+        "clip": f"procedural walk then run, {truth.num_frames} frames at {truth.fps:g} fps",
+        "metrics": {name: clip_metrics(truth, motion) for name, motion in estimates.items()},
+        "files": {name: str(path) for name, path in files.items()},
+    }
+    (out / "metrics.json").write_text(json.dumps(report, indent=2) + "\n")
+    return report
+
+
+def format_report(report: dict[str, Any]) -> str:
+    lines = [report["clip"], "", f"{'estimate':<20} {'MSE cm²':>10} {'horiz cm':>9} {'vert cm':>8} {'jitter m/s³':>12} {'sliding cm/frame':>17}"]
+    for name, m in report["metrics"].items():
+        lines.append(f"{name:<20} {m['mse_cm2']:>10.1f} {m['horizontal_error_cm']:>9.1f} {m['vertical_error_cm']:>8.2f} "
+                     f"{m['jitter_m_s3']:>12.1f} {m['foot_sliding_cm']:>17.3f}")
+    truth = next(iter(report["metrics"].values()))
+    lines.append(f"{'ground truth':<20} {0:>10.1f} {0:>9.1f} {0:>8.2f} {truth['jitter_true_m_s3']:>12.1f} {truth['foot_sliding_true_cm']:>17.3f}")
+    lines += ["", *(f"{name}: {path}" for name, path in report["files"].items())]
+    return "\n".join(lines)
