@@ -107,3 +107,32 @@ def test_demo_writes_everything(tiny_dataset, tmp_path, capsys):
     kinematic = rootmotion.load(out / "demo-kinematic.bvh")
     walking = slice(0, 200)  # the walk: planted feet, so the kinematic baseline is exact
     np.testing.assert_allclose(kinematic.global_positions()[walking, 1], truth.global_positions()[walking, 1], atol=0.05)
+
+
+def test_killed_command_leaves_no_partial_file(tmp_path):
+    """SIGTERM while the output is being written: neither it nor its temporary file remains."""
+    import signal
+    import time
+
+    out = tmp_path / "out"
+    out.mkdir()
+    marker = tmp_path / "writing"
+    code = (
+        "import os, sys, time\n"
+        "from rootmotion import cli\n"
+        "real = os.replace\n"
+        "def slow(source, target):\n"
+        "    open(sys.argv[2], 'w').close()\n"
+        "    time.sleep(30)\n"
+        "    real(source, target)\n"
+        "os.replace = slow\n"
+        "sys.exit(cli.main(['generate', 'walk', '-o', sys.argv[1], '--seconds', '1']))\n"
+    )
+    process = subprocess.Popen([sys.executable, "-c", code, str(out / "walk.bvh"), str(marker)])
+    deadline = time.time() + 60
+    while not marker.exists() and time.time() < deadline and process.poll() is None:
+        time.sleep(0.05)
+    assert marker.exists()
+    process.send_signal(signal.SIGTERM)
+    assert process.wait(timeout=30) != 0
+    assert list(out.iterdir()) == []

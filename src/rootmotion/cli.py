@@ -16,6 +16,12 @@ from .errors import RootmotionError
 EXIT_BAD_INPUT = 2
 
 
+def threading_is_main() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
 def _inspect(args: argparse.Namespace) -> int:
     from .formats import load
 
@@ -367,8 +373,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt  # so that a kill unwinds like Ctrl-C and no partial file is left
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    import signal
+
     args = build_parser().parse_args(argv)
+    if threading_is_main():
+        signal.signal(signal.SIGTERM, _terminate)
     run: Callable[[argparse.Namespace], int] = args.run
     try:
         return run(args)
