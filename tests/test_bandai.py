@@ -1,11 +1,10 @@
 """The reader over every real capture file in the shared Bandai-Namco data (skipped without it)."""
 
 import numpy as np
+from conftest import DATA, bandai_files, needs_bandai
 
 from rootmotion.datasets import resolve
 from rootmotion.formats.bvh import format_bvh, parse_bvh, read_bvh
-
-from conftest import DATA, bandai_files, needs_bandai
 
 
 @needs_bandai

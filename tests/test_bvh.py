@@ -2,6 +2,7 @@ import gzip
 
 import numpy as np
 import pytest
+from conftest import SAMPLE_BVH, assert_same_rotation
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
@@ -9,8 +10,6 @@ from scipy.spatial.transform import Rotation
 import rootmotion
 from rootmotion import InputError
 from rootmotion.formats.bvh import format_bvh, parse_bvh
-
-from conftest import SAMPLE_BVH, assert_same_rotation
 
 
 def test_reads_mixed_layout(sample_bvh):
@@ -188,3 +187,18 @@ def test_interrupted_write_leaves_nothing(sample_bvh, tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         motion.save(target)
     assert target.read_text() == "previous content" and len(list(tmp_path.iterdir())) == 1
+
+
+def test_rotation_only_root_gets_position_channels_when_moved():
+    text = (
+        "HIERARCHY\nROOT Hips\n{\nOFFSET 0 90 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n"
+        "JOINT Leg\n{\nOFFSET 0 -40 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nEnd Site\n{\nOFFSET 0 -40 0\n}\n}\n}\n"
+        "MOTION\nFrames: 2\nFrame Time: 0.01\n0 0 0 5 0 0\n0 0 0 6 0 0\n"
+    )
+    motion = parse_bvh(text)
+    assert format_bvh(motion).count("Xposition") == 0  # unmoved: the layout stays
+    moved = motion.replace(root_positions=motion.root_positions + [[0, 0, 0], [50, 0, 0]])
+    again = parse_bvh(format_bvh(moved))
+    assert again.source.channels[0] == ["Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation"]
+    np.testing.assert_allclose(again.root_positions, [[0, 90, 0], [50, 90, 0]])
+    np.testing.assert_array_equal(again.source.values[:, 3:], motion.source.values)

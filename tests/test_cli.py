@@ -5,7 +5,6 @@ import sys
 import numpy as np
 
 import rootmotion
-
 from rootmotion.cli import main
 
 
@@ -136,3 +135,15 @@ def test_killed_command_leaves_no_partial_file(tmp_path):
     process.send_signal(signal.SIGTERM)
     assert process.wait(timeout=30) != 0
     assert list(out.iterdir()) == []
+
+
+def test_estimate_refuses_clashing_outputs(tmp_path, capsys):
+    from rootmotion import procedural
+
+    for folder in ("a", "b"):
+        (tmp_path / folder).mkdir()
+        procedural.walk(seconds=0.5, fps=30.0).save(tmp_path / folder / "walk.bvh")
+    assert main(["estimate", str(tmp_path / "a"), str(tmp_path / "b"), "-o", str(tmp_path / "out"), "--model", "x"]) == 2
+    assert "same output" in capsys.readouterr().err
+    assert main(["estimate", str(tmp_path / "a"), str(tmp_path / "b"), "-o", str(tmp_path / "out.bvh"), "--model", "x"]) == 2
+    assert "output folder" in capsys.readouterr().err

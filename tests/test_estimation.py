@@ -91,3 +91,8 @@ def test_keep_height_and_skeleton_mismatch(kinematic, sample_bvh):
     np.testing.assert_allclose(kept.root_positions[:, 1], raised.root_positions[:, 1])
     with pytest.raises(rootmotion.InputError, match="skeleton does not match"):
         estimate(rootmotion.load(sample_bvh), kinematic)
+
+
+def test_hop_must_leave_an_overlap():
+    with pytest.raises(ValueError, match="hop"):
+        stitch_windows(lambda w, m: np.zeros((*w.shape[:2], 3)), np.zeros((20, 1)), 8, 8)

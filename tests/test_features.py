@@ -3,7 +3,13 @@ import pytest
 
 import rootmotion
 from rootmotion.datasets import WindowDataset, preprocess
-from rootmotion.features import cut_windows, motion_features, num_features, window_starts, window_targets
+from rootmotion.features import (
+    cut_windows,
+    motion_features,
+    num_features,
+    window_starts,
+    window_targets,
+)
 
 
 def test_window_starts_cover_every_frame():

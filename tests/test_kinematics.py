@@ -1,11 +1,11 @@
 import numpy as np
 import torch
+from conftest import assert_same_rotation
 from scipy.spatial.transform import Rotation, Slerp
 
 from rootmotion import Motion
-from rootmotion.kinematics import forward_kinematics, quaternions as quat, resample, resample_arrays
-
-from conftest import assert_same_rotation
+from rootmotion.kinematics import forward_kinematics, resample, resample_arrays
+from rootmotion.kinematics import quaternions as quat
 
 
 def chain_motion(rotations, root_positions, fps=30.0):

@@ -1,13 +1,12 @@
 import numpy as np
 import pytest
 import torch
+from conftest import assert_same_rotation
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
 from rootmotion.kinematics import quaternions as quat
-
-from conftest import assert_same_rotation
 
 ORDERS = ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"]
 

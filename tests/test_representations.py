@@ -4,7 +4,11 @@ import torch
 
 from rootmotion import procedural
 from rootmotion.features import motion_features, turn_about_vertical, window_targets
-from rootmotion.features.representations import HeadingRepresentation, make_representation, side_of
+from rootmotion.features.representations import (
+    HeadingRepresentation,
+    make_representation,
+    side_of,
+)
 
 
 @pytest.fixture(scope="module")

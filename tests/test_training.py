@@ -9,8 +9,8 @@ import time
 import pytest
 import torch
 
-from rootmotion.evaluation import evaluate, load_any
 from rootmotion.datasets import WindowDataset, preprocess, resolve
+from rootmotion.evaluation import evaluate, load_any
 from rootmotion.training import TrainConfig, masked_mse, train
 
 
@@ -133,3 +133,19 @@ def test_yaw_augmentation_trains(tiny_dataset, tmp_path):
     run = train(tiny_config(tiny_dataset, tmp_path / "yaw", augment_yaw=True, epochs=1), progress=False)
     assert json.loads((run / "config.json").read_text())["augment_yaw"] is True
     assert json.loads((run / "summary.json").read_text())["status"] == "finished"
+
+
+def test_resume_refuses_other_settings(tiny_dataset, tmp_path):
+    run = train(tiny_config(tiny_dataset, tmp_path / "run", epochs=1), progress=False)
+    with pytest.raises(Exception, match="cannot resume with other settings for: window"):
+        train(tiny_config(tiny_dataset, run, epochs=2, window=16), resume=True, progress=False)
+    resumed = train(tiny_config(tiny_dataset, run, epochs=2), resume=True, progress=False)  # a larger budget is fine
+    assert json.loads((resumed / "summary.json").read_text())["epochs"] == 2
+
+
+def test_reproduce_needs_a_split(tmp_path, sample_bvh):
+    from rootmotion import InputError
+    from rootmotion.evaluation.reproduce import reproduce
+
+    with pytest.raises(InputError, match="splits"):
+        reproduce(epochs=1, out=tmp_path / "r", data=[str(sample_bvh)], progress=False)

@@ -70,8 +70,8 @@ _TRAIN_FLAGS = {
     "--fps": ("fps", float, "frame rate clips are resampled to (paper: 60)"),
     "--representation": ("representation", str, "paper (default) or heading: what the network sees and predicts"),
     "--grad-clip": ("grad_clip", float, "gradient norm clip (default 5.0 for gru, none otherwise)"),
-    "--train-split": ("train_split", str, "split to train on (default train)"),
-    "--val-split": ("val_split", str, "split to validate on (default val)"),
+    "--train-split": ("train_split", str, "split to train on: train (default), val or test"),
+    "--val-split": ("val_split", str, "split to validate on: val (default), train or test"),
     "--seed": ("seed", int, "random seed"),
     "--device": ("device", str, "auto, cpu, cuda, cuda:1, ..."),
     "--threads": ("threads", int, "CPU threads for torch"),
@@ -91,8 +91,12 @@ def _train_config(args: argparse.Namespace):
     if args.model_option:
         overrides["model_options"] = dict(_parse_option(o) for o in args.model_option)
     config_file = args.config
-    if config_file is None and args.resume and args.out and os.path.exists(os.path.join(args.out, "config.json")):
-        config_file = os.path.join(args.out, "config.json")
+    if args.resume and config_file is None:
+        # a resumed run keeps its own settings; flags may only extend its budget
+        run = args.out or os.path.join("runs", args.model or "attention")
+        if os.path.exists(os.path.join(run, "config.json")):
+            config_file = os.path.join(run, "config.json")
+            overrides["out"] = run
     if config_file:
         return TrainConfig.from_file(config_file, **overrides)
     return TrainConfig.from_dict({k: v for k, v in overrides.items() if v is not None})
@@ -109,6 +113,8 @@ def _parse_option(text: str) -> tuple[str, object]:
 
 
 def _train(args: argparse.Namespace) -> int:
+    from .features.representations import REPRESENTATIONS
+    from .models import available
     from .training import train
 
     try:
@@ -116,6 +122,10 @@ def _train(args: argparse.Namespace) -> int:
     except (ValueError, OSError) as error:
         print(f"{args.config or 'settings'}: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    for setting, value, known in (("model", config.model, available()), ("representation", config.representation, list(REPRESENTATIONS))):
+        if value not in known:
+            print(f"{args.config or 'settings'}: unknown {setting} {value!r}; known: {', '.join(known)}", file=sys.stderr)
+            return EXIT_BAD_INPUT
     run = train(config, resume=args.resume, progress=not args.quiet)
     print(run)
     return 0
@@ -166,17 +176,24 @@ def _estimate(args: argparse.Namespace) -> int:
     import numpy as np
 
     from .datasets import collect_files
+    from .datasets.sources import is_motion_file
+    from .errors import InputError
     from .estimation import estimate, resolve_estimator
     from .formats import atomic_write, load
 
-    estimator = resolve_estimator(args.model)
-    inputs = collect_files(args.inputs)
+    inputs = [p for p in collect_files(args.inputs) if not _strip_motion_suffix(str(p)).endswith("-root") or p.name in args.inputs]
     if not inputs:
-        raise RootmotionError("no motion files in the given inputs")
+        raise InputError("no motion files here", " ".join(args.inputs))
     single_file = len(inputs) == 1 and not os.path.isdir(args.inputs[0])
+    if args.out and not single_file and is_motion_file(args.out):
+        raise InputError("several inputs need an output folder, not a file name", args.out)
+    targets = [_estimate_target(path, args.out, single_file) for path in inputs]
+    clashes = sorted({t for t in targets if targets.count(t) > 1})
+    if clashes:
+        raise InputError("two inputs would be written to the same output (same file name in different folders)", clashes[0])
+    estimator = resolve_estimator(args.model)
     failed = 0
-    for path in inputs:
-        target = _estimate_target(path, args.out, single_file)
+    for path, target in zip(inputs, targets):
         try:
             motion = estimate(load(path), estimator, keep_start=not args.origin, keep_height=args.keep_height)
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
@@ -222,6 +239,13 @@ def _estimate_target(path, out: str | None, single_file: bool) -> str:
     if single_file and is_motion_file(out):
         return out
     return os.path.join(out, os.path.basename(path))
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return value
 
 
 def _add_data_argument(parser: argparse.ArgumentParser) -> None:
@@ -305,8 +329,8 @@ def build_parser() -> argparse.ArgumentParser:
     generate = commands.add_parser("generate", help="write a procedural walk or run with a known root")
     generate.add_argument("kind", choices=["walk", "run", "demo"], help="demo: a walk that turns into a run")
     generate.add_argument("-o", "--out", required=True, help=".bvh, .bvh.gz or .npz")
-    generate.add_argument("--seconds", type=float, help="length (walk 4 s, run 3 s by default)")
-    generate.add_argument("--fps", type=float, default=60.0, help="frame rate (default 60)")
+    generate.add_argument("--seconds", type=_positive, help="length (walk 4 s, run 3 s by default; not for demo)")
+    generate.add_argument("--fps", type=_positive, default=60.0, help="frame rate (default 60)")
     generate.set_defaults(run=_generate)
 
     estimate = commands.add_parser("estimate", help="put an estimated root trajectory under motion files")
@@ -315,15 +339,16 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("--model", default="default", help="a checkpoint or run folder from rootmotion train, or default")
     estimate.add_argument("--keep-height", action="store_true", help="keep the clip's own root height; estimate the path only")
     estimate.add_argument("--origin", action="store_true", help="start the path above the origin instead of where the clip starts")
-    estimate.add_argument("--npz", action="store_true", help="also write the root positions as NAME.root.npz")
-    estimate.add_argument("--csv", action="store_true", help="also write the root positions as NAME.root.csv")
+    estimate.add_argument("--npz", action="store_true", help="also write the root positions (.root.npz beside each output)")
+    estimate.add_argument("--csv", action="store_true", help="also write the root positions (.root.csv beside each output)")
     estimate.set_defaults(run=_estimate)
 
     train = commands.add_parser("train", help="train a model (paper defaults; resumable; torchrun for DDP)")
     train.add_argument("--config", metavar="FILE", help="settings from a .json or .toml file; flags override it")
     _add_data_argument(train)
     for flag, (field, kind, text) in _TRAIN_FLAGS.items():
-        train.add_argument(flag, dest=field, type=kind, help=text)
+        choices = ["train", "val", "test"] if flag.endswith("-split") else None
+        train.add_argument(flag, dest=field, type=kind, help=text, choices=choices)
     train.add_argument("--model-option", action="append", metavar="KEY=VALUE", help="a model constructor option, e.g. heads=4")
     train.add_argument("--augment-yaw", dest="augment_yaw", action="store_true", default=None,
                        help="turn each window by a random angle about the vertical (not in the paper)")
@@ -334,7 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate = commands.add_parser("evaluate", help="metrics of a trained model or a baseline on held-out data")
     evaluate.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a run folder, a checkpoint.pt, or a baseline: static, kinematic")
     _add_data_argument(evaluate)
-    evaluate.add_argument("--split", default="test", help="split to evaluate on (default test)")
+    evaluate.add_argument("--split", default="test", choices=["train", "val", "test"], help="split to evaluate on (default test)")
     evaluate.add_argument("--stride", type=int, default=16, help="frames between windows (default 16)")
     evaluate.add_argument("--window", type=int, default=256, help="window length for the baselines (default 256)")
     evaluate.add_argument("--fps", type=float, default=60.0, help="frame rate for the baselines (default 60)")

@@ -17,6 +17,7 @@ from . import procedural
 from .estimation import estimate, resolve_estimator
 from .evaluation.metrics import window_metrics
 from .features import foot_joints, motion_features, split_features, window_targets
+from .formats import atomic_write_text
 from .models.baselines import KinematicBaseline
 
 
@@ -70,7 +71,7 @@ def run_demo(out: str | os.PathLike = "rootmotion-demo", model: Any = None, vide
         "metrics": {name: clip_metrics(truth, motion) for name, motion in estimates.items()},
         "files": {name: str(path) for name, path in files.items()},
     }
-    (out / "metrics.json").write_text(json.dumps(report, indent=2) + "\n")
+    atomic_write_text(out / "metrics.json", json.dumps(report, indent=2) + "\n")
     return report
 
 

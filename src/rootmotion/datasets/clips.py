@@ -15,6 +15,7 @@ import json
 import os
 import pathlib
 import sys
+import zipfile
 from typing import Sequence
 
 import numpy as np
@@ -25,7 +26,8 @@ from ..formats import atomic_write, load
 from ..kinematics import resample
 from .sources import contents_of
 
-FEATURE_VERSION = 2  # bump when motion_features changes, to invalidate caches
+# Bump when anything that shapes cached clips changes (readers, resampling, features).
+CACHE_VERSION = 3
 
 
 @dataclasses.dataclass
@@ -62,7 +64,9 @@ def _cache_key(files: Sequence[pathlib.Path], fps: float) -> str:
     for file in files:
         stat = file.stat()
         entries.append([str(file.resolve()), stat.st_size, stat.st_mtime_ns])
-    blob = json.dumps({"version": FEATURE_VERSION, "fps": fps, "files": entries}).encode()
+    labels = sorted({str(f.resolve().parent.parent / "labels.csv") for f in files})
+    labels = [[p, os.stat(p).st_mtime_ns] for p in labels if os.path.exists(p)]  # contents come from them
+    blob = json.dumps({"version": CACHE_VERSION, "fps": fps, "files": entries, "labels": labels}).encode()
     return hashlib.sha256(blob).hexdigest()[:24]
 
 
@@ -88,7 +92,7 @@ def preprocess(
     if cache and cached.is_file():
         try:
             return _load_cache(cached)
-        except (OSError, ValueError, KeyError):
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile):
             pass  # unreadable cache: rebuild it
     features, roots, kept, joint_names, reference = [], [], [], None, None
     from tqdm import tqdm
@@ -125,7 +129,10 @@ def preprocess(
         starts=np.cumsum([0] + [len(f) for f in features]).astype(np.int64),
     )
     if cache:
-        _save_cache(clips, cached)
+        try:
+            _save_cache(clips, cached)
+        except OSError as error:
+            print(f"warning: cannot write the preprocessing cache {cached} ({error.strerror or error})", file=sys.stderr)
     return clips
 
 

@@ -66,16 +66,27 @@ def find_bandai() -> pathlib.Path | None:
     return None
 
 
-def resolve(spec: Sequence[str] | str | None = None, split: str | None = None) -> list[pathlib.Path]:
-    """The motion files a data spec names, for one split (None: every clip)."""
-    if split is not None and split not in SPLITS:
-        raise ValueError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
+def _specs(spec: Sequence[str] | str | None) -> list[str]:
     specs = [spec] if isinstance(spec, (str, os.PathLike)) else list(spec or [BANDAI])
     if specs == [BANDAI]:
         root = find_bandai()
         if root is None:
             raise InputError(f"the {BANDAI} data was not found: set ROOTMOTION_BANDAI or pass --data FOLDER", BANDAI)
         specs = [str(root)]
+    return specs
+
+
+def has_splits(spec: Sequence[str] | str | None = None) -> bool:
+    """Whether the data spec names one folder with a standard split (else every split is all of it)."""
+    specs = _specs(spec)
+    return len(specs) == 1 and (pathlib.Path(specs[0]) / "splits").is_dir()
+
+
+def resolve(spec: Sequence[str] | str | None = None, split: str | None = None) -> list[pathlib.Path]:
+    """The motion files a data spec names, for one split (None: every clip)."""
+    if split is not None and split not in SPLITS:
+        raise ValueError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
+    specs = _specs(spec)
     if len(specs) == 1 and (pathlib.Path(specs[0]) / "splits").is_dir():
         root = pathlib.Path(specs[0])
         splits = [split] if split else list(SPLITS)

@@ -15,8 +15,8 @@ import torch
 
 from ..errors import InputError
 from ..features import HORIZONTAL, motion_features
-from ..kinematics import resample, resample_arrays
 from ..kinematics import quaternions as quat
+from ..kinematics import resample, resample_arrays
 from ..models.estimator import check_skeleton, load_estimator
 from ..motion import Motion
 from .stitch import stitch_windows
@@ -44,6 +44,8 @@ def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_siz
     features, _ = motion_features(resampled)
     length = estimator.window
     hop = hop or max(length // 2, 1)
+    if length > 1 and not 0 < hop < length:
+        raise InputError(f"the hop between windows must be between 1 and {length - 1} frames, got {hop}")
 
     @torch.no_grad()
     def predict(windows: np.ndarray, masks: np.ndarray) -> np.ndarray:

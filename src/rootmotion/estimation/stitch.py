@@ -38,6 +38,8 @@ def stitch_windows(
 ) -> np.ndarray:
     """Root positions (T, 3) for a whole clip from a per-window ``predict(windows, masks)``
     that returns (B, length, 3) with X and Z relative to each window's first frame."""
+    if not 0 < hop < length:
+        raise ValueError(f"the hop between windows must be positive and shorter than the window ({length}), got {hop}")
     frames = len(features)
     roots = np.zeros((frames, 3))
     covered = 0  # frames [0, covered) hold the trajectory so far

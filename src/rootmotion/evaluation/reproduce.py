@@ -16,7 +16,9 @@ from typing import Any, Sequence
 
 import torch
 
-from ..datasets import WindowDataset, preprocess, resolve
+from ..datasets import WindowDataset, has_splits, preprocess, resolve
+from ..errors import InputError
+from ..formats import atomic_write_text
 from ..models.baselines import BASELINES
 from ..models.estimator import load_estimator
 from ..training import TrainConfig, train
@@ -68,6 +70,8 @@ def reproduce(
 
     if epochs is None and minutes is None:
         epochs = 300.0
+    if not has_splits(data):
+        raise InputError("reproduce needs one data folder with a splits/ folder (train, val and test lists)", " ".join(data or []))
     out = pathlib.Path(out)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     started = time.time()
@@ -98,8 +102,8 @@ def reproduce(
         "wall_clock_s": round(time.time() - started, 1),
         "results": results,
     }
-    (out / "results.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
-    (out / "table1.md").write_text(_markdown(report, examples))
+    atomic_write_text(out / "results.json", json.dumps(report, indent=2, default=float) + "\n")
+    atomic_write_text(out / "table1.md", _markdown(report, examples))
     return out
 
 
@@ -128,7 +132,7 @@ def _markdown(report: dict[str, Any], examples) -> str:
     budget_text = (f"{budget['minutes_per_model']:g} minutes of training per model" if budget["minutes_per_model"]
                    else f"{budget['epochs']:g} epochs per model")
     lines = [
-        "# Table 1, reproduced on Bandai-Namco",
+        f"# Table 1, reproduced on {'Bandai-Namco' if report['data'] == ['bandai-namco'] else ', '.join(report['data'])}",
         "",
         f"Budget: **{budget_text}** (the paper: 300 epochs on a V100). Machine: {report['machine']}.",
         f"Data: {', '.join(report['data'])}, standard split; trained on `train`, validated on `val`, "

@@ -24,7 +24,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from .paper import foot_joints, split_features
+from .paper import foot_joints, num_features, split_features
 
 _LEFT = re.compile(r"(^|[^a-z])l($|[^a-z])|left")
 _RIGHT = re.compile(r"(^|[^a-z])r($|[^a-z])|right")
@@ -44,7 +44,7 @@ class PaperRepresentation:
         self.joints = len(joint_names)
 
     def width(self) -> int:
-        return 7 * self.joints - 3
+        return num_features(self.joints)
 
     def encode(self, features: Tensor, mask: Tensor | None) -> tuple[Tensor, Any]:
         return features, None

@@ -48,6 +48,10 @@ def save(motion: Motion, path: str | os.PathLike, **options) -> None:
         write_amass(motion, path, **options)
 
 
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    atomic_write(path, text.encode("utf-8"))
+
+
 def atomic_write(path: str | os.PathLike, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file and a rename."""
     path = os.fspath(path)

@@ -14,7 +14,8 @@ Z in a few; either way ``Hips`` is the root and ``joint_Root``'s motion, if any,
 an animated offset.
 
 Writing keeps the hierarchy, channel layout and every channel value the motion did not
-change; changed channels are recomputed from the motion.
+change; changed channels are recomputed from the motion. A root without position channels
+gets them when the motion moves it (a rotation-only clip with an estimated root).
 
 The frame block is parsed in one vectorised pass (token counts per line from the raw bytes,
 values by ``np.fromstring``); a slower line-by-line pass runs only to name the bad line.
@@ -457,6 +458,7 @@ def frame_values(motion: Motion, layout: BVHLayout) -> np.ndarray:
 def format_bvh(motion: Motion) -> str:
     """The BVH text for ``motion`` (its own layout when it was read from BVH)."""
     layout = motion.source if isinstance(motion.source, BVHLayout) and len(motion.source.channels) == motion.num_joints else default_layout(motion)
+    layout = _with_root_translation(layout, motion)
     offsets = motion.offsets if motion.offsets.ndim == 2 else motion.offsets[0]
     lines = ["HIERARCHY"]
     children: dict[int, list[int]] = {}
@@ -490,6 +492,24 @@ def format_bvh(motion: Motion) -> str:
     row = " ".join(["%.10g"] * values.shape[1])
     lines.append("\n".join([row % tuple(frame) for frame in values.tolist()]))
     return "\n".join(lines) + "\n"
+
+
+def _with_root_translation(layout: BVHLayout, motion: Motion) -> BVHLayout:
+    """The layout with position channels added to the root when the file had none but the
+    motion now moves it (a rotation-only clip that got an estimated root)."""
+    root = motion.root
+    if _has_position(layout, root):
+        return layout
+    rest = layout.file_offsets[root]
+    if np.allclose(motion.root_positions, rest, atol=_STATIC_TOLERANCE, rtol=0):
+        return layout
+    channels = [list(c) for c in layout.channels]
+    channels[root] = ["Xposition", "Yposition", "Zposition"] + channels[root]
+    values = layout.values
+    if len(values):
+        column = sum(len(c) for c in layout.channels[:root])
+        values = np.insert(values, [column] * 3, np.broadcast_to(rest, (len(values), 3)), axis=1)
+    return dataclasses.replace(layout, channels=channels, values=values)
 
 
 def _has_position(layout: BVHLayout, joint: int) -> bool:

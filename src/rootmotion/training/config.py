@@ -25,7 +25,7 @@ class TrainConfig:
     stride: int = 16
     batch_size: int = 64
     epochs: float = 300  # the paper's budget; a fraction stops mid-epoch
-    minutes: float | None = None  # wall-clock training budget; whichever comes first
+    minutes: float | None = None  # training-time budget (steps and data loading); whichever comes first
     lr: float = 1e-3
     betas: tuple[float, float] = (0.9, 0.999)
     grad_clip: float | None = None  # the paper clips the GRU at 5.0 (the default for "gru")

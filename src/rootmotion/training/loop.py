@@ -33,15 +33,18 @@ import numpy as np
 import torch
 import torch.distributed as dist
 
-from ..datasets import WindowDataset, preprocess, resolve
+from ..datasets import WindowDataset, has_splits, preprocess, resolve
 from ..errors import InputError
 from ..features import turn_about_vertical
 from ..features.representations import make_representation
-from ..formats import atomic_write
+from ..formats import atomic_write, atomic_write_text
 from ..models import count_parameters
 from ..models.estimator import RootEstimator
 from .config import TrainConfig
 
+# settings a resumed run must keep: they shape the model, the data or the order of steps
+_FIXED_ON_RESUME = ("model", "model_options", "representation", "data", "train_split", "fps", "window", "stride",
+                    "batch_size", "seed", "augment_yaw")
 STEP_FIELDS = ["step", "epoch", "loss", "windows_per_s", "elapsed_s"]
 EPOCH_FIELDS = ["epoch", "step", "train_loss", "val_loss", "elapsed_s"]
 
@@ -58,7 +61,10 @@ class _Ranks:
     def __init__(self, device: torch.device):
         self.world = int(os.environ.get("WORLD_SIZE", "1"))
         self.rank = int(os.environ.get("RANK", "0"))
+        self.device = device
         if self.world > 1 and not dist.is_initialized():
+            if device.type == "cuda":
+                torch.cuda.set_device(device)
             dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
         self.main = self.rank == 0
 
@@ -70,17 +76,19 @@ class _Ranks:
         """True on every rank if ``flag`` is True on any."""
         if self.world == 1:
             return flag
-        value = torch.tensor([float(flag)])
+        value = torch.tensor([float(flag)], device=self.device)  # NCCL reduces on the GPU only
         dist.all_reduce(value, op=dist.ReduceOp.MAX)
         return bool(value.item())
 
 
 def pick_device(name: str) -> torch.device:
+    """``auto`` is CUDA when there is one; a plain ``cuda`` means this process's GPU under torchrun."""
     if name == "auto":
-        if torch.cuda.is_available():
-            return torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
-        return torch.device("cpu")
-    return torch.device(name)
+        name = "cuda" if torch.cuda.is_available() else "cpu"
+    device = torch.device(name)
+    if device.type == "cuda" and device.index is None:
+        device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
+    return device
 
 
 def epoch_batches(windows: int, epoch: int, seed: int, batch_size: int, ranks: _Ranks) -> list[list[int]]:
@@ -120,11 +128,11 @@ def evaluate_loss(estimator: torch.nn.Module, dataset: WindowDataset, batch_size
     total, frames = 0.0, 0.0
     for features, target, mask in torch.utils.data.DataLoader(dataset, batch_size=batch_size):
         features, target, mask = features.to(device), target.to(device), mask.to(device)
-        prediction = estimator(features, mask)
-        total += float((((prediction - target) ** 2) * mask[..., None]).sum())
-        frames += float(mask.sum())
+        valid = float(mask.sum())
+        total += float(masked_mse(estimator(features, mask), target, mask)) * valid
+        frames += valid
     estimator.train()
-    return total / max(frames * 3, 1.0)
+    return total / max(frames, 1.0)
 
 
 def _rng_states() -> dict[str, Any]:
@@ -197,11 +205,14 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
         if not checkpoint_path.exists():
             raise InputError("no checkpoint to resume from", checkpoint_path)
         saved = torch.load(checkpoint_path, map_location="cpu", weights_only=True)
+        changed = [k for k in _FIXED_ON_RESUME if saved["config"].get(k) != config.to_dict()[k]]
+        if changed:
+            raise InputError(f"cannot resume with other settings for: {', '.join(changed)} (only the budget may change)", out)
     elif checkpoint_path.exists():
         raise InputError("this run folder already holds a run: pass --resume, or another --out", out)
     if ranks.main:
         out.mkdir(parents=True, exist_ok=True)
-        (out / "config.json").write_text(json.dumps(config.to_dict(), indent=2) + "\n")
+        atomic_write_text(out / "config.json", json.dumps(config.to_dict(), indent=2) + "\n")
     torch.manual_seed(config.seed)
     np.random.seed(config.seed)
     random.seed(config.seed)
@@ -214,6 +225,8 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
                 raise
             return None
         if not files:
+            if required:
+                raise InputError(f"no motion files in the {split or 'whole'} split", " ".join(config.data))
             return None
         # the main rank fills the cache first; the others then read it
         if not ranks.main:
@@ -224,10 +237,16 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
         return WindowDataset(clips, config.window, config.stride)
 
     train_set = load_split(config.train_split, required=True)
-    val_set = load_split(config.val_split, required=False) if config.val_split else None
+    validate = bool(config.val_split) and has_splits(config.data)
+    if config.val_split and not validate and ranks.main:
+        print("note: the data has no splits/ folder, so there is no validation set: validation is skipped", file=sys.stderr)
+    val_set = load_split(config.val_split, required=False) if validate else None
     joints = len(train_set.clips.joint_names)
     parents = train_set.clips.parents.tolist()
-    representation = make_representation({"name": config.representation}, train_set.clips.joint_names, parents)
+    try:
+        representation = make_representation({"name": config.representation}, train_set.clips.joint_names, parents)
+    except ValueError as error:
+        raise InputError(str(error), " ".join(config.data)) from None
     estimator = RootEstimator(
         config.model,
         {"in_features": representation.width(), "window": config.window, **config.model_options},
@@ -238,17 +257,20 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
         parents=parents,
     ).to(device)
     optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
-    step, elapsed, epoch_loss = 0, 0.0, [0.0, 0]
+    step, elapsed, epoch_loss, windows_seen = 0, 0.0, [0.0, 0], 0
     if saved is not None:
         estimator.load_state_dict(saved["estimator_state"])
         optimizer.load_state_dict(saved["optimizer"])
-        step, elapsed, epoch_loss = saved["step"], saved["elapsed_s"], saved["epoch_loss"]
+        step, elapsed, epoch_loss, windows_seen = saved["step"], saved["elapsed_s"], saved["epoch_loss"], saved["windows_seen"]
         _restore_rng(saved["rng"])
     model = estimator
     if ranks.world > 1:
         model = torch.nn.parallel.DistributedDataParallel(estimator, device_ids=[device.index] if device.type == "cuda" else None)
 
     steps_per_epoch = math.ceil(len(train_set) / (config.batch_size * ranks.world))
+    if saved is not None and saved["steps_per_epoch"] != steps_per_epoch:
+        raise InputError(f"the run took {saved['steps_per_epoch']} steps per epoch, this one would take {steps_per_epoch} "
+                         "(another number of processes, or other data?)", out)
     total_steps = max(1, math.ceil(config.epochs * steps_per_epoch))
     budget_s = None if config.minutes is None else config.minutes * 60.0
     status = "running"
@@ -276,6 +298,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
                     "step": step,
                     "elapsed_s": elapsed,
                     "epoch_loss": epoch_loss,
+                    "windows_seen": windows_seen,
                     "config": config.to_dict(),
                     "rng": _rng_states(),
                     "status": current_status,
@@ -300,13 +323,15 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
                disable=not (progress and ranks.main), file=sys.stderr)
     last_checkpoint = time.monotonic()
     model.train()
+    if budget_s is not None and elapsed >= budget_s:
+        status = f"stopped: time budget of {config.minutes:g} minutes"
     try:
         while step < total_steps and status == "running":
             epoch, first = divmod(step, steps_per_epoch)
             batches = epoch_batches(len(train_set), epoch, config.seed, config.batch_size, ranks)[first:]
             loader = torch.utils.data.DataLoader(train_set, batch_sampler=batches, num_workers=config.workers)
+            last = time.monotonic()
             for features, target, mask in loader:
-                started = time.monotonic()
                 if config.augment_yaw:
                     angles = (torch.rand(len(features)) * 2 - 1) * math.pi
                     features, target = turn_about_vertical(features, target, angles, joints)
@@ -320,8 +345,9 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
                     break
                 optimizer.step()
                 step += 1
-                seconds = time.monotonic() - started
+                seconds = time.monotonic() - last  # the step and loading its batch
                 elapsed += seconds
+                windows_seen += len(features) * ranks.world
                 epoch_loss[0] += float(loss.detach()) * len(features)
                 epoch_loss[1] += len(features)
                 if ranks.main:
@@ -344,6 +370,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
                     last_checkpoint = time.monotonic()
                 if status != "running" or step >= total_steps:
                     break
+                last = time.monotonic()  # validation and checkpoints do not count
         if status == "running":
             status = "finished"
         if step % steps_per_epoch and epoch_loss[1]:
@@ -366,11 +393,11 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
             "steps_per_epoch": steps_per_epoch,
             "train_windows": len(train_set),
             "training_s": round(elapsed, 1),
-            "windows_per_s": round(step * config.batch_size * ranks.world / max(elapsed, 1e-9), 2),
+            "windows_per_s": round(windows_seen / max(elapsed, 1e-9), 2),
             "world_size": ranks.world,
             "device": str(device),
         }
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
         from ..visualisation.curves import plot_learning_curve
 
         plot_learning_curve(out)

@@ -19,6 +19,7 @@ import pathlib
 
 import numpy as np
 
+from .. import features
 from ..errors import InputError
 from ..motion import Motion
 from . import save_figure
@@ -26,7 +27,6 @@ from . import save_figure
 # Reference first, then matplotlib's cycle without red, which the videos keep for sliding feet.
 COLOURS = ("black", "C0", "C1", "C2", "C4", "C5", "C6", "C8", "C9", "C7")
 PLANTED_CM_S = 20.0  # a foot slower than this is planted
-FOOT_WORDS = ("foot", "toe", "ankle")
 
 
 def colour(index: int) -> str:
@@ -35,9 +35,12 @@ def colour(index: int) -> str:
 
 
 def foot_joints(motion: Motion) -> list[int]:
-    """Indices of the joints below the root whose names contain foot, toe or ankle."""
-    below = set(motion.descendants().tolist())
-    return [j for j, name in enumerate(motion.joint_names) if j in below and any(w in name.lower() for w in FOOT_WORDS)]
+    """Indices (into the motion's joints) of the feet below the root; none when it has no foot names."""
+    below = motion.descendants()
+    try:
+        return [int(below[i]) for i in features.foot_joints([motion.joint_names[j] for j in below])]
+    except ValueError:
+        return []
 
 
 def joint_speeds(positions: np.ndarray, fps: float) -> np.ndarray:
