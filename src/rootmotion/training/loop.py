@@ -261,7 +261,8 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
     if saved is not None:
         estimator.load_state_dict(saved["estimator_state"])
         optimizer.load_state_dict(saved["optimizer"])
-        step, elapsed, epoch_loss, windows_seen = saved["step"], saved["elapsed_s"], saved["epoch_loss"], saved["windows_seen"]
+        step, elapsed, epoch_loss = saved["step"], saved["elapsed_s"], saved["epoch_loss"]
+        windows_seen = saved.get("windows_seen", step * config.batch_size * ranks.world)
         _restore_rng(saved["rng"])
     model = estimator
     if ranks.world > 1:
