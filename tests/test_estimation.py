@@ -96,3 +96,11 @@ def test_keep_height_and_skeleton_mismatch(kinematic, sample_bvh):
 def test_hop_must_leave_an_overlap():
     with pytest.raises(ValueError, match="hop"):
         stitch_windows(lambda w, m: np.zeros((*w.shape[:2], 3)), np.zeros((20, 1)), 8, 8)
+
+
+@pytest.mark.parametrize("frames", [1, 2, 3])
+def test_clips_of_a_few_frames(kinematic, frames):
+    clip = procedural.walk(seconds=1.0)
+    short = clip.replace(rotations=clip.rotations[:frames], root_positions=clip.root_positions[:frames], fps=24.0)
+    estimated = estimate(short, kinematic)
+    assert estimated.num_frames == frames and np.isfinite(estimated.root_positions).all()

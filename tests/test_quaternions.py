@@ -85,3 +85,8 @@ def test_torch_and_numpy_agree(order, seed):
     v = np.random.default_rng(seed).normal(size=(8, 3))
     np.testing.assert_allclose(quat.rotate(qt, torch.tensor(v)).numpy(), quat.rotate(q, v), atol=1e-12)
     np.testing.assert_allclose(quat.make_continuous(torch.tensor(-q)).numpy(), quat.make_continuous(-q), atol=1e-12)
+
+
+def test_make_continuous_single_frame():
+    q = random_quaternions(3, 8).reshape(1, 3, 4)
+    np.testing.assert_array_equal(quat.make_continuous(q), q)

@@ -190,5 +190,5 @@ def make_continuous(q: Array, axis: int = 0) -> Array:
     dots = (q_t[1:] * q_t[:-1]).sum(axis=-1)
     flips = xp.where(dots < 0, -1.0, 1.0)
     flips = xp.cumprod(flips, axis=0) if xp is np else xp.cumprod(flips, dim=0)
-    signs = xp.concatenate([xp.ones_like(flips[:1]), flips], axis=0)
+    signs = xp.concatenate([xp.ones_like(q_t[:1, ..., 0]), flips], axis=0)
     return xp.moveaxis(q_t * signs[..., None], 0, axis)
