@@ -14,7 +14,8 @@ import numpy as np
 import torch
 
 from ..errors import InputError
-from ..features import HORIZONTAL, motion_features
+from ..features import HORIZONTAL, features_from_kinematics, motion_features
+from ..features.skeletons import match_joints
 from ..kinematics import quaternions as quat
 from ..kinematics import resample, resample_arrays
 from ..models.estimator import check_skeleton, load_estimator
@@ -36,12 +37,36 @@ def resolve_estimator(model: Any = None, device: str = "cpu"):
     return model
 
 
+def clip_features(motion: Motion, estimator) -> np.ndarray:
+    """The paper's features of the clip at the estimator's frame rate, on the estimator's skeleton.
+
+    A clip on another rig is matched joint by joint (:mod:`rootmotion.features.skeletons`)
+    when the estimator sees positions only; otherwise its skeleton must be the model's.
+    """
+    subtree = motion.descendants()
+    joints = [motion.joint_names[j] for j in subtree]
+    resampled = resample(motion, estimator.fps)
+    if joints == estimator.joint_names:
+        return motion_features(resampled)[0]
+    representation = getattr(estimator, "representation", None)
+    if representation is None or representation.uses_rotations or not getattr(estimator, "bone_lengths", None):
+        check_skeleton(estimator.joint_names, joints, motion.name or "clip")
+    position = {int(j): i for i, j in enumerate(subtree)}
+    parents = [position.get(int(motion.parents[j]), -1) for j in subtree]
+    offsets = motion.offsets if motion.offsets.ndim == 2 else motion.offsets.mean(axis=0)
+    try:
+        match = match_joints(estimator.joint_names, estimator.parents, np.asarray(estimator.bone_lengths),
+                             joints, parents, np.linalg.norm(offsets[subtree], axis=-1))
+    except ValueError as error:
+        raise InputError(f"skeleton is not the model's and cannot be matched to it: {error}", motion.name or "clip") from None
+    positions = match.apply(resampled.global_positions()[:, subtree])
+    rotations = quat.identity((len(positions), len(estimator.joint_names)))  # unused by the model
+    return features_from_kinematics(rotations, positions)
+
+
 def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_size: int = 64) -> np.ndarray:
     """The estimated world root positions (T, 3) in cm on the clip's own frames."""
-    joints = [motion.joint_names[j] for j in motion.descendants()]
-    check_skeleton(estimator.joint_names, joints, motion.name or "clip")
-    resampled = resample(motion, estimator.fps)
-    features, _ = motion_features(resampled)
+    features = clip_features(motion, estimator)
     length = estimator.window
     hop = hop or max(length // 2, 1)
     if length > 1 and not 0 < hop < length:
@@ -52,7 +77,7 @@ def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_siz
         return estimator(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks)).double().numpy()
 
     roots = stitch_windows(predict, features, length, hop, batch_size)
-    if resampled.num_frames != motion.num_frames or estimator.fps != motion.fps:
+    if len(roots) != motion.num_frames or estimator.fps != motion.fps:
         identity = quat.identity((len(roots), 1))
         _, roots = resample_arrays(identity, roots, estimator.fps, motion.fps, motion.num_frames)
     return roots

@@ -2,6 +2,7 @@
 
 from .paper import (
     HORIZONTAL,
+    bone_lengths,
     features_from_kinematics,
     foot_joints,
     motion_features,
@@ -14,6 +15,7 @@ from .windows import cut_windows, window_starts
 
 __all__ = [
     "HORIZONTAL",
+    "bone_lengths",
     "features_from_kinematics",
     "foot_joints",
     "split_features",

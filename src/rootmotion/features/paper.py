@@ -69,6 +69,16 @@ def split_features(features: Array, num_joints: int) -> tuple[Array, Array]:
     return rotations, relative
 
 
+def bone_lengths(features: np.ndarray, parents: list[int]) -> np.ndarray:
+    """(J,) mean distance of every joint from its parent (0 for the root), from features."""
+    joints = len(parents)
+    _, relative = split_features(features, joints)
+    positions = np.concatenate([np.zeros_like(relative[..., :1, :]), relative], axis=-2)
+    parent = np.maximum(np.asarray(parents), 0)
+    lengths = np.linalg.norm(positions - positions[..., parent, :], axis=-1).reshape(-1, joints).mean(axis=0)
+    return np.where(np.asarray(parents) < 0, 0.0, lengths)
+
+
 FOOT_WORDS = ("foot", "ankle", "toe")
 
 

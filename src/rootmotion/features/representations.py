@@ -39,6 +39,7 @@ def side_of(name: str) -> str | None:
 
 class PaperRepresentation:
     name = "paper"
+    uses_rotations = True  # False: the network sees positions only, so any rig can be mapped in
 
     def __init__(self, joint_names: list[str], parents: list[int] | None = None):
         self.joints = len(joint_names)
@@ -61,6 +62,7 @@ class PaperRepresentation:
 
 class HeadingRepresentation(PaperRepresentation):
     name = "heading"
+    uses_rotations = False
 
     def __init__(self, joint_names: list[str], parents: list[int] | None = None):
         super().__init__(joint_names)

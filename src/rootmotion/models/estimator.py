@@ -36,12 +36,14 @@ class RootEstimator(nn.Module):
         target_std: Tensor,
         representation: dict[str, Any] | None = None,
         parents: list[int] | None = None,
+        bone_lengths: list[float] | None = None,
     ):
         super().__init__()
         self.model_name = model_name
         self.model = build(model_name, **model_config)
         self.joint_names = list(joint_names)
         self.parents = None if parents is None else [int(p) for p in parents]
+        self.bone_lengths = None if bone_lengths is None else [float(b) for b in bone_lengths]  # cm, the training skeleton's
         self.representation = make_representation(representation, self.joint_names, self.parents)
         self.fps = float(fps)
         self.register_buffer("feature_mean", torch.as_tensor(feature_mean, dtype=torch.float32))
@@ -70,6 +72,7 @@ class RootEstimator(nn.Module):
             "fps": self.fps,
             "representation": self.representation.config(),
             "parents": self.parents,
+            "bone_lengths": self.bone_lengths,
         }
 
     def checkpoint(self) -> dict[str, Any]:

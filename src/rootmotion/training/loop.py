@@ -35,7 +35,7 @@ import torch.distributed as dist
 
 from ..datasets import WindowDataset, has_splits, preprocess, resolve
 from ..errors import InputError
-from ..features import turn_about_vertical
+from ..features import bone_lengths, turn_about_vertical
 from ..features.representations import make_representation
 from ..formats import atomic_write, atomic_write_text
 from ..models import count_parameters
@@ -255,6 +255,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
         **normalisation(train_set, representation, config.seed, config.augment_yaw),
         representation=representation.config(),
         parents=parents,
+        bone_lengths=bone_lengths(train_set.clips.features[:100_000], parents).tolist(),
     ).to(device)
     optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
     step, elapsed, epoch_loss, windows_seen = 0, 0.0, [0.0, 0], 0
