@@ -202,3 +202,15 @@ def test_rotation_only_root_gets_position_channels_when_moved():
     assert again.source.channels[0] == ["Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation"]
     np.testing.assert_allclose(again.root_positions, [[0, 90, 0], [50, 90, 0]])
     np.testing.assert_array_equal(again.source.values[:, 3:], motion.source.values)
+
+
+def test_unchanged_values_keep_their_text(sample_bvh):
+    motion = rootmotion.load(sample_bvh)
+    original = SAMPLE_BVH.split("Frame Time: 0.0333333\r\n")[1]
+    assert format_bvh(motion).endswith(original)  # nothing changed: the frames as they were
+    moved = motion.replace(root_positions=motion.root_positions + [100, 0, 0.5])
+    written = format_bvh(moved).split("Frame Time: 0.0333333\n")[1].splitlines()
+    for old, new in zip(original.splitlines(), written):
+        old_tokens, new_tokens = old.split(), new.split()
+        assert new_tokens[3:] == old_tokens[3:]  # every other value, character for character
+        assert [float(t) for t in new_tokens[:3]] == [float(old_tokens[0]) + 100, float(old_tokens[1]), float(old_tokens[2]) + 0.5]

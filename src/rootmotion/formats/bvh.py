@@ -61,6 +61,7 @@ class BVHLayout:
     offsets: np.ndarray  # offsets as read
     frame_time: str  # the Frame Time text, kept when fps is unchanged
     fps: float
+    text: bytes = b""  # the frame block as read: unchanged channels are copied from it verbatim
 
 
 # ---------------------------------------------------------------------------------------
@@ -115,7 +116,9 @@ def parse_bvh(data: bytes | str) -> Motion:
     frames, frame_time, fps, first_data_line, block = _parse_motion_header(data[match.end():], motion_line)
     num_channels = sum(len(c) for c in skeleton["channels"])
     values = _parse_frames(block, frames, num_channels, first_data_line)
-    return _build_motion(skeleton, values, frame_time, fps)
+    motion = _build_motion(skeleton, values, frame_time, fps)
+    motion.source.text = block
+    return motion
 
 
 def _decode(data: bytes) -> str:
@@ -259,7 +262,9 @@ def _parse_motion_header(data: bytes, motion_line: int):
     if not (math.isfinite(frame_time) and frame_time > 0):
         raise InputError(f"Frame Time must be positive, got {time_text!r}", line=time_line)
     fps = 1.0 / frame_time
-    if abs(fps - round(fps)) < 1e-3:  # "0.0333333" means 30 fps
+    if not 1e-3 <= fps <= 1e5:
+        raise InputError(f"Frame Time {time_text} is not a plausible frame interval (gives {fps:.3g} fps)", line=time_line)
+    if round(fps) >= 1 and abs(fps - round(fps)) < 1e-3:  # "0.0333333" means 30 fps
         fps = float(round(fps))
     block = lines[3] if len(lines) > 3 else b""
     return frames, time_text, fps, motion_line + 3, block
@@ -424,12 +429,14 @@ def default_layout(motion: Motion) -> BVHLayout:
     )
 
 
-def frame_values(motion: Motion, layout: BVHLayout) -> np.ndarray:
+def frame_values(motion: Motion, layout: BVHLayout) -> tuple[np.ndarray, np.ndarray]:
     """(T, C) channel values for ``motion`` in ``layout``, reusing the layout's own values
-    for every joint whose rotations and translation are unchanged."""
+    for every joint whose rotations and translation are unchanged, and (C,) which columns
+    were recomputed (all of them when the layout's values do not fit the motion)."""
     frames = motion.num_frames
     reuse = layout.values.shape[0] == frames and layout.values.shape[1] == sum(len(c) for c in layout.channels)
     values = layout.values.copy() if reuse else np.zeros((frames, sum(len(c) for c in layout.channels)))
+    changed = np.full(values.shape[1], not reuse)
     translations = motion.local_translations()
     same_offsets = reuse and layout.offsets.shape == motion.offsets.shape and np.array_equal(layout.offsets, motion.offsets)
     start = 0
@@ -443,6 +450,7 @@ def frame_values(motion: Motion, layout: BVHLayout) -> np.ndarray:
         if position_columns and positions_changed:
             for column, axis in position_columns:
                 values[:, column] = np.round(translations[:, joint, axis], 6)
+                changed[column] = True
         rotation_columns = [i for i, n in enumerate(lowered) if n in _ROTATION]
         rotation_changed = not (reuse and np.array_equal(layout.rotations[:, joint], motion.rotations[:, joint]))
         if rotation_columns and rotation_changed:
@@ -451,12 +459,18 @@ def frame_values(motion: Motion, layout: BVHLayout) -> np.ndarray:
             angles = np.rad2deg(quat.to_euler(motion.rotations[:, joint], order))
             for i, column in enumerate(rotation_columns):
                 values[:, start + column] = np.round(angles[:, i], 6)
+                changed[start + column] = True
         start += len(names)
-    return values
+    return values, changed
 
 
 def format_bvh(motion: Motion) -> str:
     """The BVH text for ``motion`` (its own layout when it was read from BVH)."""
+    return bvh_bytes(motion).decode("utf-8", errors="surrogateescape")
+
+
+def bvh_bytes(motion: Motion) -> bytes:
+    """The BVH file for ``motion`` as bytes."""
     layout = motion.source if isinstance(motion.source, BVHLayout) and len(motion.source.channels) == motion.num_joints else default_layout(motion)
     layout = _with_root_translation(layout, motion)
     offsets = motion.offsets if motion.offsets.ndim == 2 else motion.offsets[0]
@@ -488,10 +502,39 @@ def format_bvh(motion: Motion) -> str:
         emit(top, 0)
     frame_time = layout.frame_time if (layout.frame_time and layout.fps == motion.fps) else f"{1.0 / motion.fps:.7g}"
     lines += ["MOTION", f"Frames: {motion.num_frames}", f"Frame Time: {frame_time}"]
-    values = frame_values(motion, layout)
+    header = ("\n".join(lines) + "\n").encode("utf-8")
+    values, changed = frame_values(motion, layout)
+    if layout.text and not changed.all():
+        return header + _splice(layout.text, values, changed)
     row = " ".join(["%.10g"] * values.shape[1])
-    lines.append("\n".join([row % tuple(frame) for frame in values.tolist()]))
-    return "\n".join(lines) + "\n"
+    return header + ("\n".join([row % tuple(frame) for frame in values.tolist()]) + "\n").encode("utf-8")
+
+
+def _splice(block: bytes, values: np.ndarray, changed: np.ndarray) -> bytes:
+    """The frame block with only the ``changed`` columns rewritten from ``values``: every
+    other value keeps the exact text it was read with, and writing costs little more than
+    copying (an estimated root changes 3 of a file's columns)."""
+    if not changed.any():
+        return block
+    raw = np.frombuffer(block, dtype=np.uint8)
+    space = _WHITESPACE[raw]
+    body = ~space
+    starts = np.flatnonzero(body & np.concatenate([[True], space[:-1]]))
+    ends = np.flatnonzero(body & np.concatenate([space[1:], [True]])) + 1
+    channels = values.shape[1]
+    columns = np.flatnonzero(changed)
+    runs = np.split(columns, np.flatnonzero(np.diff(columns) > 1) + 1)  # consecutive changed columns
+    rows = np.arange(len(values))[:, None] * channels
+    span_starts = starts[rows + np.array([run[0] for run in runs])].ravel().tolist()
+    span_ends = ends[rows + np.array([run[-1] for run in runs])].ravel().tolist()
+    texts = [[(" ".join(["%.10g"] * len(run)) % tuple(row)).encode() for row in values[:, run].tolist()] for run in runs]
+    texts = [text for row in zip(*texts) for text in row]  # row by row, runs in column order
+    pieces, previous = [], 0
+    for start, end, text in zip(span_starts, span_ends, texts):
+        pieces += [block[previous:start], text]
+        previous = end
+    pieces.append(block[previous:])
+    return b"".join(pieces)
 
 
 def _with_root_translation(layout: BVHLayout, motion: Motion) -> BVHLayout:
@@ -509,7 +552,7 @@ def _with_root_translation(layout: BVHLayout, motion: Motion) -> BVHLayout:
     if len(values):
         column = sum(len(c) for c in layout.channels[:root])
         values = np.insert(values, [column] * 3, np.broadcast_to(rest, (len(values), 3)), axis=1)
-    return dataclasses.replace(layout, channels=channels, values=values)
+    return dataclasses.replace(layout, channels=channels, values=values, text=b"")
 
 
 def _has_position(layout: BVHLayout, joint: int) -> bool:
@@ -527,7 +570,7 @@ def write_bvh(motion: Motion, path: str | os.PathLike, compresslevel: int = 6) -
     """
     from . import atomic_write
 
-    text = format_bvh(motion).encode("utf-8")
+    text = bvh_bytes(motion)
     if os.fspath(path).lower().endswith(".gz"):
         text = gzip.compress(text, compresslevel=compresslevel, mtime=0)
     atomic_write(path, text)
