@@ -31,6 +31,6 @@ def cut_windows(array: np.ndarray, starts: np.ndarray, length: int) -> tuple[np.
     """
     frames = np.arange(length)[None, :] + np.asarray(starts)[:, None]
     mask = frames < len(array)
-    padded = np.concatenate([array, np.zeros((1, *array.shape[1:]), dtype=array.dtype)])
-    windows = padded[np.where(mask, frames, len(array))]
+    windows = array[np.minimum(frames, len(array) - 1)]  # gathers only the windows' frames
+    windows[~mask] = 0
     return windows, mask
