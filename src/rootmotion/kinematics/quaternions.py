@@ -39,11 +39,11 @@ def _like(value, array: Array):
     return xp.as_tensor(value, dtype=array.dtype, device=array.device)
 
 
-def identity(shape: tuple[int, ...] = (), like: Array | None = None) -> Array:
+def identity(shape: tuple[int, ...] = ()) -> np.ndarray:
     """Identity quaternions of the given batch shape."""
     q = np.zeros((*shape, 4))
     q[..., 0] = 1.0
-    return q if like is None else _like(q, like)
+    return q
 
 
 def multiply(a: Array, b: Array) -> Array:
