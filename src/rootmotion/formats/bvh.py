@@ -337,14 +337,11 @@ def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: floa
                 moving.append(joint)
         rotation_columns = [i for i, n in enumerate(lowered) if n in _ROTATION]
         if rotation_columns:
-            order = "".join(_ROTATION[lowered[i]] for i in rotation_columns)
+            order = _euler_order(lowered, rotation_columns)
             angles = np.deg2rad(columns[:, rotation_columns])
             if np.ptp(angles, axis=0).max() > 0:
                 rotating.append(joint)
-            if len(order) < 3:  # one or two rotation channels: the missing axes stay at zero
-                missing = [a for a in "XYZ" if a not in order]
-                angles = np.concatenate([angles, np.zeros((frames, 3 - len(order)))], axis=1)
-                order += "".join(missing)
+            angles = np.concatenate([angles, np.zeros((frames, 3 - len(rotation_columns)))], axis=1)
             joints, angle_list = by_order.setdefault(order, ([], []))
             joints.append(joint)
             angle_list.append(angles)
@@ -377,6 +374,13 @@ def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: floa
         root=root,
         source=layout,
     )
+
+
+def _euler_order(channels: list[str], rotation_columns: list[int]) -> str:
+    """The joint's Euler order from its rotation channels; with one or two rotation channels
+    the missing axes follow, at angle zero."""
+    order = "".join(_ROTATION[channels[i]] for i in rotation_columns)
+    return order + "".join(a for a in "XYZ" if a not in order)
 
 
 def _find_root(parents: list[int], moving: list[int], has_position: list[int], rotating: list[int]) -> int:
@@ -454,8 +458,7 @@ def frame_values(motion: Motion, layout: BVHLayout) -> tuple[np.ndarray, np.ndar
         rotation_columns = [i for i, n in enumerate(lowered) if n in _ROTATION]
         rotation_changed = not (reuse and np.array_equal(layout.rotations[:, joint], motion.rotations[:, joint]))
         if rotation_columns and rotation_changed:
-            order = "".join(_ROTATION[lowered[i]] for i in rotation_columns)
-            order += "".join(a for a in "XYZ" if a not in order)
+            order = _euler_order(lowered, rotation_columns)
             angles = np.rad2deg(quat.to_euler(motion.rotations[:, joint], order))
             for i, column in enumerate(rotation_columns):
                 values[:, start + column] = np.round(angles[:, i], 6)
