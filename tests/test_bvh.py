@@ -214,3 +214,19 @@ def test_unchanged_values_keep_their_text(sample_bvh):
         old_tokens, new_tokens = old.split(), new.split()
         assert new_tokens[3:] == old_tokens[3:]  # every other value, character for character
         assert [float(t) for t in new_tokens[:3]] == [float(old_tokens[0]) + 100, float(old_tokens[1]), float(old_tokens[2]) + 0.5]
+
+
+def test_joint_with_one_rotation_channel():
+    text = (
+        "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 4 Xposition Yposition Zposition Yrotation\n"
+        "End Site\n{\nOFFSET 0 10 0\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.01\n1 2 3 90\n"
+    )
+    motion = parse_bvh(text)
+    assert_same_rotation(motion.rotations[0, 0], Rotation.from_euler("Y", 90, degrees=True).as_quat(scalar_first=True), 1e-12)
+    turned = motion.replace(rotations=quat_about_y(45.0))
+    values = parse_bvh(format_bvh(turned)).source.values
+    np.testing.assert_allclose(values, [[1, 2, 3, 45]], atol=1e-6)
+
+
+def quat_about_y(degrees):
+    return Rotation.from_euler("Y", [[degrees]], degrees=True).as_quat(scalar_first=True)[None]
