@@ -149,3 +149,16 @@ def test_reproduce_needs_a_split(tmp_path, sample_bvh):
 
     with pytest.raises(InputError, match="splits"):
         reproduce(epochs=1, out=tmp_path / "r", data=[str(sample_bvh)], progress=False)
+
+
+def test_ship_writes_weights_and_a_model_card(tiny_dataset, tmp_path):
+    from rootmotion.models.estimator import load_estimator
+    from rootmotion.pretrained.ship import ship
+
+    run = train(tiny_config(tiny_dataset, tmp_path / "run", epochs=1, representation="heading"), progress=False)
+    shipped = ship(run, [str(tiny_dataset)], tmp_path / "default.pt")
+    card = (tmp_path / "MODEL_CARD.md").read_text()
+    assert "non-commercial use only" in card and "kinematic baseline" in card and "heading" in card
+    assert shipped.stat().st_size < (run / "checkpoint.pt").stat().st_size  # no optimiser state
+    estimator = load_estimator(shipped)
+    assert estimator.representation.name == "heading" and estimator.bone_lengths

@@ -1,0 +1,96 @@
+"""Ship a trained run as the package's default model: its estimator alone (no optimiser
+state, so the file stays small) and a model card with what it was trained on, under which
+licence, with which settings, and how it measured on the test split beside the kinematic
+baseline.
+
+    python -m rootmotion.pretrained.ship RUN [--data bandai-namco]
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import pathlib
+from typing import Any
+
+import torch
+
+from ..datasets import WindowDataset, preprocess, resolve
+from ..evaluation import evaluate, format_content_table, format_table
+from ..formats import atomic_write, atomic_write_text
+from ..models.baselines import KinematicBaseline
+from ..models.estimator import load_estimator
+from . import DEFAULT_CHECKPOINT
+
+LICENCE = (
+    "The weights were trained on the Bandai-Namco Research Motion datasets (Kobayashi et al. 2023), "
+    "licensed CC BY-NC 4.0. They inherit its non-commercial condition: **the default model is for "
+    "non-commercial use only**, with attribution to the dataset. The code of rootmotion is MIT-licensed; "
+    "models you train on your own data are yours."
+)
+
+
+def model_card(run: pathlib.Path, estimator, results: list[dict[str, Any]], data: list[str]) -> str:
+    config = json.loads((run / "config.json").read_text())
+    summary = json.loads((run / "summary.json").read_text())
+    description = estimator.description()
+    return "\n".join([
+        "# rootmotion default model",
+        "",
+        LICENCE,
+        "",
+        "## What it is",
+        "",
+        f"- Network: `{description['model_name']}` {description['model_config']}, "
+        f"representation `{description['representation']['name']}` (see `rootmotion/features/representations.py`).",
+        f"- Skeleton: {len(estimator.joint_names)} joints from the root down: {', '.join(estimator.joint_names)}; "
+        "other rigs are matched by structure when the representation uses positions only.",
+        f"- Frame rate {estimator.fps:g} fps (clips are resampled to it and back), windows of {estimator.window} frames.",
+        "",
+        "## How it was trained",
+        "",
+        f"- Data: {', '.join(data)}, `{config['train_split']}` split; model chosen on `{config['val_split']}`.",
+        f"- Settings: {json.dumps({k: config[k] for k in ('epochs', 'minutes', 'batch_size', 'lr', 'betas', 'stride', 'augment_yaw', 'seed')})}.",
+        f"- Ran {summary['epochs']} epochs ({summary['steps']} steps) in {summary['training_s'] / 60:.1f} minutes on {summary['device']} "
+        f"({summary['windows_per_s']} windows/s); status: {summary['status']}.",
+        "",
+        "## How it measures on the test split",
+        "",
+        format_table(results),
+        "",
+        "MSE (cm²) per content:",
+        "",
+        format_content_table(results),
+        "",
+    ])
+
+
+def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Path = DEFAULT_CHECKPOINT) -> pathlib.Path:
+    run = pathlib.Path(run)
+    data = data or ["bandai-namco"]
+    estimator = load_estimator(run)
+    test = WindowDataset(preprocess(resolve(data, "test"), estimator.fps), estimator.window, 16)
+    kinematic = KinematicBaseline.fit(preprocess(resolve(data, "train"), estimator.fps), estimator.window)
+    results = []
+    for name, candidate in (("default model", estimator), ("kinematic baseline", kinematic)):
+        result = evaluate(candidate, test)
+        result["model"] = name
+        results.append(result)
+    buffer = io.BytesIO()
+    torch.save(estimator.checkpoint(), buffer)
+    atomic_write(out, buffer.getvalue())
+    atomic_write_text(out.with_name("MODEL_CARD.md"), model_card(run, estimator, results, data))
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", help="a run folder from rootmotion train")
+    parser.add_argument("--data", nargs="+", help="the data it was trained on (default bandai-namco)")
+    args = parser.parse_args()
+    print(ship(args.run, args.data))
+
+
+if __name__ == "__main__":
+    main()
