@@ -56,3 +56,21 @@ def test_a_renamed_rig_is_estimated_like_the_original(tiny_dataset, tmp_path):
     np.testing.assert_allclose(estimate(renamed, heading).root_positions, estimate(clip, heading).root_positions, atol=1e-4)
     with pytest.raises(InputError, match="skeleton does not match"):
         estimate(renamed, paper)
+
+
+def test_a_rotation_model_refuses_another_rest_pose(tiny_dataset, tmp_path):
+    from rootmotion.estimation import estimate
+    from rootmotion.kinematics import quaternions as quat
+    from rootmotion.models.estimator import load_estimator
+    from rootmotion.training import TrainConfig, train
+
+    paper = load_estimator(train(TrainConfig(model="attention", data=[str(tiny_dataset)], window=32, stride=8, batch_size=4,
+                                             epochs=1, model_options={"hidden": 16, "heads": 2}, threads=1,
+                                             out=str(tmp_path / "p")), progress=False))
+    clip = procedural.walk(seconds=0.5, fps=30.0)
+    estimate(clip, paper)  # its own rig: fine
+    # the same names on a rig whose bones lie along X at rest (as Bandai-Namco's do)
+    turn = quat.about_axis("Z", np.array(np.pi / 2))
+    other = clip.replace(offsets=quat.rotate(np.broadcast_to(turn, clip.offsets.shape[:-1] + (4,)), clip.offsets))
+    with pytest.raises(InputError, match="rest pose is not the model's"):
+        estimate(other, paper)

@@ -27,7 +27,7 @@ from ..kinematics import resample
 from .sources import contents_of
 
 # Bump when anything that shapes cached clips changes (readers, resampling, features).
-CACHE_VERSION = 3
+CACHE_VERSION = 4
 
 
 @dataclasses.dataclass
@@ -38,6 +38,7 @@ class Clips:
     contents: list[str]
     joint_names: list[str]  # the root and the joints below it: the features' skeleton
     parents: np.ndarray  # (J,) their parents, as indices into joint_names (-1 for the root)
+    offsets: np.ndarray  # (J, 3) their offsets in the first clip (cm): the rig's rest pose
     fps: float
     features: np.ndarray  # (F, 4J + 3(J-1)) float32
     root_positions: np.ndarray  # (F, 3) float32, world, cm
@@ -109,6 +110,7 @@ def preprocess(
             joint_names, reference = names, file
             position = {int(j): i for i, j in enumerate(subtree)}
             parents = np.array([position.get(int(motion.parents[j]), -1) for j in subtree])
+            offsets = (motion.offsets if motion.offsets.ndim == 2 else motion.offsets.mean(axis=0))[subtree]
         elif names != joint_names:
             differ = sorted(set(names) ^ set(joint_names)) or ["(same names, other order)"]
             raise InputError(f"skeleton differs from {reference}: joints {', '.join(differ)}", file)
@@ -123,6 +125,7 @@ def preprocess(
         contents=contents_of(kept),
         joint_names=joint_names,
         parents=parents,
+        offsets=offsets,
         fps=float(fps),
         features=np.concatenate(features),
         root_positions=np.concatenate(roots),
@@ -152,6 +155,7 @@ def _load_cache(path: pathlib.Path) -> Clips:
             contents=data["contents"].tolist(),
             joint_names=data["joint_names"].tolist(),
             parents=data["parents"],
+            offsets=data["offsets"],
             fps=float(data["fps"]),
             features=data["features"],
             root_positions=data["root_positions"],

@@ -18,7 +18,7 @@ from ..features import HORIZONTAL, features_from_kinematics, motion_features
 from ..features.skeletons import match_joints
 from ..kinematics import quaternions as quat
 from ..kinematics import resample, resample_arrays
-from ..models.estimator import check_skeleton, load_estimator
+from ..models.estimator import check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
 from .stitch import stitch_windows
 
@@ -46,14 +46,16 @@ def clip_features(motion: Motion, estimator) -> np.ndarray:
     subtree = motion.descendants()
     joints = [motion.joint_names[j] for j in subtree]
     resampled = resample(motion, estimator.fps)
-    if joints == estimator.joint_names:
-        return motion_features(resampled)[0]
     representation = getattr(estimator, "representation", None)
+    offsets = motion.offsets if motion.offsets.ndim == 2 else motion.offsets.mean(axis=0)
+    if joints == estimator.joint_names:
+        if representation is not None and representation.uses_rotations:
+            check_rest_pose(getattr(estimator, "offsets", None), offsets[subtree], joints, motion.name or "clip")
+        return motion_features(resampled)[0]
     if representation is None or representation.uses_rotations or not getattr(estimator, "bone_lengths", None):
         check_skeleton(estimator.joint_names, joints, motion.name or "clip")
     position = {int(j): i for i, j in enumerate(subtree)}
     parents = [position.get(int(motion.parents[j]), -1) for j in subtree]
-    offsets = motion.offsets if motion.offsets.ndim == 2 else motion.offsets.mean(axis=0)
     try:
         match = match_joints(estimator.joint_names, estimator.parents, np.asarray(estimator.bone_lengths),
                              joints, parents, np.linalg.norm(offsets[subtree], axis=-1))

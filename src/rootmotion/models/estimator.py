@@ -13,6 +13,7 @@ import os
 import pickle
 from typing import Any
 
+import numpy as np
 import torch
 from torch import Tensor, nn
 
@@ -37,6 +38,7 @@ class RootEstimator(nn.Module):
         representation: dict[str, Any] | None = None,
         parents: list[int] | None = None,
         bone_lengths: list[float] | None = None,
+        offsets: list[list[float]] | None = None,
     ):
         super().__init__()
         self.model_name = model_name
@@ -44,6 +46,7 @@ class RootEstimator(nn.Module):
         self.joint_names = list(joint_names)
         self.parents = None if parents is None else [int(p) for p in parents]
         self.bone_lengths = None if bone_lengths is None else [float(b) for b in bone_lengths]  # cm, the training skeleton's
+        self.offsets = None if offsets is None else [[float(v) for v in o] for o in offsets]  # its rest pose, cm
         self.representation = make_representation(representation, self.joint_names, self.parents)
         self.fps = float(fps)
         self.register_buffer("feature_mean", torch.as_tensor(feature_mean, dtype=torch.float32))
@@ -73,6 +76,7 @@ class RootEstimator(nn.Module):
             "representation": self.representation.config(),
             "parents": self.parents,
             "bone_lengths": self.bone_lengths,
+            "offsets": self.offsets,
         }
 
     def checkpoint(self) -> dict[str, Any]:
@@ -102,6 +106,23 @@ def check_skeleton(expected: list[str], found: list[str], where: str) -> None:
             f"not in the model: {', '.join(extra)}" if extra else "",
         ])) or "same joints in another order"
         raise InputError(f"skeleton does not match the model's ({len(expected)} joints): {detail}", where)
+
+
+def check_rest_pose(expected: list[list[float]] | None, found: np.ndarray, joint_names: list[str], where: str) -> None:
+    """Refuse a rig whose bones point elsewhere at rest than the training rig's: a model that
+    reads local rotations would read them in the wrong frames and give garbage."""
+    if expected is None:
+        return
+    expected = np.asarray(expected)
+    lengths = np.linalg.norm(expected, axis=-1) * np.linalg.norm(found, axis=-1)
+    usable = lengths > 1.0  # bones of at least 1 cm in both rigs
+    cosine = np.einsum("ij,ij->i", expected, found)[usable] / lengths[usable]
+    off = [joint_names[j] for j in np.flatnonzero(usable)[cosine < np.cos(np.radians(45))]]
+    if off:
+        raise InputError(
+            f"the rig's rest pose is not the model's (the bones of {', '.join(off[:4])}{' ...' if len(off) > 4 else ''} "
+            "point elsewhere): this model reads joint rotations, so it only fits its own rig; "
+            "use a model trained with --representation heading", where)
 
 
 def load_estimator(path: str | os.PathLike, device: str | torch.device = "cpu") -> RootEstimator:

@@ -256,6 +256,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
         representation=representation.config(),
         parents=parents,
         bone_lengths=bone_lengths(train_set.clips.features[:100_000], parents).tolist(),
+        offsets=train_set.clips.offsets.tolist(),
     ).to(device)
     optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
     step, elapsed, epoch_loss, windows_seen = 0, 0.0, [0.0, 0], 0
