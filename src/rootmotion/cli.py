@@ -179,9 +179,9 @@ def _estimate(args: argparse.Namespace) -> int:
     from .datasets.sources import is_motion_file
     from .errors import InputError
     from .estimation import estimate, resolve_estimator
-    from .formats import atomic_write, load
+    from .formats import atomic_write, load, strip_motion_suffix
 
-    inputs = [p for p in collect_files(args.inputs) if not _strip_motion_suffix(str(p)).endswith("-root") or p.name in args.inputs]
+    inputs = [p for p in collect_files(args.inputs) if not strip_motion_suffix(str(p)).endswith("-root") or p.name in args.inputs]
     if not inputs:
         raise InputError("no motion files here", " ".join(args.inputs))
     single_file = len(inputs) == 1 and not os.path.isdir(args.inputs[0])
@@ -199,7 +199,7 @@ def _estimate(args: argparse.Namespace) -> int:
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
             motion.save(target)
             roots = motion.global_positions()[:, motion.root]
-            stem = _strip_motion_suffix(target)
+            stem = strip_motion_suffix(target)
             if args.npz:
                 import io
 
@@ -218,23 +218,17 @@ def _estimate(args: argparse.Namespace) -> int:
     return EXIT_BAD_INPUT if failed else 0
 
 
-def _strip_motion_suffix(path: str) -> str:
-    for suffix in (".bvh.gz", ".bvh", ".npz"):
-        if path.lower().endswith(suffix):
-            return path[: -len(suffix)]
-    return path
-
-
 def _estimate_target(path, out: str | None, single_file: bool) -> str:
     """Where the estimate of ``path`` goes: OUT itself for one file named as a motion file,
     else OUT/NAME; without OUT, NAME-root.EXT beside the input."""
     import os
 
     from .datasets.sources import is_motion_file
+    from .formats import strip_motion_suffix
 
     path = str(path)
     if out is None:
-        stem = _strip_motion_suffix(path)
+        stem = strip_motion_suffix(path)
         return stem + "-root" + path[len(stem):]
     if single_file and is_motion_file(out):
         return out

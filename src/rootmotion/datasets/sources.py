@@ -19,8 +19,8 @@ import pathlib
 from typing import Iterable, Sequence
 
 from ..errors import InputError
+from ..formats import MOTION_SUFFIXES
 
-MOTION_SUFFIXES = (".bvh", ".bvh.gz", ".npz")
 BANDAI = "bandai-namco"
 SPLITS = ("train", "val", "test")
 

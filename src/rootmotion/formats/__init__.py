@@ -13,6 +13,16 @@ import tempfile
 from ..errors import InputError
 from ..motion import Motion
 
+MOTION_SUFFIXES = (".bvh.gz", ".bvh", ".npz")
+
+
+def strip_motion_suffix(path: str) -> str:
+    """``path`` without its motion-file extension (``walk.bvh.gz`` -> ``walk``)."""
+    for suffix in MOTION_SUFFIXES:
+        if path.lower().endswith(suffix):
+            return path[: -len(suffix)]
+    return path
+
 
 def _format_of(path: str) -> str:
     lowered = path.lower()

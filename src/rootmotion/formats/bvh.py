@@ -35,6 +35,7 @@ import numpy as np
 from ..errors import InputError
 from ..kinematics import quaternions as quat
 from ..motion import Motion
+from . import strip_motion_suffix
 
 _POSITION = {"xposition": 0, "yposition": 1, "zposition": 2}
 _ROTATION = {"xrotation": "X", "yrotation": "Y", "zrotation": "Z"}
@@ -85,16 +86,8 @@ def read_bvh(path: str | os.PathLike) -> Motion:
         motion = parse_bvh(data)
     except InputError as error:
         raise error.at(path) from None
-    motion.name = _stem(path)
+    motion.name = strip_motion_suffix(os.path.basename(path))
     return motion
-
-
-def _stem(path: str) -> str:
-    name = os.path.basename(path)
-    for suffix in (".gz", ".bvh"):
-        if name.lower().endswith(suffix):
-            name = name[: -len(suffix)]
-    return name
 
 
 def parse_bvh(data: bytes | str) -> Motion:
