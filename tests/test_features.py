@@ -129,3 +129,54 @@ def test_turning_features_matches_a_turned_clip():
     got_features, got_targets = turn_about_vertical(features[None], window_targets(roots[None]), np.array([angle]), joints)
     np.testing.assert_allclose(got_features[0], expected_features, atol=1e-9)
     np.testing.assert_allclose(got_targets[0], window_targets(expected_roots[None])[0], atol=1e-9)
+
+
+def test_scaling_bones_matches_a_clip_on_a_body_of_other_proportions():
+    from rootmotion import procedural
+    from rootmotion.features import scale_bones
+    from rootmotion.features.skeletons import SEGMENTS, body_segments
+
+    clip = procedural.walk(seconds=1.0)
+    subtree = clip.descendants().tolist()
+    names = [clip.joint_names[j] for j in subtree]
+    parents = [subtree.index(clip.parents[j]) if j != clip.root else -1 for j in subtree]
+    segments = body_segments(names, parents)
+    assert [SEGMENTS[segments[names.index(n)]] for n in ("LowerLeg_L", "Toes_R", "UpperLeg_R", "Head", "Shoulder_L", "Hand_R")] == \
+        ["legs", "legs", "hip width", "spine", "arms", "arms"]
+    factors = np.array([1.15, 0.8, 1.2, 0.9])  # legs, hip width, spine, arms
+    offsets = clip.offsets.copy()
+    offsets[subtree[1:]] *= factors[segments[1:], None]
+    other = clip.replace(offsets=offsets, root_positions=clip.root_positions * factors[0])
+    features, roots = motion_features(clip)
+    expected_features, expected_roots = motion_features(other)
+    got_features, got_targets = scale_bones(features[None], window_targets(roots[None]), factors[segments][None], factors[:1], parents)
+    np.testing.assert_allclose(got_features[0], expected_features, atol=1e-9)
+    np.testing.assert_allclose(got_targets[0], window_targets(expected_roots[None])[0], atol=1e-9)
+
+
+def test_warping_time_reads_the_motion_at_another_tempo():
+    import torch
+
+    from rootmotion import procedural
+    from rootmotion.features import warp_time
+
+    features, roots = motion_features(procedural.walk(seconds=1.0))
+    features, roots = features[:60], roots[:60]
+    joints = (features.shape[1] + 3) // 7
+    window = torch.zeros(2, 80, features.shape[1], dtype=torch.float64)
+    window[:, :60] = torch.from_numpy(features)
+    targets = torch.zeros(2, 80, 3, dtype=torch.float64)
+    targets[:, :60] = torch.from_numpy(window_targets(roots[None])[0])
+    mask = torch.arange(80)[None].expand(2, -1) < 60
+    warped, warped_targets, warped_mask = warp_time(window, targets, mask, torch.tensor([2.0, 0.5], dtype=torch.float64), joints)
+    # twice as fast: every other frame, and the motion is over after 30 frames
+    assert warped_mask[0].sum() == 30
+    torch.testing.assert_close(warped[0, :30], window[0, :60:2])
+    torch.testing.assert_close(warped_targets[0, :30], targets[0, :60:2])
+    assert not warped[0, 30:].any()
+    # half as fast: frames in between are halfway (positions, targets; unit quaternions)
+    assert warped_mask[1].sum() == 80
+    torch.testing.assert_close(warped_targets[1, 1:80:2], (targets[1, :40] + targets[1, 1:41]) / 2)
+    torch.testing.assert_close(warped[1, 1:80:2, 4 * joints :], (window[1, :40, 4 * joints :] + window[1, 1:41, 4 * joints :]) / 2)
+    norms = warped[1, :, : 4 * joints].unflatten(-1, (joints, 4)).norm(dim=-1)
+    torch.testing.assert_close(norms, torch.ones_like(norms))

@@ -7,8 +7,10 @@ from .paper import (
     foot_joints,
     motion_features,
     num_features,
+    scale_bones,
     split_features,
     turn_about_vertical,
+    warp_time,
     window_targets,
 )
 from .windows import cut_windows, window_starts
@@ -18,8 +20,10 @@ __all__ = [
     "bone_lengths",
     "features_from_kinematics",
     "foot_joints",
+    "scale_bones",
     "split_features",
     "turn_about_vertical",
+    "warp_time",
     "motion_features",
     "num_features",
     "window_targets",

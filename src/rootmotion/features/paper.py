@@ -108,3 +108,60 @@ def turn_about_vertical(features: Array, targets: Array, angles: Array, num_join
     rotations = xp.concatenate([root[..., None, :], rotations[..., 1:, :]], axis=-2)
     features = xp.concatenate([rotations.reshape(*flat, -1), turned_relative.reshape(*flat, -1)], axis=-1)
     return features, quat.rotate(yaw[:, None, :], targets)
+
+
+def scale_bones(features: Array, targets: Array, bone_scales: Array, root_scales: Array, parents: list[int]) -> tuple[Array, Array]:
+    """Features and targets of the same windows performed by a body of other proportions.
+
+    ``bone_scales`` (W, J) multiplies each joint's bone (from its parent; the root's entry
+    is unused), ``root_scales`` (W,) the root trajectory. The joint rotations stay, so
+    global positions are rebuilt from the scaled bone vectors. Exact when the legs scale
+    together by ``root_scales`` (feet planted before stay planted); other segments (spine,
+    arms, hip width) may scale independently, which the root does not feel.
+    """
+    xp = _xp(features)
+    num_joints = len(parents)
+    rotations, relative = split_features(features, num_joints)
+    positions = xp.concatenate([relative[..., :1, :] * 0, relative], axis=-2)  # root first, at 0
+    scaled = [positions[..., 0, :]]
+    for joint in range(1, num_joints):
+        bone = positions[..., joint, :] - positions[..., parents[joint], :]
+        scaled.append(scaled[parents[joint]] + bone * bone_scales[:, joint, None, None])
+    relative = xp.stack(scaled[1:], axis=-2)
+    flat = features.shape[:-1]
+    features = xp.concatenate([rotations.reshape(*flat, -1), relative.reshape(*flat, -1)], axis=-1)
+    return features, targets * root_scales[:, None, None]
+
+
+def warp_time(features, targets, mask, rates, num_joints: int):
+    """Windows (torch tensors) of the same motion performed ``rates`` (W,) times as fast.
+
+    Frame i of a window is read at time ``i * rate`` of the original, interpolated between
+    its two neighbours (quaternions renormalised; signs are continuous, so this is nlerp);
+    a faster window runs out of motion earlier and the rest of it is masked. What changes
+    is the tempo, not the frame rate: a model that reads speed from how fast the feet move,
+    not from the pose, is right at any tempo.
+    """
+    import torch
+
+    length = features.shape[1]
+    valid = mask.sum(dim=1, keepdim=True).to(features.dtype)  # (W, 1) real frames
+    times = torch.arange(length, dtype=features.dtype, device=features.device)[None] * rates[:, None]
+    new_mask = times <= valid - 1
+    times = torch.minimum(times, valid - 1)
+    before = times.floor().long().clamp_max(length - 1)
+    after = (before + 1).clamp_max(length - 1)
+    weight = (times - before)[..., None]
+
+    def sample(values):
+        index = lambda frames: frames[..., None].expand(-1, -1, values.shape[-1])
+        first, second = values.gather(1, index(before)), values.gather(1, index(after))
+        return torch.lerp(first, second, weight.to(values.dtype))
+
+    warped = sample(features)
+    rotations = warped[..., : 4 * num_joints].unflatten(-1, (num_joints, 4))
+    rotations = rotations / rotations.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    warped = torch.cat([rotations.flatten(-2), warped[..., 4 * num_joints :]], dim=-1)
+    warped = warped.masked_fill(~new_mask[..., None], 0.0)
+    warped_targets = sample(targets).masked_fill(~new_mask[..., None], 0.0)
+    return warped, warped_targets, new_mask

@@ -139,3 +139,29 @@ def match_joints(
         left = [model_names[j] for j in np.flatnonzero(~placed)]
         raise ValueError(f"the model's joints {', '.join(left)} are on no spine, leg or arm chain")
     return JointMatch(first, second, weights)
+
+
+SEGMENTS = ("legs", "hip width", "spine", "arms")
+
+
+def body_segments(names: list[str], parents: list[int]) -> np.ndarray:
+    """The segment (an index into :data:`SEGMENTS`) of each joint's bone, for drawing body
+    proportions segment by segment (:func:`~.paper.scale_bones`).
+
+    Legs are thigh, shank and foot together (the root trajectory scales with them); hip
+    width is the root to the hip joints; the spine runs up through the neck and head; arms
+    from the collar bone to the hand. Joints off these chains (fingers, toe ends) go with
+    their parent; the root's entry is unused.
+    """
+    segment = np.full(len(names), -1)
+    segment[0] = 0
+    for key, chain in body_chains(names, parents).items():
+        if key.startswith("leg"):
+            segment[chain[1]] = 1
+            segment[chain[2:]] = 0
+        else:
+            segment[chain[1:]] = 2 if key == "spine" else 3
+    for joint in range(1, len(names)):
+        if segment[joint] < 0:
+            segment[joint] = segment[parents[joint]]
+    return segment

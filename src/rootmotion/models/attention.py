@@ -98,14 +98,16 @@ class RootAttention(nn.Module):
         pe = self.pe[:n] if n <= self.pe.shape[0] else sinusoid(n, self.hidden, features.device)
         keep = None if mask is None else mask[:, None, None, :]  # (B, 1, 1, N): keys that count
 
-        # Positional attention: query = key = PE, so its weights are the same in every repeat.
+        # Positional attention: query = key = PE, so its weights are the same in every repeat
+        # and in every window: one (heads, N, N) matrix, applied to the whole batch at once.
         w_q, w_k, w_v = self.pos_attn.in_proj_weight.chunk(3)
         pos_q = self._split_heads(F.linear(pe, w_q))
         pos_k = self._split_heads(F.linear(pe, w_k))
-        scores = pos_q @ pos_k.transpose(-1, -2) * (self.hidden // self.heads) ** -0.5  # (heads, N, N)
-        if keep is not None:
-            scores = scores.masked_fill(~keep, float("-inf"))  # (B, heads, N, N)
-        pos_weights = scores.softmax(-1)
+        pos_weights = (pos_q @ pos_k.transpose(-1, -2) * (self.hidden // self.heads) ** -0.5).softmax(-1)  # (heads, N, N)
+        keys = None if mask is None or bool(mask.all()) else mask.to(features.dtype)  # (B, N)
+        if keys is not None:
+            # softmax over the valid keys only = the full softmax renormalised over them
+            total = torch.einsum("hqk,bk->bhq", pos_weights, keys).clamp_min(1e-30)[..., None]
 
         h = F.leaky_relu(self.embed(features), self.negative_slope) + pe
         for _ in range(self.repeats):
@@ -114,7 +116,10 @@ class RootAttention(nn.Module):
                 self._split_heads(q), self._split_heads(k), self._split_heads(v), attn_mask=keep
             )
             h = F.layer_norm(h + self.self_attn.out_proj(self._merge_heads(attended)), (self.hidden,))
-            attended = pos_weights @ self._split_heads(F.linear(h, w_v))
+            values = self._split_heads(F.linear(h if keys is None else h * keys[..., None], w_v))  # (B, heads, N, d_k)
+            attended = torch.einsum("hqk,bhkd->bhqd", pos_weights, values)
+            if keys is not None:
+                attended = attended / total
             h = F.layer_norm(h + self.pos_attn.out_proj(self._merge_heads(attended)), (self.hidden,))
             h = F.leaky_relu(h, self.negative_slope)
 

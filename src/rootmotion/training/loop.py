@@ -35,7 +35,8 @@ import torch.distributed as dist
 
 from ..datasets import WindowDataset, has_splits, preprocess, resolve
 from ..errors import InputError
-from ..features import bone_lengths, turn_about_vertical
+from ..features import bone_lengths, scale_bones, turn_about_vertical, warp_time
+from ..features.skeletons import body_segments
 from ..features.representations import make_representation
 from ..formats import atomic_write, atomic_write_text
 from ..models import count_parameters
@@ -44,7 +45,7 @@ from .config import TrainConfig
 
 # settings a resumed run must keep: they shape the model, the data or the order of steps
 _FIXED_ON_RESUME = ("model", "model_options", "representation", "data", "train_split", "fps", "window", "stride",
-                    "batch_size", "seed", "augment_yaw")
+                    "batch_size", "seed", "augment_yaw", "augment_proportions", "augment_tempo")
 STEP_FIELDS = ["step", "epoch", "loss", "windows_per_s", "elapsed_s"]
 EPOCH_FIELDS = ["epoch", "step", "train_loss", "val_loss", "elapsed_s"]
 
@@ -100,16 +101,31 @@ def epoch_batches(windows: int, epoch: int, seed: int, batch_size: int, ranks: _
     return [mine[i : i + batch_size] for i in range(0, len(mine), batch_size)]
 
 
-def normalisation(dataset: WindowDataset, representation, seed: int, augment_yaw: bool = False, samples: int = 4096) -> dict[str, torch.Tensor]:
-    """Statistics of the network's inputs and outputs over a sample of windows (turned, if
-    training turns them)."""
-    rng = np.random.default_rng(seed)
+def augment(features: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor, config: TrainConfig, parents: list[int],
+            segments: np.ndarray | None, generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Windows as if performed at another tempo, captured facing another way, and/or by a
+    body of other proportions, as the config asks (none of them is the paper's)."""
+    if config.augment_tempo:
+        rates = torch.exp((torch.rand(len(features), generator=generator) * 2 - 1) * config.augment_tempo)
+        features, targets, mask = warp_time(features, targets, mask, rates.to(features.dtype), len(parents))
+    if config.augment_yaw:
+        angles = (torch.rand(len(features), generator=generator) * 2 - 1) * math.pi
+        features, targets = turn_about_vertical(features, targets, angles, len(parents))
+    if config.augment_proportions:
+        draws = torch.rand(len(features), int(segments.max()) + 1, generator=generator)
+        factors = torch.exp((draws * 2 - 1) * config.augment_proportions)
+        features, targets = scale_bones(features, targets, factors[:, segments], factors[:, 0], parents)
+    return features, targets, mask
+
+
+def normalisation(dataset: WindowDataset, representation, config: TrainConfig, segments: np.ndarray | None, samples: int = 4096) -> dict[str, torch.Tensor]:
+    """Statistics of the network's inputs and outputs over a sample of windows, augmented
+    as training augments them."""
+    rng = np.random.default_rng(config.seed)
     picks = rng.choice(len(dataset), size=min(samples, len(dataset)), replace=False)
     features, targets, masks = (torch.from_numpy(np.stack(parts)) for parts in zip(*map(dataset.window, picks)))
-    if augment_yaw:
-        joints = len(dataset.clips.joint_names)
-        angles = torch.from_numpy(rng.uniform(-np.pi, np.pi, len(picks))).float()
-        features, targets = turn_about_vertical(features, targets, angles, joints)
+    parents = dataset.clips.parents.tolist()
+    features, targets, masks = augment(features, targets, masks, config, parents, segments, torch.Generator().manual_seed(config.seed))
     inputs, context = representation.encode(features, masks)
     outputs = representation.encode_targets(features, targets, context)
     valid_features, valid_targets = inputs[masks].double().numpy(), outputs[masks].double().numpy()
@@ -205,7 +221,8 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
         if not checkpoint_path.exists():
             raise InputError("no checkpoint to resume from", checkpoint_path)
         saved = torch.load(checkpoint_path, map_location="cpu", weights_only=True)
-        changed = [k for k in _FIXED_ON_RESUME if saved["config"].get(k) != config.to_dict()[k]]
+        defaults = TrainConfig().to_dict()  # settings added since the run began had their defaults
+        changed = [k for k in _FIXED_ON_RESUME if saved["config"].get(k, defaults[k]) != config.to_dict()[k]]
         if changed:
             raise InputError(f"cannot resume with other settings for: {', '.join(changed)} (only the budget may change)", out)
     elif checkpoint_path.exists():
@@ -241,18 +258,18 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
     if config.val_split and not validate and ranks.main:
         print("note: the data has no splits/ folder, so there is no validation set: validation is skipped", file=sys.stderr)
     val_set = load_split(config.val_split, required=False) if validate else None
-    joints = len(train_set.clips.joint_names)
     parents = train_set.clips.parents.tolist()
     try:
         representation = make_representation({"name": config.representation}, train_set.clips.joint_names, parents)
     except ValueError as error:
         raise InputError(str(error), " ".join(config.data)) from None
+    segments = body_segments(train_set.clips.joint_names, parents) if config.augment_proportions else None
     estimator = RootEstimator(
         config.model,
         {"in_features": representation.width(), "window": config.window, **config.model_options},
         train_set.clips.joint_names,
         config.fps,
-        **normalisation(train_set, representation, config.seed, config.augment_yaw),
+        **normalisation(train_set, representation, config, segments),
         representation=representation.config(),
         parents=parents,
         bone_lengths=bone_lengths(train_set.clips.features[:100_000], parents).tolist(),
@@ -335,9 +352,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
             loader = torch.utils.data.DataLoader(train_set, batch_sampler=batches, num_workers=config.workers)
             last = time.monotonic()
             for features, target, mask in loader:
-                if config.augment_yaw:
-                    angles = (torch.rand(len(features)) * 2 - 1) * math.pi
-                    features, target = turn_about_vertical(features, target, angles, joints)
+                features, target, mask = augment(features, target, mask, config, parents, segments)
                 features, target, mask = features.to(device), target.to(device), mask.to(device)
                 optimizer.zero_grad(set_to_none=True)
                 loss = masked_mse(model(features, mask), target, mask)
