@@ -104,3 +104,13 @@ def test_clips_of_a_few_frames(kinematic, frames):
     short = clip.replace(rotations=clip.rotations[:frames], root_positions=clip.root_positions[:frames], fps=24.0)
     estimated = estimate(short, kinematic)
     assert estimated.num_frames == frames and np.isfinite(estimated.root_positions).all()
+
+
+def test_features_are_computed_a_block_at_a_time(kinematic):
+    from rootmotion.estimation.estimate import ClipFeatures, clip_features
+
+    clip = procedural.walk(seconds=3.0, fps=50.0)  # resampled to the estimator's 60 fps
+    blocks, whole = ClipFeatures(clip, kinematic), clip_features(clip, kinematic)
+    assert len(blocks) == len(whole) == 181
+    np.testing.assert_allclose(blocks[50:130], whole[50:130], atol=1e-9)
+    np.testing.assert_allclose(blocks[170:400], whole[170:], atol=1e-9)

@@ -40,8 +40,11 @@ def test_train_writes_run_and_evaluates(tiny_dataset, tmp_path):
     summary = json.loads((run / "summary.json").read_text())
     assert summary["status"] == "finished" and summary["epochs"] == 2
     assert json.loads((run / "config.json").read_text())["window"] == 32
-    losses = [float(r["train_loss"]) for r in csv.DictReader(open(run / "metrics.csv"))]
+    rows = list(csv.DictReader(open(run / "metrics.csv")))
+    losses = [float(r["train_loss"]) for r in rows]
     assert len(losses) == 2 and losses[1] < losses[0]
+    best = torch.load(run / "best.pt", weights_only=True)  # chosen on the validation split
+    assert best["val_loss"] == min(float(r["val_loss"]) for r in rows)
     estimator = load_any(str(run))
     result = evaluate(estimator, WindowDataset(preprocess(resolve([str(tiny_dataset)], "test"), 60.0, progress=False), 32, 8))
     assert result["overall"]["mse_cm2"] > 0 and set(result["per_content"]) == {"run"}
@@ -129,9 +132,11 @@ def test_reproduce_writes_the_report(tiny_dataset, tmp_path):
     assert (out / "runs" / "attention" / "checkpoint.pt").stat().st_mtime_ns == before
 
 
-def test_yaw_augmentation_trains(tiny_dataset, tmp_path):
-    run = train(tiny_config(tiny_dataset, tmp_path / "yaw", augment_yaw=True, epochs=1), progress=False)
-    assert json.loads((run / "config.json").read_text())["augment_yaw"] is True
+@pytest.mark.parametrize("augmentation", [dict(augment_yaw=True), dict(augment_tempo=0.3, augment_proportions=0.3, representation="heading")])
+def test_augmented_training_runs(tiny_dataset, tmp_path, augmentation):
+    run = train(tiny_config(tiny_dataset, tmp_path / "augmented", epochs=1, **augmentation), progress=False)
+    config = json.loads((run / "config.json").read_text())
+    assert all(config[key] == value for key, value in augmentation.items())
     assert json.loads((run / "summary.json").read_text())["status"] == "finished"
 
 

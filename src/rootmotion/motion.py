@@ -133,6 +133,11 @@ class Motion:
         return float(np.linalg.norm(steps, axis=-1).sum())
 
     # -- editing and I/O -------------------------------------------------------------------
+    def frames(self, start: int, stop: int) -> "Motion":
+        """The clip's frames ``[start, stop)``, as a clip of its own (views, not copies)."""
+        offsets = self.offsets[start:stop] if self.offsets.ndim == 3 else self.offsets
+        return self.replace(rotations=self.rotations[start:stop], root_positions=self.root_positions[start:stop], offsets=offsets)
+
     def replace(self, **changes) -> "Motion":
         """A copy with some fields changed (``dataclasses.replace``)."""
         return dataclasses.replace(self, **changes)

@@ -8,7 +8,7 @@ resampled back onto the clip's own frames. Only the root's translation changes.
 from __future__ import annotations
 
 import os
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import torch
@@ -17,7 +17,7 @@ from ..errors import InputError
 from ..features import HORIZONTAL, features_from_kinematics, motion_features
 from ..features.skeletons import match_joints
 from ..kinematics import quaternions as quat
-from ..kinematics import resample, resample_arrays
+from ..kinematics import forward_kinematics, resample, resample_arrays
 from ..models.estimator import check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
 from .stitch import stitch_windows
@@ -37,21 +37,21 @@ def resolve_estimator(model: Any = None, device: str = "cpu"):
     return model
 
 
-def clip_features(motion: Motion, estimator) -> np.ndarray:
-    """The paper's features of the clip at the estimator's frame rate, on the estimator's skeleton.
+def feature_function(motion: Motion, estimator) -> Callable[[Motion], np.ndarray]:
+    """What turns frames of ``motion`` (at the estimator's frame rate) into the paper's
+    features on the estimator's skeleton.
 
     A clip on another rig is matched joint by joint (:mod:`rootmotion.features.skeletons`)
     when the estimator sees positions only; otherwise its skeleton must be the model's.
     """
     subtree = motion.descendants()
     joints = [motion.joint_names[j] for j in subtree]
-    resampled = resample(motion, estimator.fps)
     representation = getattr(estimator, "representation", None)
     offsets = motion.offsets if motion.offsets.ndim == 2 else motion.offsets.mean(axis=0)
     if joints == estimator.joint_names:
         if representation is not None and representation.uses_rotations:
             check_rest_pose(getattr(estimator, "offsets", None), offsets[subtree], joints, motion.name or "clip")
-        return motion_features(resampled)[0]
+        return lambda frames: motion_features(frames)[0]
     if representation is None or representation.uses_rotations or not getattr(estimator, "bone_lengths", None):
         check_skeleton(estimator.joint_names, joints, motion.name or "clip")
     position = {int(j): i for i, j in enumerate(subtree)}
@@ -61,14 +61,39 @@ def clip_features(motion: Motion, estimator) -> np.ndarray:
                              joints, parents, np.linalg.norm(offsets[subtree], axis=-1))
     except ValueError as error:
         raise InputError(f"skeleton is not the model's and cannot be matched to it: {error}", motion.name or "clip") from None
-    positions = match.apply(resampled.global_positions()[:, subtree])
-    rotations = quat.identity((len(positions), len(estimator.joint_names)))  # unused by the model
-    return features_from_kinematics(rotations, positions)
+
+    def matched(frames: Motion) -> np.ndarray:
+        positions = match.apply(frames.global_positions()[:, subtree])
+        rotations = quat.identity((len(positions), len(estimator.joint_names)))  # unused by the model
+        return features_from_kinematics(rotations, positions)
+
+    return matched
+
+
+def clip_features(motion: Motion, estimator) -> np.ndarray:
+    """The whole clip's features at the estimator's frame rate (see :func:`feature_function`)."""
+    return feature_function(motion, estimator)(resample(motion, estimator.fps))
+
+
+class ClipFeatures:
+    """A clip's features, computed for the frames asked for (``features[a:b]``) and no
+    others, so that estimating a long clip never holds all of them at once."""
+
+    def __init__(self, motion: Motion, estimator):
+        self.motion = resample(motion, estimator.fps)
+        self.compute = feature_function(motion, estimator)
+
+    def __len__(self) -> int:
+        return self.motion.num_frames
+
+    def __getitem__(self, frames: slice) -> np.ndarray:
+        start, stop, _ = frames.indices(len(self))
+        return self.compute(self.motion.frames(start, stop))
 
 
 def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_size: int = 64) -> np.ndarray:
     """The estimated world root positions (T, 3) in cm on the clip's own frames."""
-    features = clip_features(motion, estimator)
+    features = ClipFeatures(motion, estimator)
     length = estimator.window
     hop = hop or max(length // 2, 1)
     if length > 1 and not 0 < hop < length:
@@ -104,20 +129,27 @@ def estimate(
         raise InputError("the clip has no frames", motion.name or None)
     estimator = resolve_estimator(model)
     roots = root_trajectory(motion, estimator, hop, batch_size)
-    global_rotations, global_positions = motion.forward_kinematics()
-    original = global_positions[:, motion.root]
+    parent_rotations, parent_positions = _parent_transform(motion)
+    original = motion.root_positions if parent_rotations is None else parent_positions + quat.rotate(parent_rotations, motion.root_positions)
     roots[:, HORIZONTAL] -= roots[0, HORIZONTAL]
     if keep_start:
         roots[:, HORIZONTAL] += original[0, HORIZONTAL]
     if keep_height:
         roots[:, 1] = original[:, 1]
-    return motion.replace(root_positions=_to_parent_frame(motion, roots, global_rotations, global_positions))
+    if parent_rotations is not None:  # world positions as the root's translation in its parent's frame
+        roots = quat.rotate(quat.conjugate(parent_rotations), roots - parent_positions)
+    return motion.replace(root_positions=roots)
 
 
-def _to_parent_frame(motion: Motion, world: np.ndarray, global_rotations, global_positions) -> np.ndarray:
-    """World root positions as the root's translation in its parent's frame."""
-    parent = motion.parents[motion.root]
-    if parent < 0:
-        return world
-    inverse = quat.conjugate(global_rotations[:, parent])
-    return quat.rotate(inverse, world - global_positions[:, parent])
+def _parent_transform(motion: Motion) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Global rotation (T, 4) and position (T, 3) of the root's parent, by forward
+    kinematics over the root's ancestors only; None, None when the root has no parent."""
+    chain, joint = [], int(motion.parents[motion.root])
+    while joint >= 0:
+        chain.insert(0, joint)
+        joint = int(motion.parents[joint])
+    if not chain:
+        return None, None
+    translations = np.broadcast_to(motion.offsets, (motion.num_frames, motion.num_joints, 3))[:, chain]
+    rotations, positions = forward_kinematics(motion.rotations[:, chain], translations, list(range(-1, len(chain) - 1)))
+    return rotations[:, -1], positions[:, -1]

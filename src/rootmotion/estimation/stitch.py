@@ -7,8 +7,9 @@ difference over the frames the two share, then cross-faded over that overlap. He
 absolute and are cross-faded as they are. The result is one continuous trajectory with
 no seam larger than the motion's own frame-to-frame steps.
 
-Windows are consumed one batch at a time, so memory for the estimates stays flat in the
-clip's length.
+Windows are consumed one batch at a time, and ``features`` may compute its frames only
+when sliced (:class:`rootmotion.estimation.estimate.ClipFeatures`), so memory stays flat in
+the clip's length.
 """
 
 from __future__ import annotations
@@ -20,18 +21,22 @@ import numpy as np
 from ..features import HORIZONTAL, cut_windows, window_starts
 
 
-def batches_of_windows(features: np.ndarray, length: int, hop: int, batch_size: int) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Batches ``(starts, windows (B, length, C), masks (B, length))`` covering every frame."""
+def batches_of_windows(features, length: int, hop: int, batch_size: int) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Batches ``(starts, windows (B, length, C), masks (B, length))`` covering every frame.
+
+    ``features`` is (T, C): an array, or anything with ``len`` whose slices are arrays.
+    """
     starts = window_starts(len(features), length, hop)
     for first in range(0, len(starts), batch_size):
         chunk = starts[first : first + batch_size]
-        windows, masks = cut_windows(features, chunk, length)
+        block = np.asarray(features[int(chunk[0]) : int(chunk[-1]) + length])  # the frames these windows need
+        windows, masks = cut_windows(block, chunk - chunk[0], length)
         yield chunk, windows, masks
 
 
 def stitch_windows(
     predict: Callable[[np.ndarray, np.ndarray], np.ndarray],
-    features: np.ndarray,
+    features,
     length: int,
     hop: int,
     batch_size: int = 64,

@@ -12,7 +12,8 @@ resumable, budgeted and distributable.
 - Stops cleanly on a non-finite gradient (saving the last good state), as the paper
   stopped its GRU when gradients exploded.
 
-Files in the run folder: config.json, checkpoint.pt, steps.csv (every step), metrics.csv
+Files in the run folder: config.json, checkpoint.pt (the latest state), best.pt (the
+estimator at the epoch of lowest validation loss), steps.csv (every step), metrics.csv
 (every epoch), tensorboard/, learning_curve.png and summary.json at the end.
 """
 
@@ -277,7 +278,11 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
     ).to(device)
     optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
     step, elapsed, epoch_loss, windows_seen = 0, 0.0, [0.0, 0], 0
+    best_val_loss = math.inf
     if saved is not None:
+        best_val_loss = saved.get("best_val_loss", math.inf)
+        if (out / "best.pt").exists():  # saved after the last checkpoint, if the run was killed in between
+            best_val_loss = min(best_val_loss, torch.load(out / "best.pt", map_location="cpu", weights_only=True)["val_loss"])
         estimator.load_state_dict(saved["estimator_state"])
         optimizer.load_state_dict(saved["optimizer"])
         step, elapsed, epoch_loss = saved["step"], saved["elapsed_s"], saved["epoch_loss"]
@@ -323,11 +328,16 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
                     "rng": _rng_states(),
                     "status": current_status,
                     "steps_per_epoch": steps_per_epoch,
+                    "best_val_loss": best_val_loss,
                 },
             )
 
-    def end_epoch(epoch: int) -> None:
+    def end_epoch(epoch: float) -> None:
+        nonlocal best_val_loss
         val_loss = evaluate_loss(estimator, val_set, config.batch_size, device) if (val_set and ranks.main) else float("nan")
+        if ranks.main and val_loss < best_val_loss:  # the weights chosen on the validation split
+            best_val_loss = val_loss
+            _save(out / "best.pt", {**estimator.checkpoint(), "epoch": round(epoch, 4), "step": step, "val_loss": val_loss})
         if ranks.main:
             train_loss = epoch_loss[0] / max(epoch_loss[1], 1)
             logs[1].write({"epoch": round(epoch, 4), "step": step, "train_loss": train_loss, "val_loss": val_loss, "elapsed_s": round(elapsed, 2)})
