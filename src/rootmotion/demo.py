@@ -41,6 +41,12 @@ def clip_metrics(truth, estimated) -> dict[str, float]:
     return {name: float(values[0]) for name, values in metrics.items()}
 
 
+def demo_metrics(truth, estimator) -> dict[str, float]:
+    """The metrics of ``estimator`` on a clip whose root is known, estimated from its joints alone."""
+    stripped = truth.replace(root_positions=np.zeros_like(truth.root_positions))
+    return clip_metrics(truth, estimate(stripped, estimator, keep_start=False))
+
+
 def run_demo(out: str | os.PathLike = "rootmotion-demo", model: Any = None, video: bool = True, progress: bool = True) -> dict[str, Any]:
     from .visualisation.plot import plot_clips
     from .visualisation.render import render_clips

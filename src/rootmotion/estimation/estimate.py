@@ -99,7 +99,7 @@ def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_siz
     if length > 1 and not 0 < hop < length:
         raise InputError(f"the hop between windows must be between 1 and {length - 1} frames, got {hop}")
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def predict(windows: np.ndarray, masks: np.ndarray) -> np.ndarray:
         return estimator(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks)).double().numpy()
 

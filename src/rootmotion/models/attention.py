@@ -96,7 +96,6 @@ class RootAttention(nn.Module):
         """Root positions ``(B, N, 3)`` from features ``(B, N, C)``; ``mask`` is True on real frames."""
         n = features.shape[1]
         pe = self.pe[:n] if n <= self.pe.shape[0] else sinusoid(n, self.hidden, features.device)
-        keep = None if mask is None else mask[:, None, None, :]  # (B, 1, 1, N): keys that count
 
         # Positional attention: query = key = PE, so its weights are the same in every repeat
         # and in every window: one (heads, N, N) matrix, applied to the whole batch at once.
@@ -104,7 +103,9 @@ class RootAttention(nn.Module):
         pos_q = self._split_heads(F.linear(pe, w_q))
         pos_k = self._split_heads(F.linear(pe, w_k))
         pos_weights = (pos_q @ pos_k.transpose(-1, -2) * (self.hidden // self.heads) ** -0.5).softmax(-1)  # (heads, N, N)
-        keys = None if mask is None or bool(mask.all()) else mask.to(features.dtype)  # (B, N)
+        padded = mask is not None and not bool(mask.all())  # no mask at all is the faster kernel
+        keep = mask[:, None, None, :] if padded else None  # (B, 1, 1, N): keys that count
+        keys = mask.to(features.dtype) if padded else None  # (B, N)
         if keys is not None:
             # softmax over the valid keys only = the full softmax renormalised over them
             total = torch.einsum("hqk,bk->bhq", pos_weights, keys).clamp_min(1e-30)[..., None]

@@ -1,7 +1,8 @@
 """Ship a trained run as the package's default model: its estimator alone (no optimiser
-state, so the file stays small) and a model card with what it was trained on, under which
-licence, with which settings, and how it measured on the test split beside the kinematic
-baseline.
+state, so the file stays small), at the epoch chosen on the validation split (``best.pt``)
+when the run has one, and a model card with what it was trained on, under which licence,
+with which settings, and how it measured on the test split and on the demo clip beside the
+kinematic baseline.
 
     python -m rootmotion.pretrained.ship RUN [--data bandai-namco]
 """
@@ -16,6 +17,8 @@ from typing import Any
 
 import torch
 
+from ..demo import demo_metrics, kinematic_for
+from ..procedural import demo_clip
 from ..datasets import WindowDataset, preprocess, resolve
 from ..evaluation import evaluate, format_content_table, format_table
 from ..formats import atomic_write, atomic_write_text
@@ -31,10 +34,15 @@ LICENCE = (
 )
 
 
-def model_card(run: pathlib.Path, estimator, results: list[dict[str, Any]], data: list[str]) -> str:
+SETTINGS = ("epochs", "minutes", "batch_size", "lr", "betas", "stride", "augment_yaw", "augment_tempo", "augment_proportions", "seed")
+
+
+def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str, Any]], demo: dict[str, dict], data: list[str]) -> str:
     config = json.loads((run / "config.json").read_text())
     summary = json.loads((run / "summary.json").read_text())
     description = estimator.description()
+    demo_rows = [f"| {name} | {m['mse_cm2']:,.1f} | {m['horizontal_error_cm']:.1f} | {m['vertical_error_cm']:.1f} | {m['jitter_m_s3']:,.0f} | {m['foot_sliding_cm']:.3f} |"
+                 for name, m in demo.items()]
     return "\n".join([
         "# rootmotion default model",
         "",
@@ -51,9 +59,10 @@ def model_card(run: pathlib.Path, estimator, results: list[dict[str, Any]], data
         "## How it was trained",
         "",
         f"- Data: {', '.join(data)}, `{config['train_split']}` split; model chosen on `{config['val_split']}`.",
-        f"- Settings: {json.dumps({k: config[k] for k in ('epochs', 'minutes', 'batch_size', 'lr', 'betas', 'stride', 'augment_yaw', 'seed')})}.",
+        f"- Settings: {json.dumps({k: config.get(k) for k in SETTINGS})}.",
         f"- Ran {summary['epochs']} epochs ({summary['steps']} steps) in {summary['training_s'] / 60:.1f} minutes on {summary['device']} "
         f"({summary['windows_per_s']} windows/s); status: {summary['status']}.",
+        f"- Shipped weights: {chosen}.",
         "",
         "## How it measures on the test split",
         "",
@@ -63,13 +72,24 @@ def model_card(run: pathlib.Path, estimator, results: list[dict[str, Any]], data
         "",
         format_content_table(results),
         "",
+        "## On the demo clip (`rootmotion demo`: procedural walk then run, not captured, our own proportions)",
+        "",
+        "| estimate | MSE cm² | horizontal cm | vertical cm | jitter m/s³ | foot sliding cm/frame |",
+        "|---|---|---|---|---|---|",
+        *demo_rows,
+        "",
     ])
 
 
 def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Path = DEFAULT_CHECKPOINT) -> pathlib.Path:
     run = pathlib.Path(run)
     data = data or ["bandai-namco"]
-    estimator = load_estimator(run)
+    best = run / "best.pt"
+    chosen = "the last step of the run"
+    if best.exists():
+        saved = torch.load(best, map_location="cpu", weights_only=True)
+        chosen = f"epoch {saved['epoch']:g} (step {saved['step']}), lowest validation loss of the run: {saved['val_loss']:.1f} cm²"
+    estimator = load_estimator(best if best.exists() else run)
     test = WindowDataset(preprocess(resolve(data, "test"), estimator.fps), estimator.window, 16)
     kinematic = KinematicBaseline.fit(preprocess(resolve(data, "train"), estimator.fps), estimator.window)
     results = []
@@ -77,10 +97,12 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Pa
         result = evaluate(candidate, test)
         result["model"] = name
         results.append(result)
+    truth = demo_clip().motion
+    demo = {"default model": demo_metrics(truth, estimator), "kinematic baseline": demo_metrics(truth, kinematic_for(truth))}
     buffer = io.BytesIO()
     torch.save(estimator.checkpoint(), buffer)
     atomic_write(out, buffer.getvalue())
-    atomic_write_text(out.with_name("MODEL_CARD.md"), model_card(run, estimator, results, data))
+    atomic_write_text(out.with_name("MODEL_CARD.md"), model_card(run, estimator, chosen, results, demo, data))
     return out
 
 
