@@ -270,9 +270,9 @@ def _parse_frames(block: bytes, frames: int, channels: int, first_line: int) -> 
     token_start = ~space
     token_start[1:] &= space[:-1]
     newlines = np.flatnonzero(raw == 10)
-    # line of each token: how many newlines come before it
-    token_lines = np.searchsorted(newlines, np.flatnonzero(token_start))
-    counts = np.bincount(token_lines, minlength=len(newlines) + 1)
+    line_starts = np.concatenate([[0], newlines + 1])
+    line_starts = line_starts[line_starts < len(raw)]
+    counts = np.add.reduceat(token_start, line_starts, dtype=np.int64) if len(raw) else np.zeros(0, dtype=np.int64)  # tokens per line
     filled = np.flatnonzero(counts)
     wrong = filled[counts[filled] != channels]
     if len(filled) < frames and (wrong.size == 0 or wrong[0] == filled[-1]):

@@ -125,9 +125,19 @@ def _check_order(order: str) -> str:
 def from_euler(angles: Array, order: str) -> Array:
     """Quaternions from intrinsic Euler angles (..., 3) in radians, ``angles[..., i]`` about ``order[i]``."""
     order = _check_order(order)
-    q = about_axis(order[0], angles[..., 0])
-    q = multiply(q, about_axis(order[1], angles[..., 1]))
-    return multiply(q, about_axis(order[2], angles[..., 2]))
+    # the product of the three axis rotations, written out (BVH reading spends its time here)
+    a, b, c = (_AXES[axis] for axis in order)
+    sign = 1.0 if order in ("XYZ", "YZX", "ZXY") else -1.0  # e_a x e_b = sign * e_c
+    xp = _xp(angles)
+    half = 0.5 * angles
+    cos, sin = xp.cos(half), xp.sin(half)
+    ca, cb, cc = cos[..., 0], cos[..., 1], cos[..., 2]
+    sa, sb, sc = sin[..., 0], sin[..., 1], sin[..., 2]
+    parts = [ca * cb * cc - sign * sa * sb * sc, None, None, None]
+    parts[1 + a] = sa * cb * cc + sign * ca * sb * sc
+    parts[1 + b] = ca * sb * cc - sign * sa * cb * sc
+    parts[1 + c] = ca * cb * sc + sign * sa * sb * cc
+    return xp.stack(parts, axis=-1)
 
 
 def to_matrix(q: Array) -> Array:
