@@ -61,7 +61,7 @@ def timed_run(path: str, model: str, out: str) -> dict:
 
     import rootmotion
     from rootmotion.estimation import resolve_estimator
-    from rootmotion.estimation.stitch import batches_of_windows
+    from rootmotion.estimation.stitch import batches_of_windows, default_hop
     from rootmotion.features import motion_features
     from rootmotion.kinematics import resample
 
@@ -76,15 +76,16 @@ def timed_run(path: str, model: str, out: str) -> dict:
     started = time.perf_counter()
     estimated.save(out)
     times["write_s"] = time.perf_counter() - started
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # read, estimate, write: before the model-alone part
     features, _ = motion_features(resample(motion, estimator.fps))
     started = time.perf_counter()
-    with torch.no_grad():
-        for _, windows, masks in batches_of_windows(features, estimator.window, estimator.window // 2, 64):
+    with torch.inference_mode():
+        for _, windows, masks in batches_of_windows(features, estimator.window, default_hop(estimator.window), 64):
             estimator(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks))
     model_s = time.perf_counter() - started
     times.update(frames=motion.num_frames, model_frames_per_s=motion.num_frames / model_s,
                  total_s=times["read_s"] + times["estimate_s"] + times["write_s"],
-                 peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+                 peak_rss_mb=peak_mb, motion_mb=(motion.rotations.nbytes + motion.root_positions.nbytes) / 2**20)
     return times
 
 
@@ -109,7 +110,7 @@ def main() -> None:
             rows.append(row)
             print(f"{minutes:g} min ({frames} frames at 60 fps): read {row['read_s']:.2f} s, estimate {row['estimate_s']:.2f} s, "
                   f"write {row['write_s']:.2f} s, total {row['total_s']:.2f} s; model alone {row['model_frames_per_s']:,.0f} frames/s; "
-                  f"peak memory {row['peak_rss_mb']:,.0f} MB", flush=True)
+                  f"peak memory {row['peak_rss_mb']:,.0f} MB (the clip's own rotations: {row['motion_mb']:,.0f} MB)", flush=True)
     print(json.dumps(rows, indent=2))
 
 

@@ -114,3 +114,12 @@ def test_features_are_computed_a_block_at_a_time(kinematic):
     assert len(blocks) == len(whole) == 181
     np.testing.assert_allclose(blocks[50:130], whole[50:130], atol=1e-9)
     np.testing.assert_allclose(blocks[170:400], whole[170:], atol=1e-9)
+
+
+def test_the_shipped_default_model_estimates_a_walk_it_never_saw():
+    from rootmotion.demo import demo_metrics
+
+    clip = procedural.walk_clip(seconds=4.0).motion  # our own proportions and gait, not captured
+    metrics = demo_metrics(clip, None)  # None: the model that ships in the package
+    # measured 17 cm of horizontal error over 5 m of walking; a broken model drifts by metres
+    assert metrics["horizontal_error_cm"] < 60 and metrics["vertical_error_cm"] < 15

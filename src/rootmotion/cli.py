@@ -198,7 +198,7 @@ def _estimate(args: argparse.Namespace) -> int:
     failed = 0
     for path, target in zip(inputs, targets):
         try:
-            motion = estimate(load(path), estimator, keep_start=not args.origin, keep_height=args.keep_height)
+            motion = estimate(load(path), estimator, keep_start=not args.origin, keep_height=args.keep_height, hop=args.hop)
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
             motion.save(target)
             roots = motion.global_positions()[:, motion.root]
@@ -236,6 +236,16 @@ def _estimate_target(path, out: str | None, single_file: bool) -> str:
     if single_file and is_motion_file(out):
         return out
     return os.path.join(out, os.path.basename(path))
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive whole number, got {text}")
+    return value
 
 
 def _positive(text: str) -> float:
@@ -334,6 +344,7 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("inputs", nargs="+", metavar="INPUT", help=".bvh, .bvh.gz, AMASS .npz, or folders of them")
     estimate.add_argument("-o", "--out", help="output file (one input) or folder; default NAME-root.EXT beside each input")
     estimate.add_argument("--model", default="default", help="a checkpoint or run folder from rootmotion train, or default")
+    estimate.add_argument("--hop", type=_positive_int, help="frames between window starts (default: half the window; 192 is 1.5 times faster, a little less accurate)")
     estimate.add_argument("--keep-height", action="store_true", help="keep the clip's own root height; estimate the path only")
     estimate.add_argument("--origin", action="store_true", help="start the path above the origin instead of where the clip starts")
     estimate.add_argument("--npz", action="store_true", help="also write the root positions (.root.npz beside each output)")

@@ -20,7 +20,7 @@ from ..kinematics import quaternions as quat
 from ..kinematics import forward_kinematics, resample, resample_arrays
 from ..models.estimator import check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
-from .stitch import stitch_windows
+from .stitch import default_hop, stitch_windows
 
 DEFAULT_MODEL = "default"
 
@@ -95,7 +95,7 @@ def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_siz
     """The estimated world root positions (T, 3) in cm on the clip's own frames."""
     features = ClipFeatures(motion, estimator)
     length = estimator.window
-    hop = hop or max(length // 2, 1)
+    hop = hop or default_hop(length)
     if length > 1 and not 0 < hop < length:
         raise InputError(f"the hop between windows must be between 1 and {length - 1} frames, got {hop}")
 

@@ -272,7 +272,9 @@ def _parse_frames(block: bytes, frames: int, channels: int, first_line: int) -> 
     newlines = np.flatnonzero(raw == 10)
     line_starts = np.concatenate([[0], newlines + 1])
     line_starts = line_starts[line_starts < len(raw)]
-    counts = np.add.reduceat(token_start, line_starts, dtype=np.int64) if len(raw) else np.zeros(0, dtype=np.int64)  # tokens per line
+    # tokens per line: token starts before each line's end minus those before its start
+    before = np.searchsorted(np.flatnonzero(token_start), np.append(line_starts, len(raw)))
+    counts = np.diff(before)
     filled = np.flatnonzero(counts)
     wrong = filled[counts[filled] != channels]
     if len(filled) < frames and (wrong.size == 0 or wrong[0] == filled[-1]):
@@ -513,10 +515,9 @@ def _splice(block: bytes, values: np.ndarray, changed: np.ndarray) -> bytes:
     if not changed.any():
         return block
     raw = np.frombuffer(block, dtype=np.uint8)
-    space = _WHITESPACE[raw]
-    body = ~space
-    starts = np.flatnonzero(body & np.concatenate([[True], space[:-1]]))
-    ends = np.flatnonzero(body & np.concatenate([space[1:], [True]])) + 1
+    body = np.concatenate([[False], ~_WHITESPACE[raw], [False]])
+    edges = np.flatnonzero(body[1:] != body[:-1])  # where tokens start and end, alternately
+    starts, ends = edges[0::2], edges[1::2]
     channels = values.shape[1]
     columns = np.flatnonzero(changed)
     runs = np.split(columns, np.flatnonzero(np.diff(columns) > 1) + 1)  # consecutive changed columns
@@ -525,11 +526,10 @@ def _splice(block: bytes, values: np.ndarray, changed: np.ndarray) -> bytes:
     span_ends = ends[rows + np.array([run[-1] for run in runs])].ravel().tolist()
     texts = [[(" ".join(["%.10g"] * len(run)) % tuple(row)).encode() for row in values[:, run].tolist()] for run in runs]
     texts = [text for row in zip(*texts) for text in row]  # row by row, runs in column order
-    pieces, previous = [], 0
-    for start, end, text in zip(span_starts, span_ends, texts):
-        pieces += [block[previous:start], text]
-        previous = end
-    pieces.append(block[previous:])
+    view = memoryview(block)  # slices of it are not copies
+    pieces = [view[:span_starts[0]] if span_starts else view]
+    for text, end, next_start in zip(texts, span_ends, span_starts[1:] + [len(block)]):
+        pieces += (text, view[end:next_start])
     return b"".join(pieces)
 
 

@@ -125,19 +125,24 @@ def _check_order(order: str) -> str:
 def from_euler(angles: Array, order: str) -> Array:
     """Quaternions from intrinsic Euler angles (..., 3) in radians, ``angles[..., i]`` about ``order[i]``."""
     order = _check_order(order)
-    # the product of the three axis rotations, written out (BVH reading spends its time here)
+    # the product of the three axis rotations, written out, components first in memory
+    # (BVH reading spends its time here)
     a, b, c = (_AXES[axis] for axis in order)
-    sign = 1.0 if order in ("XYZ", "YZX", "ZXY") else -1.0  # e_a x e_b = sign * e_c
+    sign = 1 if order in ("XYZ", "YZX", "ZXY") else -1  # s: e_a x e_b = s e_c
     xp = _xp(angles)
-    half = 0.5 * angles
-    cos, sin = xp.cos(half), xp.sin(half)
-    ca, cb, cc = cos[..., 0], cos[..., 1], cos[..., 2]
-    sa, sb, sc = sin[..., 0], sin[..., 1], sin[..., 2]
-    parts = [ca * cb * cc - sign * sa * sb * sc, None, None, None]
-    parts[1 + a] = sa * cb * cc + sign * ca * sb * sc
-    parts[1 + b] = ca * sb * cc - sign * sa * cb * sc
-    parts[1 + c] = ca * cb * sc + sign * sa * sb * cc
-    return xp.stack(parts, axis=-1)
+    half = xp.moveaxis(angles, -1, 0) * 0.5
+    (ca, cb, cc), (sa, sb, sc) = xp.cos(half), xp.sin(half)
+    cacb, sasb, sacb, casb = ca * cb, sa * sb, sa * cb, ca * sb
+    parts = [None] * 4
+    # w = cacb cc - s sasb sc, v_a = sacb cc + s casb sc, v_b = casb cc - s sacb sc, v_c = cacb sc + s sasb cc
+    for component, first, second, minus in ((0, cacb * cc, sasb * sc, True), (1 + a, sacb * cc, casb * sc, False),
+                                            (1 + b, casb * cc, sacb * sc, True), (1 + c, cacb * sc, sasb * cc, False)):
+        if minus == (sign > 0):  # in place: no more temporaries than needed
+            first -= second
+        else:
+            first += second
+        parts[component] = first
+    return xp.moveaxis(xp.stack(parts), 0, -1)
 
 
 def to_matrix(q: Array) -> Array:
