@@ -12,7 +12,7 @@ process per run so that peak memory is the run's own:
 Run for two lengths (``--minutes`` and a quarter of it) to show how time and peak memory
 grow with the clip's length.
 
-    PYTHONPATH=src python3 benchmarks/estimate_speed.py --model CHECKPOINT [--minutes 60]
+    PYTHONPATH=src python3 benchmarks/estimate_speed.py --model default [--minutes 60] [--hop 192]
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ def build_clip(minutes: float, out: str) -> int:
     return long.num_frames
 
 
-def timed_run(path: str, model: str, out: str) -> dict:
+def timed_run(path: str, model: str, out: str, hop: int | None = None) -> dict:
     import torch
 
     import rootmotion
@@ -71,7 +71,7 @@ def timed_run(path: str, model: str, out: str) -> dict:
     motion = rootmotion.load(path)
     times["read_s"] = time.perf_counter() - started
     started = time.perf_counter()
-    estimated = rootmotion.estimate(motion, estimator)
+    estimated = rootmotion.estimate(motion, estimator, hop=hop)
     times["estimate_s"] = time.perf_counter() - started
     started = time.perf_counter()
     estimated.save(out)
@@ -80,7 +80,7 @@ def timed_run(path: str, model: str, out: str) -> dict:
     features, _ = motion_features(resample(motion, estimator.fps))
     started = time.perf_counter()
     with torch.inference_mode():
-        for _, windows, masks in batches_of_windows(features, estimator.window, default_hop(estimator.window), 64):
+        for _, windows, masks in batches_of_windows(features, estimator.window, hop or default_hop(estimator.window), 64):
             estimator(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks))
     model_s = time.perf_counter() - started
     times.update(frames=motion.num_frames, model_frames_per_s=motion.num_frames / model_s,
@@ -93,17 +93,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", required=True, help="checkpoint or run folder (or default)")
     parser.add_argument("--minutes", type=float, default=60.0)
+    parser.add_argument("--hop", type=int, help="frames between window starts (default: the estimator's default)")
     parser.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        print(json.dumps(timed_run(args.child[0], args.model, args.child[1])))
+        print(json.dumps(timed_run(args.child[0], args.model, args.child[1], args.hop)))
         return
     rows = []
     with tempfile.TemporaryDirectory() as folder:
         for minutes in (args.minutes / 4, args.minutes):
             clip = os.path.join(folder, f"long-{minutes:g}.bvh")
             frames = build_clip(minutes, clip)
-            result = subprocess.run([sys.executable, __file__, "--model", args.model, "--child", clip, clip + ".out.bvh"],
+            result = subprocess.run([sys.executable, __file__, "--model", args.model, *(["--hop", str(args.hop)] if args.hop else []), "--child", clip, clip + ".out.bvh"],
                                     capture_output=True, text=True, check=True)
             row = json.loads(result.stdout.strip().splitlines()[-1])
             row["minutes"] = minutes
