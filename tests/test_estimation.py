@@ -123,3 +123,17 @@ def test_the_shipped_default_model_estimates_a_walk_it_never_saw():
     metrics = demo_metrics(clip, None)  # None: the model that ships in the package
     # measured 17 cm of horizontal error over 5 m of walking; a broken model drifts by metres
     assert metrics["horizontal_error_cm"] < 60 and metrics["vertical_error_cm"] < 15
+
+
+def test_smoothing_removes_vibration_and_keeps_the_path():
+    from rootmotion.estimation.stitch import smooth_trajectory
+
+    t = np.arange(600) / 60
+    path = np.stack([150 * t, 90 + 3 * np.sin(2 * np.pi * 2 * t), 20 * np.sin(t)], axis=1)
+    noisy = path + np.random.default_rng(0).normal(scale=0.5, size=path.shape)
+    smoothed = smooth_trajectory(noisy, 1.0)
+    jitter = lambda p: np.linalg.norm(np.diff(p, n=3, axis=0), axis=1).mean()
+    assert jitter(smoothed) < 0.2 * jitter(noisy)
+    assert np.abs(smoothed - path).max() < np.abs(noisy - path).max()
+    np.testing.assert_allclose(smooth_trajectory(path[:, :1] * 0 + 5.0, 2.0), path[:, :1] * 0 + 5.0)  # still stays still
+    assert smooth_trajectory(noisy, 0) is noisy

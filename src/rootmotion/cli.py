@@ -198,7 +198,7 @@ def _estimate(args: argparse.Namespace) -> int:
     failed = 0
     for path, target in zip(inputs, targets):
         try:
-            motion = estimate(load(path), estimator, keep_start=not args.origin, keep_height=args.keep_height, hop=args.hop)
+            motion = estimate(load(path), estimator, keep_start=not args.origin, keep_height=args.keep_height, hop=args.hop, smoothing=args.smoothing)
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
             motion.save(target)
             roots = motion.global_positions()[:, motion.root]
@@ -345,6 +345,8 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("-o", "--out", help="output file (one input) or folder; default NAME-root.EXT beside each input")
     estimate.add_argument("--model", default="default", help="a checkpoint or run folder from rootmotion train, or default")
     estimate.add_argument("--hop", type=_positive_int, help="frames between window starts (default: half the window; 192 is 1.5 times faster, a little less accurate)")
+    estimate.add_argument("--smoothing", type=float, metavar="FRAMES",
+                          help="sigma of the Gaussian over the trajectory, frames at the model's rate (default 1 for a trained model; 0: none)")
     estimate.add_argument("--keep-height", action="store_true", help="keep the clip's own root height; estimate the path only")
     estimate.add_argument("--origin", action="store_true", help="start the path above the origin instead of where the clip starts")
     estimate.add_argument("--npz", action="store_true", help="also write the root positions (.root.npz beside each output)")

@@ -18,9 +18,9 @@ from ..features import HORIZONTAL, features_from_kinematics, motion_features
 from ..features.skeletons import match_joints
 from ..kinematics import quaternions as quat
 from ..kinematics import forward_kinematics, resample, resample_arrays
-from ..models.estimator import check_rest_pose, check_skeleton, load_estimator
+from ..models.estimator import RootEstimator, check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
-from .stitch import default_hop, stitch_windows
+from .stitch import default_hop, smooth_trajectory, stitch_windows
 
 DEFAULT_MODEL = "default"
 
@@ -91,8 +91,18 @@ class ClipFeatures:
         return self.compute(self.motion.frames(start, stop))
 
 
-def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_size: int = 64) -> np.ndarray:
-    """The estimated world root positions (T, 3) in cm on the clip's own frames."""
+DEFAULT_SMOOTHING = 1.0  # frames at the model's rate, for trained models: see smooth_trajectory
+
+
+def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_size: int = 64,
+                    smoothing: float | None = None) -> np.ndarray:
+    """The estimated world root positions (T, 3) in cm on the clip's own frames.
+
+    ``smoothing`` is the Gaussian's sigma in frames at the model's rate; by default
+    :data:`DEFAULT_SMOOTHING` for a trained model and none for the baselines (0: none).
+    """
+    if smoothing is None:
+        smoothing = DEFAULT_SMOOTHING if isinstance(estimator, RootEstimator) else 0.0
     features = ClipFeatures(motion, estimator)
     length = estimator.window
     hop = hop or default_hop(length)
@@ -103,7 +113,7 @@ def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_siz
     def predict(windows: np.ndarray, masks: np.ndarray) -> np.ndarray:
         return estimator(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks)).double().numpy()
 
-    roots = stitch_windows(predict, features, length, hop, batch_size)
+    roots = smooth_trajectory(stitch_windows(predict, features, length, hop, batch_size), smoothing)
     if len(roots) != motion.num_frames or estimator.fps != motion.fps:
         identity = quat.identity((len(roots), 1))
         _, roots = resample_arrays(identity, roots, estimator.fps, motion.fps, motion.num_frames)
@@ -117,18 +127,20 @@ def estimate(
     keep_height: bool = False,
     hop: int | None = None,
     batch_size: int = 64,
+    smoothing: float | None = None,
 ) -> Motion:
     """The clip with an estimated root trajectory.
 
     ``keep_start`` places the estimate where the clip's root started (on the ground
     plane); otherwise it starts above the origin. ``keep_height`` keeps the clip's own root
     height and estimates only the horizontal path. ``model`` is None (the shipped default),
-    a checkpoint or run folder, or a loaded estimator.
+    a checkpoint or run folder, or a loaded estimator. ``smoothing``: see
+    :func:`root_trajectory`.
     """
     if motion.num_frames == 0:
         raise InputError("the clip has no frames", motion.name or None)
     estimator = resolve_estimator(model)
-    roots = root_trajectory(motion, estimator, hop, batch_size)
+    roots = root_trajectory(motion, estimator, hop, batch_size, smoothing)
     parent_rotations, parent_positions = _parent_transform(motion)
     original = motion.root_positions if parent_rotations is None else parent_positions + quat.rotate(parent_rotations, motion.root_positions)
     roots[:, HORIZONTAL] -= roots[0, HORIZONTAL]

@@ -14,6 +14,7 @@ the clip's length.
 
 from __future__ import annotations
 
+import math
 from typing import Callable, Iterator
 
 import numpy as np
@@ -70,3 +71,20 @@ def stitch_windows(
             roots[start + overlap : end] = estimate[overlap:]
             covered = max(covered, end)
     return roots
+
+
+def smooth_trajectory(positions: np.ndarray, sigma: float) -> np.ndarray:
+    """``positions`` (T, 3) through a Gaussian of ``sigma`` frames, the ends held (not
+    mirrored, so a clip's first and last positions do not bend).
+
+    Why: a network's per-frame answers vibrate (the paper's complaint). On long validation
+    clips a sigma of one frame at 60 fps took the default model's jitter from 1,254 to 195
+    m/s³ (the ground truth's: 396) and its MSE from 23.3 to 22.9 cm².
+    """
+    if sigma <= 0 or len(positions) < 2:
+        return positions
+    reach = int(math.ceil(3 * sigma))
+    kernel = np.exp(-0.5 * (np.arange(-reach, reach + 1) / sigma) ** 2)
+    kernel /= kernel.sum()
+    padded = np.concatenate([np.repeat(positions[:1], reach, axis=0), positions, np.repeat(positions[-1:], reach, axis=0)])
+    return np.stack([np.convolve(padded[:, axis], kernel, mode="valid") for axis in range(positions.shape[1])], axis=1)

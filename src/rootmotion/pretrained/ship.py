@@ -66,6 +66,9 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
         "",
         "## How it measures on the test split",
         "",
+        "Per window, the network's own answers (`rootmotion evaluate`); `estimate` and `demo` also pass the stitched "
+        "trajectory through a Gaussian of one frame (`--smoothing`), which lowers the jitter below.",
+        "",
         format_table(results),
         "",
         "MSE (cm²) per content:",
