@@ -121,7 +121,7 @@ def test_the_shipped_default_model_estimates_a_walk_it_never_saw():
 
     clip = procedural.walk_clip(seconds=4.0).motion  # our own proportions and gait, not captured
     metrics = demo_metrics(clip, None)  # None: the model that ships in the package
-    # measured 17 cm of horizontal error over 5 m of walking; a broken model drifts by metres
+    # measured about 17 cm of horizontal error over 5 m of walking; a broken model drifts by metres
     assert metrics["horizontal_error_cm"] < 60 and metrics["vertical_error_cm"] < 15
 
 
