@@ -93,6 +93,10 @@ class Motion:
         """(T, J, 3) joint positions in the world, in centimetres."""
         return self.forward_kinematics()[1]
 
+    def rest_offsets(self) -> np.ndarray:
+        """(J, 3) the bone offsets, averaged over the frames when position channels animate them."""
+        return self.offsets if self.offsets.ndim == 2 else self.offsets.mean(axis=0)
+
     def descendants(self, joint: int | None = None) -> np.ndarray:
         """Indices of ``joint`` (default: the root) and every joint below it, in order."""
         joint = self.root if joint is None else joint
@@ -115,8 +119,7 @@ class Motion:
 
         Rest poses are no guide (some rigs lie along X at rest), bone lengths are.
         """
-        offsets = self.offsets if self.offsets.ndim == 2 else self.offsets.mean(axis=0)
-        bone_lengths = np.linalg.norm(offsets, axis=-1)
+        bone_lengths = np.linalg.norm(self.rest_offsets(), axis=-1)
         bone_lengths[self.root] = 0.0
         chain_length = np.zeros(self.num_joints)
         for joint in range(self.num_joints):

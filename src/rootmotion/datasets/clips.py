@@ -110,7 +110,7 @@ def preprocess(
             joint_names, reference = names, file
             position = {int(j): i for i, j in enumerate(subtree)}
             parents = np.array([position.get(int(motion.parents[j]), -1) for j in subtree])
-            offsets = (motion.offsets if motion.offsets.ndim == 2 else motion.offsets.mean(axis=0))[subtree]
+            offsets = motion.rest_offsets()[subtree]
         elif names != joint_names:
             differ = sorted(set(names) ^ set(joint_names)) or ["(same names, other order)"]
             raise InputError(f"skeleton differs from {reference}: joints {', '.join(differ)}", file)

@@ -18,7 +18,7 @@ from ..features import HORIZONTAL, features_from_kinematics, motion_features
 from ..features.skeletons import match_joints
 from ..kinematics import quaternions as quat
 from ..kinematics import forward_kinematics, resample, resample_arrays
-from ..models.estimator import RootEstimator, check_rest_pose, check_skeleton, load_estimator
+from ..models.estimator import check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
 from .stitch import default_hop, smooth_trajectory, stitch_windows
 
@@ -47,7 +47,7 @@ def feature_function(motion: Motion, estimator) -> Callable[[Motion], np.ndarray
     subtree = motion.descendants()
     joints = [motion.joint_names[j] for j in subtree]
     representation = getattr(estimator, "representation", None)
-    offsets = motion.offsets if motion.offsets.ndim == 2 else motion.offsets.mean(axis=0)
+    offsets = motion.rest_offsets()
     if joints == estimator.joint_names:
         if representation is not None and representation.uses_rotations:
             check_rest_pose(getattr(estimator, "offsets", None), offsets[subtree], joints, motion.name or "clip")
@@ -91,18 +91,15 @@ class ClipFeatures:
         return self.compute(self.motion.frames(start, stop))
 
 
-DEFAULT_SMOOTHING = 1.0  # frames at the model's rate, for trained models: see smooth_trajectory
-
-
 def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_size: int = 64,
                     smoothing: float | None = None) -> np.ndarray:
     """The estimated world root positions (T, 3) in cm on the clip's own frames.
 
-    ``smoothing`` is the Gaussian's sigma in frames at the model's rate; by default
-    :data:`DEFAULT_SMOOTHING` for a trained model and none for the baselines (0: none).
+    ``smoothing`` is the Gaussian's sigma in frames at the model's rate (0: none); by
+    default the estimator's own ``smoothing`` (a trained model's; the baselines have none).
     """
     if smoothing is None:
-        smoothing = DEFAULT_SMOOTHING if isinstance(estimator, RootEstimator) else 0.0
+        smoothing = getattr(estimator, "smoothing", 0.0)
     features = ClipFeatures(motion, estimator)
     length = estimator.window
     hop = hop or default_hop(length)

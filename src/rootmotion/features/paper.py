@@ -122,7 +122,7 @@ def scale_bones(features: Array, targets: Array, bone_scales: Array, root_scales
     xp = _xp(features)
     num_joints = len(parents)
     rotations, relative = split_features(features, num_joints)
-    positions = xp.concatenate([relative[..., :1, :] * 0, relative], axis=-2)  # root first, at 0
+    positions = xp.concatenate([xp.zeros_like(relative[..., :1, :]), relative], axis=-2)  # root first, at 0
     scaled = [positions[..., 0, :]]
     for joint in range(1, num_joints):
         bone = positions[..., joint, :] - positions[..., parents[joint], :]

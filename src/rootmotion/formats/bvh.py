@@ -315,6 +315,7 @@ def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: floa
     starts = np.cumsum([0] + [len(c) for c in channels])
     rotations = np.zeros((frames, num_joints, 4))
     rotations[..., 0] = 1.0
+    rest = np.array(skeleton["offsets"], dtype=np.float64)
     positions: dict[int, np.ndarray] = {}  # joint -> (T, 3): position channels replace its OFFSET
     moving: list[int] = []
     has_position: list[int] = []
@@ -325,7 +326,7 @@ def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: floa
         lowered = [n.lower() for n in names]
         position_columns = [(i, _POSITION[n]) for i, n in enumerate(lowered) if n in _POSITION]
         if position_columns:
-            positions[joint] = np.repeat(np.asarray(skeleton["offsets"][joint], dtype=np.float64)[None], frames, axis=0)
+            positions[joint] = np.repeat(rest[joint][None], frames, axis=0)
             for column, axis in position_columns:
                 positions[joint][:, axis] = columns[:, column]
             has_position.append(joint)
@@ -344,16 +345,17 @@ def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: floa
     for order, (joints, angle_list) in by_order.items():
         rotations[:, joints] = quat.from_euler(np.stack(angle_list, axis=1), order)
     root = _find_root(skeleton["parents"], moving, has_position, rotating)
-    root_positions = positions.pop(root) if root in positions else np.repeat(np.asarray(skeleton["offsets"][root], dtype=np.float64)[None], frames, axis=0)
-    positions[root] = root_positions  # the root's entry is unused (its translation is root_positions); kept as read
-    offsets = np.array(skeleton["offsets"], dtype=np.float64)
-    for joint, track in positions.items():
-        offsets[joint] = track[0] if len(track) else offsets[joint]
-    if any(np.ptp(track, axis=0).max() > _STATIC_TOLERANCE for joint, track in positions.items() if joint != root and len(track)):
-        animated = np.repeat(offsets[None], frames, axis=0)  # another joint moves: offsets per frame
+    if root not in positions:
+        positions[root] = np.repeat(rest[root][None], frames, axis=0)
+    root_positions = positions[root]  # the root's offset entry is unused; it keeps the first frame, as read
+    offsets = rest
+    if frames:
         for joint, track in positions.items():
-            animated[:, joint] = track
-        offsets = animated
+            offsets[joint] = track[0]
+        if any(np.ptp(track, axis=0).max() > _STATIC_TOLERANCE for joint, track in positions.items() if joint != root):
+            offsets = np.repeat(offsets[None], frames, axis=0)  # another joint moves: offsets per frame
+            for joint, track in positions.items():
+                offsets[:, joint] = track
     layout = BVHLayout(
         channels=channels,
         file_offsets=skeleton["offsets"],

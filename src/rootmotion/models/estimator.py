@@ -54,6 +54,10 @@ class RootEstimator(nn.Module):
         self.register_buffer("target_mean", torch.as_tensor(target_mean, dtype=torch.float32))
         self.register_buffer("target_std", torch.as_tensor(target_std, dtype=torch.float32).clamp_min(1e-6))
 
+    # sigma, in frames at ``fps``, of the Gaussian that ``estimate`` passes the stitched
+    # trajectory through: see rootmotion.estimation.stitch.smooth_trajectory
+    smoothing = 1.0
+
     @property
     def window(self) -> int:
         return self.model.window
