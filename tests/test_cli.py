@@ -51,7 +51,12 @@ def test_train_and_evaluate_commands(tiny_dataset, tmp_path, capsys):
     capsys.readouterr()
     assert main(["evaluate", str(run), "--data", str(tiny_dataset), "--stride", "8", "--json", "--quiet"]) == 0
     result = json.loads(capsys.readouterr().out)
-    assert result["split"] == "test" and result["parameters"] > 0
+    assert result["split"] == "test" and result["parameters"] > 0 and not result["whole_clips"]
+    assert main(["evaluate", str(run), "--data", str(tiny_dataset), "--stride", "8", "--json", "--quiet", "--whole-clips",
+                 "--no-plant-feet", "--precision", "float32"]) == 0
+    whole = json.loads(capsys.readouterr().out)
+    assert whole["whole_clips"] and whole["windows"] == result["windows"] and whole["overall"]["mse_cm2"] > 0
+    assert main(["evaluate", str(run), "--data", str(tiny_dataset), "--whole-clips", "--precision", "half", "--quiet"]) == 2
     assert main(["evaluate", "kinematic", "--data", str(tiny_dataset), "--window", "32", "--quiet"]) == 0
     assert "kinematic" in capsys.readouterr().out
     assert main(["evaluate", str(tmp_path / "missing"), "--data", str(tiny_dataset), "--quiet"]) == 2

@@ -137,3 +137,51 @@ def test_smoothing_removes_vibration_and_keeps_the_path():
     assert np.abs(smoothed - path).max() < np.abs(noisy - path).max()
     np.testing.assert_allclose(smooth_trajectory(path[:, :1] * 0 + 5.0, 2.0), path[:, :1] * 0 + 5.0)  # still stays still
     assert smooth_trajectory(noisy, 0) is noisy
+
+
+def test_planting_holds_feet_that_a_drifting_estimate_lets_slide():
+    from rootmotion.estimation.contacts import plant_feet
+    from rootmotion.evaluation.metrics import contacts, foot_sliding
+    from rootmotion.features import foot_joints, motion_features, split_features
+
+    clip = procedural.walk_clip(seconds=6.0).motion
+    features, truth = motion_features(clip)
+    joints = [clip.joint_names[j] for j in clip.descendants()]
+    feet = split_features(features, len(joints))[1][:, [j - 1 for j in foot_joints(joints)]]
+    t = np.arange(len(truth))[:, None] / clip.fps
+    drifting = truth + t * [6.0, 0.0, -4.0] + np.sin(3 * t) * [5.0, 0.0, 0.0]  # feet creep at 3 to 16 cm/s
+    planted = plant_feet(drifting, feet, clip.fps)
+    in_contact = contacts((truth[:, None] + feet)[None], np.ones((1, len(truth)), bool), clip.fps)
+    sliding = lambda roots: foot_sliding((roots[:, None] + feet)[None], in_contact)[0]
+    # a point at v cm/s keeps v/20 of its step (the ramp): measured 45 % of the sliding left
+    assert sliding(truth) < 1e-6 and sliding(planted) < 0.55 * sliding(drifting)
+    np.testing.assert_array_equal(planted[:, 1], drifting[:, 1])  # heights are the estimate's
+    np.testing.assert_allclose(plant_feet(truth, feet, clip.fps), truth, atol=0.5)  # a right path stays right
+
+
+def test_bfloat16_arithmetic_moves_the_default_model_by_little():
+    from rootmotion.estimation import resolve_estimator, root_trajectory
+
+    clip = procedural.walk_clip(seconds=5.0).motion
+    model = resolve_estimator(None)
+    exact = root_trajectory(clip, model, precision="float32")
+    fast = root_trajectory(clip, model, precision="bfloat16")
+    assert 0 < np.abs(fast - exact).max() < 2.0  # cm; the model's own error here is ~17 cm
+    with pytest.raises(rootmotion.InputError, match="precision"):
+        root_trajectory(clip, model, precision="float16")
+
+
+def test_whole_clip_evaluation_scores_windows_of_the_stitched_estimate(kinematic, tmp_path):
+    from rootmotion.datasets import WindowDataset, preprocess
+    from rootmotion.evaluation import evaluate
+
+    for seconds in (5.0, 7.0):
+        procedural.walk_clip(seconds=seconds).motion.save(tmp_path / f"walk-{seconds:g}.bvh")
+    dataset = WindowDataset(preprocess(sorted(tmp_path.glob("*.bvh")), 60.0, cache=False, progress=False), 128, 32)
+    whole = evaluate(kinematic, dataset, whole_clips=True)
+    alone = evaluate(kinematic, dataset)
+    assert whole["windows"] == alone["windows"] == len(dataset)
+    # planted feet: the kinematic path is exact, so any misaligned window would show
+    assert whole["overall"]["mse_cm2"] < 1e-6 and alone["overall"]["mse_cm2"] < 1e-6
+    shifted = evaluate(kinematic, dataset, whole_clips=True, hop=100)
+    assert shifted["overall"]["mse_cm2"] < 1e-6

@@ -140,12 +140,15 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     estimator = load_any(args.model, args.data, args.window, args.fps, args.device, progress=not args.quiet)
     clips = preprocess(resolve(args.data, args.split), estimator.fps, progress=not args.quiet)
-    result = evaluate(estimator, WindowDataset(clips, estimator.window, args.stride), args.batch_size, args.device)
+    options = {"hop": args.hop, "smoothing": args.smoothing, "precision": args.precision, "plant": args.plant_feet} if args.whole_clips else {}
+    result = evaluate(estimator, WindowDataset(clips, estimator.window, args.stride), args.batch_size, args.device, args.whole_clips, **options)
     result["split"] = args.split
+    result["whole_clips"] = args.whole_clips
     if args.json:
         print(json.dumps(result, indent=2))
     else:
-        print(f"{result['model']} on {args.split}: {result['windows']} windows, {result['frames']} frames at {result['fps']:g} fps")
+        mode = "windows of whole-clip estimates" if args.whole_clips else "windows, each estimated alone"
+        print(f"{result['model']} on {args.split}: {result['windows']} {mode}, {result['frames']} frames at {result['fps']:g} fps")
         print(format_table([result]))
         print()
         print(format_content_table([result]))
@@ -198,7 +201,8 @@ def _estimate(args: argparse.Namespace) -> int:
     failed = 0
     for path, target in zip(inputs, targets):
         try:
-            motion = estimate(load(path), estimator, keep_start=not args.origin, keep_height=args.keep_height, hop=args.hop, smoothing=args.smoothing)
+            motion = estimate(load(path), estimator, keep_start=not args.origin, keep_height=args.keep_height, hop=args.hop,
+                                smoothing=args.smoothing, precision=args.precision, plant=args.plant_feet)
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
             motion.save(target)
             roots = motion.global_positions()[:, motion.root]
@@ -344,9 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("inputs", nargs="+", metavar="INPUT", help=".bvh, .bvh.gz, AMASS .npz, or folders of them")
     estimate.add_argument("-o", "--out", help="output file (one input) or folder; default NAME-root.EXT beside each input")
     estimate.add_argument("--model", default="default", help="a checkpoint or run folder from rootmotion train, or default")
-    estimate.add_argument("--hop", type=_positive_int, help="frames between window starts (default: half the window; 192 is 1.5 times faster, a little less accurate)")
-    estimate.add_argument("--smoothing", type=float, metavar="FRAMES",
-                          help="sigma of the Gaussian over the trajectory, frames at the model's rate (default 1 for a trained model; 0: none)")
+    _add_estimate_options(estimate)
     estimate.add_argument("--keep-height", action="store_true", help="keep the clip's own root height; estimate the path only")
     estimate.add_argument("--origin", action="store_true", help="start the path above the origin instead of where the clip starts")
     estimate.add_argument("--npz", action="store_true", help="also write the root positions (.root.npz beside each output)")
@@ -375,6 +377,9 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--fps", type=float, default=60.0, help="frame rate for the baselines (default 60)")
     evaluate.add_argument("--batch-size", type=int, default=64)
     evaluate.add_argument("--device", default="cpu")
+    evaluate.add_argument("--whole-clips", action="store_true",
+                          help="estimate each clip whole as `estimate` does (stitched, smoothed), then score its windows")
+    _add_estimate_options(evaluate, "with --whole-clips: ")
     evaluate.add_argument("--json", action="store_true", help="print JSON for machines")
     evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
     evaluate.set_defaults(run=_evaluate)
@@ -406,6 +411,16 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--quiet", action="store_true", help="no progress bar")
     render.set_defaults(run=_render)
     return parser
+
+
+def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> None:
+    parser.add_argument("--hop", type=_positive_int, help=prefix + "frames between window starts (default: half the window; 192 is 1.5 times faster, a little less accurate)")
+    parser.add_argument("--smoothing", type=float, metavar="FRAMES",
+                        help=prefix + "sigma of the Gaussian over the trajectory, frames at the model's rate (default 1 for a trained model; 0: none)")
+    parser.add_argument("--plant-feet", action=argparse.BooleanOptionalAction,
+                        help=prefix + "hold the feet the estimate puts on the ground (default: on for a trained model)")
+    parser.add_argument("--precision", default="auto", metavar="auto|float32|bfloat16",
+                        help=prefix + "the network's arithmetic (default auto: bfloat16 where the CPU has it natively, else float32)")
 
 
 def _terminate(signum, frame) -> None:

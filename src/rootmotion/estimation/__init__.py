@@ -1,6 +1,6 @@
 """Estimation: a root trajectory for a whole clip of any length and frame rate."""
 
-from .estimate import DEFAULT_MODEL, estimate, resolve_estimator, root_trajectory
+from .estimate import DEFAULT_MODEL, estimate, resolve_estimator, root_trajectory, stitched_trajectory
 from .stitch import batches_of_windows, stitch_windows
 
-__all__ = ["DEFAULT_MODEL", "estimate", "resolve_estimator", "root_trajectory", "batches_of_windows", "stitch_windows"]
+__all__ = ["DEFAULT_MODEL", "estimate", "resolve_estimator", "root_trajectory", "stitched_trajectory", "batches_of_windows", "stitch_windows"]

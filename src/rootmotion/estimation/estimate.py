@@ -14,12 +14,13 @@ import numpy as np
 import torch
 
 from ..errors import InputError
-from ..features import HORIZONTAL, features_from_kinematics, motion_features
+from ..features import HORIZONTAL, features_from_kinematics, foot_joints, motion_features, split_features
 from ..features.skeletons import match_joints
 from ..kinematics import quaternions as quat
 from ..kinematics import forward_kinematics, resample, resample_arrays
 from ..models.estimator import check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
+from .contacts import plant_feet
 from .stitch import default_hop, smooth_trajectory, stitch_windows
 
 DEFAULT_MODEL = "default"
@@ -91,26 +92,78 @@ class ClipFeatures:
         return self.compute(self.motion.frames(start, stop))
 
 
-def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_size: int = 64,
-                    smoothing: float | None = None) -> np.ndarray:
-    """The estimated world root positions (T, 3) in cm on the clip's own frames.
+PRECISIONS = ("auto", "float32", "bfloat16")
 
-    ``smoothing`` is the Gaussian's sigma in frames at the model's rate (0: none); by
-    default the estimator's own ``smoothing`` (a trained model's; the baselines have none).
+
+def native_bfloat16() -> bool:
+    """Whether this CPU multiplies bfloat16 in hardware (AMX or AVX-512 BF16): there the
+    network runs 1.5 times faster in it; elsewhere bfloat16 is emulated and slower."""
+    checks = ("_is_amx_tile_supported", "_is_avx512_bf16_supported")
+    return any(getattr(torch.cpu, check, lambda: False)() for check in checks)
+
+
+def stitched_trajectory(features, estimator, hop: int | None = None, batch_size: int = 64,
+                        smoothing: float | None = None, precision: str = "auto",
+                        plant: bool | None = None) -> np.ndarray:
+    """Root positions (T, 3) in cm at the estimator's frame rate from features (T, C) (an
+    array or :class:`ClipFeatures`): windows, network, stitching, foot planting, smoothing.
+
+    ``plant`` holds the feet the estimate puts on the ground (:mod:`.contacts`);
+    ``smoothing`` is the Gaussian's sigma in frames (0: none). Both default to the
+    estimator's own ``plants_feet`` and ``smoothing`` (a trained model's; the baselines
+    have neither). ``precision`` is the network's arithmetic: "auto" is bfloat16 where the
+    CPU has it natively (on the validation split's whole-clip estimates the default model's
+    MSE went from 8.59 to 8.55 cm²), float32 elsewhere.
     """
-    if smoothing is None:
-        smoothing = getattr(estimator, "smoothing", 0.0)
-    features = ClipFeatures(motion, estimator)
+    if precision not in PRECISIONS:
+        raise InputError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
+    smoothing = getattr(estimator, "smoothing", 0.0) if smoothing is None else smoothing
+    plant = getattr(estimator, "plants_feet", False) if plant is None else plant
     length = estimator.window
     hop = hop or default_hop(length)
     if length > 1 and not 0 < hop < length:
         raise InputError(f"the hop between windows must be between 1 and {length - 1} frames, got {hop}")
+    bfloat16 = precision == "bfloat16" or (precision == "auto" and native_bfloat16())
 
     @torch.inference_mode()
     def predict(windows: np.ndarray, masks: np.ndarray) -> np.ndarray:
-        return estimator(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks)).double().numpy()
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bfloat16):
+            roots = estimator(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks))
+        return roots.double().numpy()
 
-    roots = smooth_trajectory(stitch_windows(predict, features, length, hop, batch_size), smoothing)
+    if not plant:
+        return smooth_trajectory(stitch_windows(predict, features, length, hop, batch_size), smoothing)
+    joints, feet = len(estimator.joint_names), [j - 1 for j in foot_joints(estimator.joint_names)]
+    features = _Recorded(features, lambda block: split_features(block, joints)[1][:, feet])
+    roots = stitch_windows(predict, features, length, hop, batch_size)
+    return smooth_trajectory(plant_feet(roots, features.recorded, estimator.fps), smoothing)
+
+
+class _Recorded:
+    """Features that keep ``part(block)`` of every block sliced from them (the foot points,
+    seen anyway by the windows, so the clip's features are computed once)."""
+
+    def __init__(self, features, part: Callable[[np.ndarray], np.ndarray]):
+        self.features, self.part = features, part
+        self.recorded: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.features)
+
+    def __getitem__(self, frames: slice) -> np.ndarray:
+        block = np.asarray(self.features[frames])
+        part = self.part(block)
+        if self.recorded is None:
+            self.recorded = np.zeros((len(self), *part.shape[1:]))
+        self.recorded[frames] = part
+        return block
+
+
+def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_size: int = 64,
+                    smoothing: float | None = None, precision: str = "auto", plant: bool | None = None) -> np.ndarray:
+    """The estimated world root positions (T, 3) in cm on the clip's own frames (see
+    :func:`stitched_trajectory` for the options)."""
+    roots = stitched_trajectory(ClipFeatures(motion, estimator), estimator, hop, batch_size, smoothing, precision, plant)
     if len(roots) != motion.num_frames or estimator.fps != motion.fps:
         identity = quat.identity((len(roots), 1))
         _, roots = resample_arrays(identity, roots, estimator.fps, motion.fps, motion.num_frames)
@@ -125,19 +178,21 @@ def estimate(
     hop: int | None = None,
     batch_size: int = 64,
     smoothing: float | None = None,
+    precision: str = "auto",
+    plant: bool | None = None,
 ) -> Motion:
     """The clip with an estimated root trajectory.
 
     ``keep_start`` places the estimate where the clip's root started (on the ground
     plane); otherwise it starts above the origin. ``keep_height`` keeps the clip's own root
     height and estimates only the horizontal path. ``model`` is None (the shipped default),
-    a checkpoint or run folder, or a loaded estimator. ``smoothing``: see
-    :func:`root_trajectory`.
+    a checkpoint or run folder, or a loaded estimator. ``smoothing``, ``precision`` and
+    ``plant``: see :func:`stitched_trajectory`.
     """
     if motion.num_frames == 0:
         raise InputError("the clip has no frames", motion.name or None)
     estimator = resolve_estimator(model)
-    roots = root_trajectory(motion, estimator, hop, batch_size, smoothing)
+    roots = root_trajectory(motion, estimator, hop, batch_size, smoothing, precision, plant)
     parent_rotations, parent_positions = _parent_transform(motion)
     original = motion.root_positions if parent_rotations is None else parent_positions + quat.rotate(parent_rotations, motion.root_positions)
     roots[:, HORIZONTAL] -= roots[0, HORIZONTAL]

@@ -1,7 +1,14 @@
-"""Evaluation of any estimator (trained model or baseline) on windows of held-out clips."""
+"""Evaluation of any estimator (trained model or baseline) on windows of held-out clips.
+
+Two modes score the same windows. By default the network answers each window alone (the
+paper's protocol, Table 1). With ``whole_clips`` every clip is first estimated whole, as
+``rootmotion estimate`` does it (overlapping windows stitched, smoothed, in the precision
+``estimate`` uses), and each window of that trajectory is scored: what a user gets.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import defaultdict
 from typing import Any
@@ -37,19 +44,39 @@ def load_any(spec: str, data: list[str] | None = None, window: int = 256, fps: f
 
 
 @torch.no_grad()
-def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: str | torch.device = "cpu") -> dict[str, Any]:
-    """Metrics per window, averaged overall and per content (walk, run, ...)."""
+def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: str | torch.device = "cpu",
+             whole_clips: bool = False, **estimate_options) -> dict[str, Any]:
+    """Metrics per window, averaged overall and per content (walk, run, ...).
+
+    ``whole_clips``: score windows of each clip's whole estimate (see the module's
+    docstring); ``estimate_options`` (hop, smoothing, precision) go to
+    :func:`rootmotion.estimation.stitched_trajectory`.
+    """
     check_skeleton(estimator.joint_names, dataset.clips.joint_names, "evaluation data")
     joints = len(dataset.clips.joint_names)
     feet = [j - 1 for j in foot_joints(dataset.clips.joint_names)]
     estimator = estimator.to(device).eval()
     per_window: dict[str, list[np.ndarray]] = defaultdict(list)
     model_seconds, frames = 0.0, 0
-    for features, target, mask in torch.utils.data.DataLoader(dataset, batch_size=batch_size):
+    if whole_clips:
+        from ..estimation import stitched_trajectory
+
         started = time.perf_counter()
-        estimate = estimator(features.to(device), mask.to(device)).cpu()
-        model_seconds += time.perf_counter() - started
-        frames += int(mask.sum())
+        trajectories = [stitched_trajectory(dataset.clips.clip(c)[0], estimator, batch_size=batch_size, **estimate_options)
+                        for c in range(len(dataset.clips))]
+        model_seconds = time.perf_counter() - started
+        frames = int(dataset.clips.lengths().sum())
+        estimated = WindowDataset(dataclasses.replace(dataset.clips, root_positions=np.concatenate(trajectories).astype(np.float32)),
+                                  dataset.length, dataset.stride)
+        estimates = (target for _, target, _ in torch.utils.data.DataLoader(estimated, batch_size=batch_size))
+    for features, target, mask in torch.utils.data.DataLoader(dataset, batch_size=batch_size):
+        if whole_clips:
+            estimate = next(estimates)
+        else:
+            started = time.perf_counter()
+            estimate = estimator(features.to(device), mask.to(device)).cpu()
+            model_seconds += time.perf_counter() - started
+            frames += int(mask.sum())
         _, relative = split_features(features.numpy().astype(np.float64), joints)
         metrics = window_metrics(estimate.numpy().astype(np.float64), target.numpy().astype(np.float64), mask.numpy(), relative[:, :, feet], dataset.clips.fps)
         for name, values in metrics.items():

@@ -57,6 +57,9 @@ class RootEstimator(nn.Module):
     # sigma, in frames at ``fps``, of the Gaussian that ``estimate`` passes the stitched
     # trajectory through: see rootmotion.estimation.stitch.smooth_trajectory
     smoothing = 1.0
+    # whether ``estimate`` holds the feet this estimator puts on the ground:
+    # see rootmotion.estimation.contacts
+    plants_feet = True
 
     @property
     def window(self) -> int:

@@ -1,0 +1,43 @@
+"""Foot planting: the root moved so that feet the estimate puts on the ground stay there.
+
+A network's root path is right on average but lets planted feet drift a little each frame
+(the default model: 0.12 cm per frame of ground-truth contact on validation clips, three
+times the capture's own 0.04). Where the estimate itself shows a foot point low and slow,
+the root's horizontal step is corrected by that point's step, so the point stands still;
+a point counts fully at rest and not at all from ``CONTACT_SPEED`` up, with a linear ramp
+between, and several planted points share the correction by their weights. This is the
+kinematic baseline's rule, applied only where the network already says a foot is down,
+so flight phases keep the network's path.
+
+Chosen on the validation split (whole-clip estimates of the default model, then the one-
+frame smoothing): MSE 8.55 -> 8.21 cm², mean horizontal error 3.09 -> 2.42 cm, foot
+sliding 0.122 -> 0.089 cm/frame, jitter 136 -> 133 m/s³. A ramp ending at 40 cm/s slid
+less (0.066) but raised the MSE to 12.96 cm²; two passes raised it to 8.66.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import minimum_filter1d
+
+from ..evaluation.metrics import CONTACT_HEIGHT, CONTACT_SPEED
+
+FLOOR_REACH_S = 1.0  # the floor under a frame: the lowest foot point within this many seconds
+
+
+def plant_feet(roots: np.ndarray, feet: np.ndarray, fps: float) -> np.ndarray:
+    """Root positions (T, 3) in cm with planted feet held, from the estimate ``roots`` (T, 3)
+    and the foot points relative to the root ``feet`` (T, F, 3). Heights are kept."""
+    if len(roots) < 2:
+        return roots
+    world = roots[:, None, :] + feet
+    steps = np.diff(world, axis=0)  # (T-1, F, 3)
+    speeds = np.linalg.norm(steps, axis=-1) * fps
+    reach = max(int(round(FLOOR_REACH_S * fps)), 1)
+    floor = minimum_filter1d(world[..., 1].min(axis=1), size=2 * reach + 1, mode="nearest")
+    low = world[:-1, :, 1] <= floor[:-1, None] + CONTACT_HEIGHT
+    weights = np.clip(1.0 - speeds / CONTACT_SPEED, 0.0, 1.0) * low  # (T-1, F)
+    correction = -(weights[..., None] * steps[..., [0, 2]]).sum(axis=1) / np.maximum(weights.sum(axis=1), 1.0)[:, None]
+    planted = roots.copy()
+    planted[1:, [0, 2]] = roots[0, [0, 2]] + np.cumsum(np.diff(roots[:, [0, 2]], axis=0) + correction, axis=0)
+    return planted
