@@ -184,8 +184,8 @@ def _estimate(args: argparse.Namespace) -> int:
     from .datasets import collect_files
     from .datasets.sources import is_motion_file
     from .errors import InputError
-    from .estimation import estimate, resolve_estimator
-    from .formats import atomic_write, load, strip_motion_suffix
+    from .estimation import estimate_file, resolve_estimator
+    from .formats import atomic_write, strip_motion_suffix
 
     inputs = [p for p in collect_files(args.inputs) if not strip_motion_suffix(str(p)).endswith("-root") or p.name in args.inputs]
     if not inputs:
@@ -201,20 +201,19 @@ def _estimate(args: argparse.Namespace) -> int:
     failed = 0
     for path, target in zip(inputs, targets):
         try:
-            motion = estimate(load(path), estimator, keep_start=not args.origin, keep_height=args.keep_height, hop=args.hop,
-                                smoothing=args.smoothing, precision=args.precision, plant=args.plant_feet)
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
-            motion.save(target)
-            roots = motion.global_positions()[:, motion.root]
+            estimated = estimate_file(path, target, estimator, keep_start=not args.origin, keep_height=args.keep_height, hop=args.hop,
+                                      smoothing=args.smoothing, precision=args.precision, plant=args.plant_feet)
+            roots = estimated.root_positions
             stem = strip_motion_suffix(target)
             if args.npz:
                 import io
 
                 buffer = io.BytesIO()
-                np.savez(buffer, root_positions=roots, fps=motion.fps, root=motion.joint_names[motion.root])
+                np.savez(buffer, root_positions=roots, fps=estimated.fps, root=estimated.root)
                 atomic_write(stem + ".root.npz", buffer.getvalue())
             if args.csv:
-                times = np.arange(len(roots)) / motion.fps
+                times = np.arange(len(roots)) / estimated.fps
                 rows = [f"{i},{t:.6f},{x:.4f},{y:.4f},{z:.4f}" for i, (t, (x, y, z)) in enumerate(zip(times, roots))]
                 atomic_write(stem + ".root.csv", ("frame,time_s,x_cm,y_cm,z_cm\n" + "\n".join(rows) + "\n").encode())
         except RootmotionError as error:

@@ -193,16 +193,33 @@ def estimate(
         raise InputError("the clip has no frames", motion.name or None)
     estimator = resolve_estimator(model)
     roots = root_trajectory(motion, estimator, hop, batch_size, smoothing, precision, plant)
+    _, local = place_root(roots, root_track(motion), keep_start, keep_height)
+    return motion.replace(root_positions=local)
+
+
+def root_track(motion: Motion) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """The clip's own root in the world (T, 3), and its parent's global rotation (T, 4) and
+    position (T, 3) (None, None for a root without a parent): what :func:`place_root` needs."""
     parent_rotations, parent_positions = _parent_transform(motion)
-    original = motion.root_positions if parent_rotations is None else parent_positions + quat.rotate(parent_rotations, motion.root_positions)
-    roots[:, HORIZONTAL] -= roots[0, HORIZONTAL]
+    if parent_rotations is None:
+        return motion.root_positions, None, None
+    return parent_positions + quat.rotate(parent_rotations, motion.root_positions), parent_rotations, parent_positions
+
+
+def place_root(roots: np.ndarray, track, keep_start: bool, keep_height: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The estimated world trajectory ``roots`` (T, 3) started where the clip's root started
+    (``keep_start``, on the ground plane) or above the origin, with the clip's own heights
+    if ``keep_height``: in the world, and as the root's translation in its parent's frame."""
+    original, parent_rotations, parent_positions = track
+    world = roots.copy()
+    world[:, HORIZONTAL] -= world[0, HORIZONTAL]
     if keep_start:
-        roots[:, HORIZONTAL] += original[0, HORIZONTAL]
+        world[:, HORIZONTAL] += original[0, HORIZONTAL]
     if keep_height:
-        roots[:, 1] = original[:, 1]
-    if parent_rotations is not None:  # world positions as the root's translation in its parent's frame
-        roots = quat.rotate(quat.conjugate(parent_rotations), roots - parent_positions)
-    return motion.replace(root_positions=roots)
+        world[:, 1] = original[:, 1]
+    if parent_rotations is None:
+        return world, world
+    return world, quat.rotate(quat.conjugate(parent_rotations), world - parent_positions)
 
 
 def _parent_transform(motion: Motion) -> tuple[np.ndarray | None, np.ndarray | None]:

@@ -7,8 +7,11 @@ so an interrupted or failed write never leaves a partial file.
 
 from __future__ import annotations
 
+import contextlib
+import gzip
 import os
 import tempfile
+from typing import BinaryIO, Iterator
 
 from ..errors import InputError
 from ..motion import Motion
@@ -64,12 +67,25 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
 
 def atomic_write(path: str | os.PathLike, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file and a rename."""
+    with atomic_file(path) as file:
+        file.write(data)
+
+
+@contextlib.contextmanager
+def atomic_file(path: str | os.PathLike, compress: bool = False) -> Iterator[BinaryIO]:
+    """A binary file to write ``path`` through: a temporary file in the same folder, renamed
+    over ``path`` when the block ends without an error, removed otherwise (Ctrl-C too).
+    ``compress``: gzip what is written."""
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
     descriptor, temporary = tempfile.mkstemp(prefix=".rootmotion-", suffix=".part", dir=folder)
     try:
         with os.fdopen(descriptor, "wb") as file:
-            file.write(data)
+            if compress:
+                with gzip.GzipFile(fileobj=file, mode="wb", compresslevel=6, mtime=0) as packed:
+                    yield packed  # type: ignore[misc]
+            else:
+                yield file
         os.replace(temporary, path)
     except BaseException:  # KeyboardInterrupt included: never leave the part file behind
         if os.path.exists(temporary):

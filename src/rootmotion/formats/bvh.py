@@ -30,6 +30,8 @@ import os
 import re
 import warnings
 
+from typing import Iterator
+
 import numpy as np
 
 from ..errors import InputError
@@ -112,6 +114,97 @@ def parse_bvh(data: bytes | str) -> Motion:
     motion = _build_motion(skeleton, values, frame_time, fps)
     motion.source.text = block
     return motion
+
+
+class BVHFrames:
+    """A BVH file read a block of frame lines at a time, so that a long clip is never in
+    memory whole (``rootmotion estimate`` streams BVH to BVH through it).
+
+    ``header`` is the file's text up to its first frame line, as read; ``blocks()`` yields
+    the text of whole frame lines; ``motions()`` the same blocks as :class:`Motion`.
+    """
+
+    def __init__(self, path: str | os.PathLike, block_bytes: int = 1 << 23):
+        self.path, self.block_bytes = os.fspath(path), block_bytes
+        try:
+            raw = open(self.path, "rb")
+            self._file = gzip.GzipFile(fileobj=raw) if raw.read(2) == b"\x1f\x8b" else raw
+            raw.seek(0)
+            data = b""
+            while True:  # up to the MOTION line and the two after it
+                chunk = self._file.read(1 << 16)
+                data += chunk
+                match = re.search(rb"^[ \t]*MOTION[ \t]*\r?$", data, flags=re.MULTILINE | re.IGNORECASE)
+                if not chunk or (match and data.count(b"\n", match.end()) >= 3):
+                    break
+        except (EOFError, gzip.BadGzipFile) as error:
+            raise InputError(f"broken gzip data ({error})", self.path) from None
+        except OSError as error:
+            raise InputError(f"cannot read file ({error.strerror or error})", self.path) from None
+        try:
+            if b"\x00" in data or match is None:
+                parse_bvh(data)  # names the problem
+            header = _decode(data[: match.start()])
+            self.skeleton = _parse_hierarchy(header)
+            self.frames, self.frame_time, self.fps, self.first_line, rest = _parse_motion_header(data[match.end():], header.count("\n") + 1)
+        except InputError as error:
+            raise error.at(self.path) from None
+        self.header = data[: len(data) - len(rest)]
+        self._rest = rest
+        self.root: int | None = None
+        self.channels = sum(len(c) for c in self.skeleton["channels"])
+
+    def __enter__(self) -> "BVHFrames":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._file.close()
+
+    def blocks(self) -> Iterator[tuple[int, bytes, bool]]:
+        """``(first line number, text of whole frame lines, whether it is the last)``."""
+        line, pending = self.first_line, self._rest
+        while True:
+            try:
+                chunk = self._file.read(self.block_bytes)
+            except (EOFError, gzip.BadGzipFile) as error:
+                raise InputError(f"broken gzip data ({error})", self.path) from None
+            pending += chunk
+            cut = pending.rfind(b"\n") + 1 if chunk else len(pending)
+            block, pending = pending[:cut], pending[cut:]
+            if block or not chunk:
+                yield line, block, not chunk
+            line += block.count(b"\n")
+            if not chunk:
+                return
+
+    def motions(self) -> Iterator[tuple[Motion, np.ndarray]]:
+        """``(motion, values)`` of every block, in file order, the frame count checked
+        against the header's as the whole-file reader checks it. The root is decided on the
+        first block (``root``); :meth:`root_holds` says, once all are read, whether the
+        whole file decides the same one."""
+        parsed, self.block_frames = 0, []  # frames per block, to rewrite the blocks in a second pass
+        for line, block, last in self.blocks():
+            try:
+                values = _parse_frames(block, self.frames if last else None, self.channels, line, parsed, self.first_line - 2)
+                if parsed + len(values) > self.frames:
+                    raise InputError(f"Frames says {self.frames} but the file has more frame lines", line=self.first_line - 2)
+            except InputError as error:
+                raise error.at(self.path) from None
+            parsed += len(values)
+            self.block_frames.append(len(values))
+            if not len(values):
+                continue
+            activity = _activity(self.skeleton["channels"], values)
+            if self.root is None:
+                self.root, self._activity = _find_root(self.skeleton["parents"], *activity), activity
+            else:
+                self._activity = tuple(sorted(set(a) | set(b)) for a, b in zip(self._activity, activity))
+            motion = _build_motion(self.skeleton, values, self.frame_time, self.fps, self.root)
+            motion.name = strip_motion_suffix(os.path.basename(self.path))
+            yield motion, values
+
+    def root_holds(self) -> bool:
+        return self.root == _find_root(self.skeleton["parents"], *self._activity)
 
 
 def _decode(data: bytes) -> str:
@@ -263,8 +356,13 @@ def _parse_motion_header(data: bytes, motion_line: int):
     return frames, time_text, fps, motion_line + 3, block
 
 
-def _parse_frames(block: bytes, frames: int, channels: int, first_line: int) -> np.ndarray:
-    """(frames, channels) float64 from the frame block, or an InputError naming the bad line."""
+def _parse_frames(block: bytes, frames: int | None, channels: int, first_line: int,
+                  frames_before: int = 0, frames_line: int | None = None) -> np.ndarray:
+    """(frames, channels) float64 from the frame block, or an InputError naming the bad line.
+
+    A block of a longer file: ``frames`` is the file's announced count (None while more
+    blocks follow), ``frames_before`` the frames of the blocks before it, ``frames_line``
+    the line of the Frames header."""
     raw = np.frombuffer(block, dtype=np.uint8)
     space = _WHITESPACE[raw]
     token_start = ~space
@@ -277,14 +375,16 @@ def _parse_frames(block: bytes, frames: int, channels: int, first_line: int) -> 
     counts = np.diff(before)
     filled = np.flatnonzero(counts)
     wrong = filled[counts[filled] != channels]
-    if len(filled) < frames and (wrong.size == 0 or wrong[0] == filled[-1]):
+    found = frames_before + len(filled)
+    if frames is not None and found < frames and (wrong.size == 0 or wrong[0] == filled[-1]):
         # a short last line as well as too few lines: cut off while being written
-        raise InputError(f"truncated MOTION: {frames} frames announced, {len(filled)} found", line=first_line + (int(filled[-1]) if filled.size else 0))
+        raise InputError(f"truncated MOTION: {frames} frames announced, {found} found", line=first_line + (int(filled[-1]) if filled.size else 0))
     if wrong.size:
         line = int(wrong[0])
         raise InputError(f"frame has {int(counts[line])} values, expected {channels}", line=first_line + line)
-    if len(filled) != frames:
-        raise InputError(f"Frames says {frames} but the file has {len(filled)} frame lines", line=first_line - 2)
+    if frames is not None and found != frames:
+        raise InputError(f"Frames says {frames} but the file has {found} frame lines", line=first_line - 2 if frames_line is None else frames_line)
+    frames = len(filled)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         try:
@@ -308,7 +408,27 @@ def _raise_bad_value(block: bytes, first_line: int) -> None:
     raise InputError("unreadable frame data", line=first_line)
 
 
-def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: float) -> Motion:
+def _activity(channels: list[list[str]], values: np.ndarray) -> tuple[list[int], list[int], list[int]]:
+    """Joints whose position channels move, joints with position channels, joints whose
+    rotations move: what decides the root (:func:`_find_root`)."""
+    moving, has_position, rotating = [], [], []
+    start = 0
+    for joint, names in enumerate(channels):
+        lowered = [n.lower() for n in names]
+        position_columns = [start + i for i, n in enumerate(lowered) if n in _POSITION]
+        rotation_columns = [start + i for i, n in enumerate(lowered) if n in _ROTATION]
+        if position_columns:
+            has_position.append(joint)
+            if len(values) and np.ptp(values[:, position_columns], axis=0).max() > _STATIC_TOLERANCE:
+                moving.append(joint)
+        if rotation_columns and len(values) and np.ptp(values[:, rotation_columns], axis=0).max() > 0:
+            rotating.append(joint)
+        start += len(names)
+    return moving, has_position, rotating
+
+
+def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: float, root: int | None = None) -> Motion:
+    """The motion of the frames ``values``; ``root`` as given, or decided from them."""
     channels = skeleton["channels"]
     num_joints = len(channels)
     frames = len(values)
@@ -317,9 +437,6 @@ def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: floa
     rotations[..., 0] = 1.0
     rest = np.array(skeleton["offsets"], dtype=np.float64)
     positions: dict[int, np.ndarray] = {}  # joint -> (T, 3): position channels replace its OFFSET
-    moving: list[int] = []
-    has_position: list[int] = []
-    rotating: list[int] = []
     by_order: dict[str, tuple[list[int], list[np.ndarray]]] = {}
     for joint, names in enumerate(channels):
         columns = values[:, starts[joint] : starts[joint + 1]]
@@ -329,22 +446,18 @@ def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: floa
             positions[joint] = np.repeat(rest[joint][None], frames, axis=0)
             for column, axis in position_columns:
                 positions[joint][:, axis] = columns[:, column]
-            has_position.append(joint)
-            if np.ptp(columns[:, [c for c, _ in position_columns]], axis=0).max() > _STATIC_TOLERANCE:
-                moving.append(joint)
         rotation_columns = [i for i, n in enumerate(lowered) if n in _ROTATION]
         if rotation_columns:
             order = _euler_order(lowered, rotation_columns)
             angles = np.deg2rad(columns[:, rotation_columns])
-            if np.ptp(angles, axis=0).max() > 0:
-                rotating.append(joint)
             angles = np.concatenate([angles, np.zeros((frames, 3 - len(rotation_columns)))], axis=1)
             joints, angle_list = by_order.setdefault(order, ([], []))
             joints.append(joint)
             angle_list.append(angles)
     for order, (joints, angle_list) in by_order.items():
         rotations[:, joints] = quat.from_euler(np.stack(angle_list, axis=1), order)
-    root = _find_root(skeleton["parents"], moving, has_position, rotating)
+    if root is None:
+        root = _find_root(skeleton["parents"], *_activity(channels, values))
     if root not in positions:
         positions[root] = np.repeat(rest[root][None], frames, axis=0)
     root_positions = positions[root]  # the root's offset entry is unused; it keeps the first frame, as read
@@ -511,27 +624,30 @@ def bvh_bytes(motion: Motion) -> bytes:
     header = ("\n".join(lines) + "\n").encode("utf-8")
     values, changed = frame_values(motion, layout)
     if layout.text and not changed.all():
-        return header + _splice(layout.text, values, changed)
+        columns = np.flatnonzero(changed)
+        return header + _splice(layout.text, values.shape[1], columns, values[:, columns])
     row = " ".join(["%.10g"] * values.shape[1])
     return header + ("\n".join([row % tuple(frame) for frame in values.tolist()]) + "\n").encode("utf-8")
 
 
-def _splice(block: bytes, values: np.ndarray, changed: np.ndarray) -> bytes:
-    """The frame block with only the ``changed`` columns rewritten from ``values``: every
-    other value keeps the exact text it was read with, and writing costs little more than
-    copying (an estimated root changes 3 of a file's columns)."""
-    if not changed.any():
+def _splice(block: bytes, channels: int, columns: np.ndarray, values: np.ndarray) -> bytes:
+    """The frame block (of ``channels`` values per frame) with only ``columns`` rewritten
+    from ``values`` (frames, len(columns)): every other value keeps the exact text it was
+    read with, and writing costs little more than copying (an estimated root changes 3 of
+    a file's columns)."""
+    if not len(columns):
         return block
     raw = np.frombuffer(block, dtype=np.uint8)
     body = np.concatenate([[False], ~_WHITESPACE[raw], [False]])
     edges = np.flatnonzero(body[1:] != body[:-1])  # where tokens start and end, alternately
     starts, ends = edges[0::2], edges[1::2]
-    channels = values.shape[1]
-    columns = np.flatnonzero(changed)
-    runs = np.split(columns, np.flatnonzero(np.diff(columns) > 1) + 1)  # consecutive changed columns
+    if len(starts) != len(values) * channels:
+        raise InputError(f"the frames changed while being read ({len(starts)} values where {len(values) * channels} were)")
+    breaks = np.flatnonzero(np.diff(columns) > 1) + 1
+    runs = np.split(np.arange(len(columns)), breaks)  # consecutive changed columns, as positions in ``columns``
     rows = np.arange(len(values))[:, None] * channels
-    span_starts = starts[rows + np.array([run[0] for run in runs])].ravel().tolist()
-    span_ends = ends[rows + np.array([run[-1] for run in runs])].ravel().tolist()
+    span_starts = starts[rows + np.array([columns[run[0]] for run in runs])].ravel().tolist()
+    span_ends = ends[rows + np.array([columns[run[-1]] for run in runs])].ravel().tolist()
     texts = [[(" ".join(["%.10g"] * len(run)) % tuple(row)).encode() for row in values[:, run].tolist()] for run in runs]
     texts = [text for row in zip(*texts) for text in row]  # row by row, runs in column order
     view = memoryview(block)  # slices of it are not copies

@@ -30,7 +30,12 @@ def resample_arrays(
 
     ``target_frames`` fixes the output length (to come back to a clip's own frames exactly).
     """
-    times = sample_times(len(rotations), fps, target_fps, target_frames)
+    return interpolate_arrays(rotations, positions, sample_times(len(rotations), fps, target_fps, target_frames))
+
+
+def interpolate_arrays(rotations: np.ndarray, positions: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``rotations`` (T, ..., 4) and ``positions`` (T, ..., 3) at fractional frame indices
+    ``times`` (in [0, T - 1]): slerp and linear between the two frames around each."""
     lower = np.minimum(np.floor(times).astype(np.int64), max(len(rotations) - 2, 0))
     upper = np.minimum(lower + 1, len(rotations) - 1)
     frac = times - lower

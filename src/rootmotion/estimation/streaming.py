@@ -1,0 +1,157 @@
+"""A BVH file estimated into a BVH file a block of frames at a time: memory stays flat in
+the clip's length (an hour of capture costs what a minute does).
+
+Two passes over the file. The first parses blocks of frames as the windows reach them and
+runs the same windows, stitching, foot planting and smoothing as
+:func:`.estimate.stitched_trajectory`, keeping of every frame only the root's own track (a
+few numbers). The second copies the file again with only the root's position channels
+rewritten, into a temporary file renamed at the end. The result is the one
+:func:`.estimate.estimate` gives on the whole clip.
+
+Files this does not cover go through the whole clip in memory (:func:`estimate_file`
+decides): a root without position channels (the header changes), and the rare file
+whose root the first block would decide differently from the whole file.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..formats import atomic_file, load
+from ..formats.bvh import _POSITION, BVHFrames, _splice
+from ..kinematics import quaternions as quat
+from ..kinematics.resample import interpolate_arrays, sample_times
+from ..motion import Motion
+from .estimate import feature_function, place_root, resolve_estimator, root_track, stitched_trajectory
+
+BLOCK_BYTES = 1 << 23  # frame text parsed at a time: 8 MB, about 7,000 frames of a 22-joint rig
+
+
+class Estimated(NamedTuple):
+    """What :func:`estimate_file` wrote: the root's world positions (T, 3) in cm."""
+
+    root_positions: np.ndarray
+    fps: float
+    root: str
+
+
+class _RootDecidedTooEarly(Exception):
+    """The whole file decides another root than its first block: estimate it in memory."""
+
+
+def estimate_file(source: str | os.PathLike, target: str | os.PathLike, model: Any = None, keep_start: bool = True,
+                  keep_height: bool = False, block_bytes: int = BLOCK_BYTES, **options) -> Estimated:
+    """Estimate the root of the motion file ``source`` and write the result to ``target``
+    (atomically); BVH to BVH streams. ``options``: hop, batch_size, smoothing, precision, plant (see
+    :func:`.estimate.stitched_trajectory`)."""
+    estimator = resolve_estimator(model)
+    source, target = os.fspath(source), os.fspath(target)
+    bvh = lambda path: path.lower().endswith((".bvh", ".bvh.gz"))
+    if bvh(source) and bvh(target):
+        try:
+            return _estimate_bvh(source, target, estimator, keep_start, keep_height, block_bytes, options)
+        except _RootDecidedTooEarly:
+            pass
+    from .estimate import estimate
+
+    estimated = estimate(load(source), estimator, keep_start, keep_height, **options)
+    estimated.save(target)
+    return Estimated(estimated.global_positions()[:, estimated.root], estimated.fps, estimated.joint_names[estimated.root])
+
+
+def _estimate_bvh(source: str, target: str, estimator, keep_start: bool, keep_height: bool, block_bytes: int,
+                  options: dict) -> Estimated:
+    with BVHFrames(source, block_bytes) as frames:
+        features = _StreamedFeatures(frames, estimator)
+        if not any(name.lower() in _POSITION for name in frames.skeleton["channels"][frames.root]):
+            raise _RootDecidedTooEarly  # the root gets position channels: the header changes
+        roots = stitched_trajectory(features, estimator, **options)
+        features.read_to_end()
+        if not frames.root_holds():
+            raise _RootDecidedTooEarly
+    track = features.track()
+    if len(roots) != frames.frames or estimator.fps != frames.fps:
+        _, roots = interpolate_arrays(quat.identity((len(roots), 1)), roots,
+                                      sample_times(len(roots), estimator.fps, frames.fps, frames.frames))
+    world, local = place_root(roots, track, keep_start, keep_height)
+    names = frames.skeleton["channels"][frames.root]
+    first = sum(len(c) for c in frames.skeleton["channels"][: frames.root])
+    columns = np.array([first + i for i, n in enumerate(names) if n.lower() in _POSITION])
+    axes = [_POSITION[n.lower()] for n in names if n.lower() in _POSITION]
+    values = np.round(local[:, axes], 6)
+    with BVHFrames(source, block_bytes) as copy, atomic_file(target, compress=target.lower().endswith(".gz")) as out:
+        out.write(copy.header)
+        done = 0
+        for (_, block, _), count in zip(copy.blocks(), frames.block_frames):
+            out.write(_splice(block, copy.channels, columns, values[done : done + count]))
+            done += count
+    return Estimated(world, frames.fps, features.template.joint_names[frames.root])
+
+
+class _StreamedFeatures:
+    """A BVH file's features at the estimator's rate, computed from blocks of frames read
+    forward as the windows ask for them (``features[a:b]``, never going back before an
+    earlier request's start); blocks no window needs again are dropped."""
+
+    def __init__(self, frames: BVHFrames, estimator):
+        self.frames, self.fps = frames, estimator.fps
+        self.motions = frames.motions()
+        self.buffer: list[Motion] = []  # the blocks read and still needed, from frame self.start on
+        self.start = 0
+        self.tracks: list[tuple] = []
+        self._read()
+        self.template = self.buffer[0]
+        self.compute = feature_function(self.template, estimator)
+        self.times = sample_times(frames.frames, frames.fps, estimator.fps)  # clip frame of every model frame
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+    def _read(self) -> bool:
+        motion, _ = next(self.motions, (None, None))
+        if motion is None:
+            return False
+        self.buffer.append(motion)
+        self.tracks.append(root_track(motion))
+        return True
+
+    def read_to_end(self) -> None:
+        while self._read():
+            self.buffer = self.buffer[-1:]
+
+    def track(self) -> tuple:
+        """:func:`.estimate.root_track` of the whole file."""
+        original, rotations, positions = zip(*self.tracks)
+        return np.concatenate(original), *(None if r[0] is None else np.concatenate(r) for r in (rotations, positions))
+
+    def __getitem__(self, frames: slice) -> np.ndarray:
+        first, stop, _ = frames.indices(len(self))
+        times = self.times[first:stop]
+        lowest, highest = int(np.floor(times[0])), min(int(np.ceil(times[-1])) + 1, self.frames.frames - 1)
+        while self.start + sum(m.num_frames for m in self.buffer) <= highest and self._read():
+            pass
+        while self.buffer and self.start + self.buffer[0].num_frames <= lowest:
+            self.start += self.buffer.pop(0).num_frames
+        block = self._joined()
+        if self.fps == self.frames.fps:
+            block = block.frames(first - self.start, stop - self.start)
+        else:
+            rotations, root_positions = interpolate_arrays(block.rotations, block.root_positions, times - self.start)
+            offsets = block.offsets
+            if offsets.ndim == 3:
+                _, offsets = interpolate_arrays(block.rotations, offsets, times - self.start)
+            block = block.replace(fps=self.fps, rotations=rotations, root_positions=root_positions, offsets=offsets)
+        return self.compute(block)
+
+    def _joined(self) -> Motion:
+        if len(self.buffer) == 1:
+            return self.buffer[0]
+        animated = any(m.offsets.ndim == 3 for m in self.buffer)
+        offsets = (np.concatenate([np.broadcast_to(m.offsets, (m.num_frames, *m.offsets.shape[-2:])) for m in self.buffer])
+                   if animated else self.buffer[0].offsets)
+        return self.buffer[0].replace(rotations=np.concatenate([m.rotations for m in self.buffer]),
+                                      root_positions=np.concatenate([m.root_positions for m in self.buffer]),
+                                      offsets=offsets, source=None)
