@@ -1,13 +1,15 @@
 """End-to-end estimate speed on one long clip: BVH in, root estimated, BVH out.
 
 Builds a clip of ``--minutes`` of 60 fps motion by concatenating Bandai-Namco clips
-(resampled to 60 fps; untimed, written once to a temporary .bvh), then times, in a fresh
-process per run so that peak memory is the run's own:
+(resampled to 60 fps; untimed, written once to a temporary .bvh), then times, each in a
+fresh process so that peak memory is the run's own:
 
-- ``read``: ``rootmotion.load`` of the long BVH;
-- ``estimate``: ``rootmotion.estimate`` (resampling, features, windows, model, stitching);
-- ``model``: the network alone on the same windows (frames of the clip per second);
-- ``write``: ``Motion.save`` to BVH.
+- ``file``: ``rootmotion.estimation.estimate_file``, what ``rootmotion estimate`` runs:
+  the BVH streamed a block of frames at a time, the output written in a second pass;
+- ``memory``: the Python API on the whole clip: ``rootmotion.load``, ``rootmotion.estimate``
+  (resampling, features, windows, model, stitching), ``Motion.save``;
+- ``model``: the network alone on the same windows (frames of the clip per second), in
+  the arithmetic ``estimate`` uses on this machine.
 
 Run for two lengths (``--minutes`` and a quarter of it) to show how time and peak memory
 grow with the clip's length.
@@ -56,36 +58,52 @@ def build_clip(minutes: float, out: str) -> int:
     return long.num_frames
 
 
-def timed_run(path: str, model: str, out: str, hop: int | None = None) -> dict:
+def peak_memory_mb() -> float:
+    """This process's peak resident memory. VmHWM, not getrusage's ru_maxrss: Linux carries
+    ru_maxrss over from the parent through fork and exec, so a child of a process that
+    built a large clip would report the parent's peak."""
+    try:
+        with open("/proc/self/status") as status:
+            return next(int(line.split()[1]) for line in status if line.startswith("VmHWM")) / 1024
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def timed_run(mode: str, path: str, model: str, out: str, hop: int | None = None) -> dict:
     import torch
 
     import rootmotion
-    from rootmotion.estimation import resolve_estimator
+    from rootmotion.estimation import estimate_file, resolve_estimator
+    from rootmotion.estimation.estimate import native_bfloat16
     from rootmotion.estimation.stitch import batches_of_windows, default_hop
     from rootmotion.features import motion_features
     from rootmotion.kinematics import resample
 
     estimator = resolve_estimator(model)
-    times = {}
+    times: dict = {}
     started = time.perf_counter()
-    motion = rootmotion.load(path)
-    times["read_s"] = time.perf_counter() - started
-    started = time.perf_counter()
-    estimated = rootmotion.estimate(motion, estimator, hop=hop)
-    times["estimate_s"] = time.perf_counter() - started
-    started = time.perf_counter()
-    estimated.save(out)
-    times["write_s"] = time.perf_counter() - started
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # read, estimate, write: before the model-alone part
-    features, _ = motion_features(resample(motion, estimator.fps))
-    started = time.perf_counter()
-    with torch.inference_mode():
-        for _, windows, masks in batches_of_windows(features, estimator.window, hop or default_hop(estimator.window), 64):
-            estimator(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks))
-    model_s = time.perf_counter() - started
-    times.update(frames=motion.num_frames, model_frames_per_s=motion.num_frames / model_s,
-                 total_s=times["read_s"] + times["estimate_s"] + times["write_s"],
-                 peak_rss_mb=peak_mb, motion_mb=(motion.rotations.nbytes + motion.root_positions.nbytes) / 2**20)
+    if mode == "file":
+        estimate_file(path, out, estimator, hop=hop)
+        times["total_s"] = time.perf_counter() - started
+    elif mode == "memory":
+        motion = rootmotion.load(path)
+        times["read_s"] = time.perf_counter() - started
+        estimated = rootmotion.estimate(motion, estimator, hop=hop)
+        times["estimate_s"] = time.perf_counter() - started - times["read_s"]
+        estimated.save(out)
+        times["total_s"] = time.perf_counter() - started
+        times["write_s"] = times["total_s"] - times["read_s"] - times["estimate_s"]
+    times["peak_rss_mb"] = peak_memory_mb()
+    if mode == "model":
+        motion = rootmotion.load(path)
+        features, _ = motion_features(resample(motion, estimator.fps))
+        bfloat16 = native_bfloat16()
+        started = time.perf_counter()
+        with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bfloat16):
+            for _, windows, masks in batches_of_windows(features, estimator.window, hop or default_hop(estimator.window), 64):
+                estimator(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks))
+        times.update(model_frames_per_s=motion.num_frames / (time.perf_counter() - started),
+                     precision="bfloat16" if bfloat16 else "float32")
     return times
 
 
@@ -94,24 +112,27 @@ def main() -> None:
     parser.add_argument("--model", required=True, help="checkpoint or run folder (or default)")
     parser.add_argument("--minutes", type=float, default=60.0)
     parser.add_argument("--hop", type=int, help="frames between window starts (default: the estimator's default)")
-    parser.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    parser.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        print(json.dumps(timed_run(args.child[0], args.model, args.child[1], args.hop)))
+        print(json.dumps(timed_run(args.child[0], args.child[1], args.model, args.child[2], args.hop)))
         return
     rows = []
+    hop = ["--hop", str(args.hop)] if args.hop else []
     with tempfile.TemporaryDirectory() as folder:
         for minutes in (args.minutes / 4, args.minutes):
             clip = os.path.join(folder, f"long-{minutes:g}.bvh")
             frames = build_clip(minutes, clip)
-            result = subprocess.run([sys.executable, __file__, "--model", args.model, *(["--hop", str(args.hop)] if args.hop else []), "--child", clip, clip + ".out.bvh"],
-                                    capture_output=True, text=True, check=True)
-            row = json.loads(result.stdout.strip().splitlines()[-1])
-            row["minutes"] = minutes
+            row = {"minutes": minutes, "frames": frames}
+            for mode in ("file", "memory", "model"):
+                result = subprocess.run([sys.executable, __file__, "--model", args.model, *hop, "--child", mode, clip, clip + ".out.bvh"],
+                                        capture_output=True, text=True, check=True)
+                row[mode] = json.loads(result.stdout.strip().splitlines()[-1])
             rows.append(row)
-            print(f"{minutes:g} min ({frames} frames at 60 fps): read {row['read_s']:.2f} s, estimate {row['estimate_s']:.2f} s, "
-                  f"write {row['write_s']:.2f} s, total {row['total_s']:.2f} s; model alone {row['model_frames_per_s']:,.0f} frames/s; "
-                  f"peak memory {row['peak_rss_mb']:,.0f} MB (the clip's own rotations: {row['motion_mb']:,.0f} MB)", flush=True)
+            file, memory, model = row["file"], row["memory"], row["model"]
+            print(f"{minutes:g} min ({frames} frames at 60 fps): estimate file to file {file['total_s']:.2f} s, peak memory {file['peak_rss_mb']:,.0f} MB; "
+                  f"in memory {memory['total_s']:.2f} s (read {memory['read_s']:.2f}, estimate {memory['estimate_s']:.2f}, write {memory['write_s']:.2f}), "
+                  f"peak {memory['peak_rss_mb']:,.0f} MB; model alone {model['model_frames_per_s']:,.0f} frames/s ({model['precision']})", flush=True)
     print(json.dumps(rows, indent=2))
 
 
