@@ -111,7 +111,7 @@ class _StreamedFeatures:
         return len(self.times)
 
     def _read(self) -> bool:
-        motion, _ = next(self.motions, (None, None))
+        motion = next(self.motions, None)
         if motion is None:
             return False
         self.buffer.append(motion)

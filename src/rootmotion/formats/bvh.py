@@ -29,7 +29,6 @@ import math
 import os
 import re
 import warnings
-
 from typing import Iterator
 
 import numpy as np
@@ -127,7 +126,18 @@ class BVHFrames:
     def __init__(self, path: str | os.PathLike, block_bytes: int = 1 << 23):
         self.path, self.block_bytes = os.fspath(path), block_bytes
         try:
-            raw = open(self.path, "rb")
+            self._raw = open(self.path, "rb")
+        except OSError as error:
+            raise InputError(f"cannot read file ({error.strerror or error})", self.path) from None
+        try:
+            self._header()
+        except BaseException:
+            self.close()
+            raise
+
+    def _header(self) -> None:
+        try:
+            raw = self._raw
             self._file = gzip.GzipFile(fileobj=raw) if raw.read(2) == b"\x1f\x8b" else raw
             raw.seek(0)
             data = b""
@@ -158,7 +168,12 @@ class BVHFrames:
         return self
 
     def __exit__(self, *exc) -> None:
-        self._file.close()
+        self.close()
+
+    def close(self) -> None:
+        if getattr(self, "_file", None) is not None:
+            self._file.close()
+        self._raw.close()
 
     def blocks(self) -> Iterator[tuple[int, bytes, bool]]:
         """``(first line number, text of whole frame lines, whether it is the last)``."""
@@ -177,8 +192,8 @@ class BVHFrames:
             if not chunk:
                 return
 
-    def motions(self) -> Iterator[tuple[Motion, np.ndarray]]:
-        """``(motion, values)`` of every block, in file order, the frame count checked
+    def motions(self) -> Iterator[Motion]:
+        """The motion of every block, in file order, the frame count checked
         against the header's as the whole-file reader checks it. The root is decided on the
         first block (``root``); :meth:`root_holds` says, once all are read, whether the
         whole file decides the same one."""
@@ -201,7 +216,7 @@ class BVHFrames:
                 self._activity = tuple(sorted(set(a) | set(b)) for a, b in zip(self._activity, activity))
             motion = _build_motion(self.skeleton, values, self.frame_time, self.fps, self.root)
             motion.name = strip_motion_suffix(os.path.basename(self.path))
-            yield motion, values
+            yield motion
 
     def root_holds(self) -> bool:
         return self.root == _find_root(self.skeleton["parents"], *self._activity)
