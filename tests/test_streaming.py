@@ -82,3 +82,23 @@ def test_a_root_without_position_channels_gets_them(tmp_path):
     assert estimated.joint_names[estimated.root] == "Hips" and estimated.source.channels[0][:3] == ["Xposition", "Yposition", "Zposition"]
     assert estimated.distance_travelled() > 100  # cm: the walk goes somewhere now
     np.testing.assert_allclose(written.root_positions, estimated.global_positions()[:, 0], atol=1e-5)
+
+
+def test_interrupted_streaming_leaves_nothing(tmp_path, monkeypatch):
+    import rootmotion.estimation.streaming as streaming
+
+    source, target = tmp_path / "walk.bvh", tmp_path / "out.bvh.gz"
+    _long_walk(source, seconds=6.0)
+    written = []
+
+    def splice_then_stop(*args):
+        written.append(1)
+        if len(written) == 3:  # Ctrl-C with two blocks already in the output
+            raise KeyboardInterrupt
+        return real(*args)
+
+    real = streaming._splice
+    monkeypatch.setattr(streaming, "_splice", splice_then_stop)
+    with pytest.raises(KeyboardInterrupt):
+        estimate_file(source, target, "default", block_bytes=4000)
+    assert list(tmp_path.iterdir()) == [source]
