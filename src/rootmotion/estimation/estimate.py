@@ -164,9 +164,14 @@ def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_siz
     """The estimated world root positions (T, 3) in cm on the clip's own frames (see
     :func:`stitched_trajectory` for the options)."""
     roots = stitched_trajectory(ClipFeatures(motion, estimator), estimator, hop, batch_size, smoothing, precision, plant)
-    if len(roots) != motion.num_frames or estimator.fps != motion.fps:
-        identity = quat.identity((len(roots), 1))
-        _, roots = resample_arrays(identity, roots, estimator.fps, motion.fps, motion.num_frames)
+    return on_clip_frames(roots, estimator.fps, motion.fps, motion.num_frames)
+
+
+def on_clip_frames(roots: np.ndarray, fps: float, clip_fps: float, clip_frames: int) -> np.ndarray:
+    """Positions (T, 3) at ``fps`` resampled onto a clip's own ``clip_frames`` at ``clip_fps``."""
+    if len(roots) == clip_frames and fps == clip_fps:
+        return roots
+    _, roots = resample_arrays(quat.identity((len(roots), 1)), roots, fps, clip_fps, clip_frames)
     return roots
 
 

@@ -22,10 +22,9 @@ import numpy as np
 
 from ..formats import atomic_file, load
 from ..formats.bvh import _POSITION, BVHFrames, _splice
-from ..kinematics import quaternions as quat
 from ..kinematics.resample import interpolate_arrays, sample_times
 from ..motion import Motion
-from .estimate import feature_function, place_root, resolve_estimator, root_track, stitched_trajectory
+from .estimate import estimate, feature_function, on_clip_frames, place_root, resolve_estimator, root_track, stitched_trajectory
 
 BLOCK_BYTES = 1 << 23  # frame text parsed at a time: 8 MB, about 7,000 frames of a 22-joint rig
 
@@ -38,25 +37,24 @@ class Estimated(NamedTuple):
     root: str
 
 
-class _RootDecidedTooEarly(Exception):
-    """The whole file decides another root than its first block: estimate it in memory."""
+class _NotStreamable(Exception):
+    """A file to estimate in memory: its root has no position channels (the header must
+    change), or the whole file decides another root than its first block."""
 
 
 def estimate_file(source: str | os.PathLike, target: str | os.PathLike, model: Any = None, keep_start: bool = True,
                   keep_height: bool = False, block_bytes: int = BLOCK_BYTES, **options) -> Estimated:
     """Estimate the root of the motion file ``source`` and write the result to ``target``
-    (atomically); BVH to BVH streams. ``options``: hop, batch_size, smoothing, precision, plant (see
-    :func:`.estimate.stitched_trajectory`)."""
+    (atomically); BVH to BVH streams. ``options``: hop, batch_size, smoothing, precision,
+    plant (see :func:`.estimate.stitched_trajectory`)."""
     estimator = resolve_estimator(model)
     source, target = os.fspath(source), os.fspath(target)
     bvh = lambda path: path.lower().endswith((".bvh", ".bvh.gz"))
     if bvh(source) and bvh(target):
         try:
             return _estimate_bvh(source, target, estimator, keep_start, keep_height, block_bytes, options)
-        except _RootDecidedTooEarly:
+        except _NotStreamable:
             pass
-    from .estimate import estimate
-
     estimated = estimate(load(source), estimator, keep_start, keep_height, **options)
     estimated.save(target)
     return Estimated(estimated.global_positions()[:, estimated.root], estimated.fps, estimated.joint_names[estimated.root])
@@ -67,15 +65,13 @@ def _estimate_bvh(source: str, target: str, estimator, keep_start: bool, keep_he
     with BVHFrames(source, block_bytes) as frames:
         features = _StreamedFeatures(frames, estimator)
         if not any(name.lower() in _POSITION for name in frames.skeleton["channels"][frames.root]):
-            raise _RootDecidedTooEarly  # the root gets position channels: the header changes
+            raise _NotStreamable  # the root gets position channels: the header changes
         roots = stitched_trajectory(features, estimator, **options)
         features.read_to_end()
         if not frames.root_holds():
-            raise _RootDecidedTooEarly
+            raise _NotStreamable
     track = features.track()
-    if len(roots) != frames.frames or estimator.fps != frames.fps:
-        _, roots = interpolate_arrays(quat.identity((len(roots), 1)), roots,
-                                      sample_times(len(roots), estimator.fps, frames.fps, frames.frames))
+    roots = on_clip_frames(roots, estimator.fps, frames.fps, frames.frames)
     world, local = place_root(roots, track, keep_start, keep_height)
     names = frames.skeleton["channels"][frames.root]
     first = sum(len(c) for c in frames.skeleton["channels"][: frames.root])
