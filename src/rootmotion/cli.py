@@ -377,7 +377,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--batch-size", type=int, default=64)
     evaluate.add_argument("--device", default="cpu")
     evaluate.add_argument("--whole-clips", action="store_true",
-                          help="estimate each clip whole as `estimate` does (stitched, smoothed), then score its windows")
+                          help="estimate each clip whole as `estimate` does (stitched, feet planted, smoothed), then score its windows")
     _add_estimate_options(evaluate, "with --whole-clips: ")
     evaluate.add_argument("--json", action="store_true", help="print JSON for machines")
     evaluate.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -2,7 +2,7 @@
 
 Two modes score the same windows. By default the network answers each window alone (the
 paper's protocol, Table 1). With ``whole_clips`` every clip is first estimated whole, as
-``rootmotion estimate`` does it (overlapping windows stitched, smoothed, in the precision
+``rootmotion estimate`` does it (overlapping windows stitched, feet planted, smoothed, in the precision
 ``estimate`` uses), and each window of that trajectory is scored: what a user gets.
 """
 
@@ -49,7 +49,7 @@ def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: st
     """Metrics per window, averaged overall and per content (walk, run, ...).
 
     ``whole_clips``: score windows of each clip's whole estimate (see the module's
-    docstring); ``estimate_options`` (hop, smoothing, precision) go to
+    docstring); ``estimate_options`` (hop, smoothing, precision, plant) go to
     :func:`rootmotion.estimation.stitched_trajectory`.
     """
     check_skeleton(estimator.joint_names, dataset.clips.joint_names, "evaluation data")
