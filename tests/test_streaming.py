@@ -85,7 +85,7 @@ def test_a_root_without_position_channels_gets_them(tmp_path):
 
 
 def test_interrupted_streaming_leaves_nothing(tmp_path, monkeypatch):
-    import rootmotion.estimation.streaming as streaming
+    import rootmotion.formats.bvh as bvh
 
     source, target = tmp_path / "walk.bvh", tmp_path / "out.bvh.gz"
     _long_walk(source, seconds=6.0)
@@ -97,8 +97,8 @@ def test_interrupted_streaming_leaves_nothing(tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return real(*args)
 
-    real = streaming._splice
-    monkeypatch.setattr(streaming, "_splice", splice_then_stop)
+    real = bvh._splice
+    monkeypatch.setattr(bvh, "_splice", splice_then_stop)
     with pytest.raises(KeyboardInterrupt):
         estimate_file(source, target, "default", block_bytes=4000)
     assert list(tmp_path.iterdir()) == [source]

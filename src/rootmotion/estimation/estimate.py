@@ -7,6 +7,7 @@ resampled back onto the clip's own frames. Only the root's translation changes.
 
 from __future__ import annotations
 
+import functools
 import os
 from typing import Any, Callable
 
@@ -95,6 +96,7 @@ class ClipFeatures:
 PRECISIONS = ("auto", "float32", "bfloat16")
 
 
+@functools.cache
 def native_bfloat16() -> bool:
     """Whether this CPU multiplies bfloat16 in hardware (AMX or AVX-512 BF16): there the
     network runs 1.5 times faster in it; elsewhere bfloat16 is emulated and slower."""

@@ -20,9 +20,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..formats import atomic_file, load
-from ..formats.bvh import _POSITION, BVHFrames, _splice
-from ..kinematics.resample import interpolate_arrays, sample_times
+from ..formats import load
+from ..formats.bvh import BVHFrames
+from ..kinematics.resample import resample_at, sample_times
 from ..motion import Motion
 from .estimate import estimate, feature_function, on_clip_frames, place_root, resolve_estimator, root_track, stitched_trajectory
 
@@ -64,7 +64,7 @@ def _estimate_bvh(source: str, target: str, estimator, keep_start: bool, keep_he
                   options: dict) -> Estimated:
     with BVHFrames(source, block_bytes) as frames:
         features = _StreamedFeatures(frames, estimator)
-        if not any(name.lower() in _POSITION for name in frames.skeleton["channels"][frames.root]):
+        if not frames.root_has_position_channels():
             raise _NotStreamable  # the root gets position channels: the header changes
         roots = stitched_trajectory(features, estimator, **options)
         features.read_to_end()
@@ -73,17 +73,7 @@ def _estimate_bvh(source: str, target: str, estimator, keep_start: bool, keep_he
     track = features.track()
     roots = on_clip_frames(roots, estimator.fps, frames.fps, frames.frames)
     world, local = place_root(roots, track, keep_start, keep_height)
-    names = frames.skeleton["channels"][frames.root]
-    first = sum(len(c) for c in frames.skeleton["channels"][: frames.root])
-    columns = np.array([first + i for i, n in enumerate(names) if n.lower() in _POSITION])
-    axes = [_POSITION[n.lower()] for n in names if n.lower() in _POSITION]
-    values = np.round(local[:, axes], 6)
-    with BVHFrames(source, block_bytes) as copy, atomic_file(target, compress=target.lower().endswith(".gz")) as out:
-        out.write(copy.header)
-        done = 0
-        for (_, block, _), count in zip(copy.blocks(), frames.block_frames):
-            out.write(_splice(block, copy.channels, columns, values[done : done + count]))
-            done += count
+    frames.write_with_root(target, local)
     return Estimated(world, frames.fps, features.template.joint_names[frames.root])
 
 
@@ -135,11 +125,7 @@ class _StreamedFeatures:
         if self.fps == self.frames.fps:
             block = block.frames(first - self.start, stop - self.start)
         else:
-            rotations, root_positions = interpolate_arrays(block.rotations, block.root_positions, times - self.start)
-            offsets = block.offsets
-            if offsets.ndim == 3:
-                _, offsets = interpolate_arrays(block.rotations, offsets, times - self.start)
-            block = block.replace(fps=self.fps, rotations=rotations, root_positions=root_positions, offsets=offsets)
+            block = resample_at(block, times - self.start, self.fps)
         return self.compute(block)
 
     def _joined(self) -> Motion:

@@ -221,6 +221,29 @@ class BVHFrames:
     def root_holds(self) -> bool:
         return self.root == _find_root(self.skeleton["parents"], *self._activity)
 
+    def root_has_position_channels(self) -> bool:
+        return bool(_position_channels(self.skeleton["channels"][self.root]))
+
+    def write_with_root(self, target: str | os.PathLike, root_positions: np.ndarray) -> None:
+        """Copy the file (read again, block by block, after :meth:`motions` has read it all)
+        to ``target`` with only the root's position channels rewritten from
+        ``root_positions`` (T, 3), the root's translation in its parent's frame; written
+        atomically, gzip-compressed if ``target`` ends in ``.gz``."""
+        from . import atomic_file
+
+        names = self.skeleton["channels"][self.root]
+        first = sum(len(c) for c in self.skeleton["channels"][: self.root])
+        channels = _position_channels(names)
+        columns = np.array([first + i for i, _ in channels])
+        values = np.round(root_positions[:, [axis for _, axis in channels]], 6)
+        compress = os.fspath(target).lower().endswith(".gz")
+        with BVHFrames(self.path, self.block_bytes) as copy, atomic_file(target, compress=compress) as out:
+            out.write(copy.header)
+            done = 0
+            for (_, block, _), count in zip(copy.blocks(), self.block_frames):
+                out.write(_splice(block, copy.channels, columns, values[done : done + count]))
+                done += count
+
 
 def _decode(data: bytes) -> str:
     try:
@@ -423,15 +446,19 @@ def _raise_bad_value(block: bytes, first_line: int) -> None:
     raise InputError("unreadable frame data", line=first_line)
 
 
+def _position_channels(names: list[str]) -> list[tuple[int, int]]:
+    """``(index among the joint's channels, axis)`` of a joint's position channels."""
+    return [(i, _POSITION[n.lower()]) for i, n in enumerate(names) if n.lower() in _POSITION]
+
+
 def _activity(channels: list[list[str]], values: np.ndarray) -> tuple[list[int], list[int], list[int]]:
     """Joints whose position channels move, joints with position channels, joints whose
     rotations move: what decides the root (:func:`_find_root`)."""
     moving, has_position, rotating = [], [], []
     start = 0
     for joint, names in enumerate(channels):
-        lowered = [n.lower() for n in names]
-        position_columns = [start + i for i, n in enumerate(lowered) if n in _POSITION]
-        rotation_columns = [start + i for i, n in enumerate(lowered) if n in _ROTATION]
+        position_columns = [start + i for i, _ in _position_channels(names)]
+        rotation_columns = [start + i for i, n in enumerate(names) if n.lower() in _ROTATION]
         if position_columns:
             has_position.append(joint)
             if len(values) and np.ptp(values[:, position_columns], axis=0).max() > _STATIC_TOLERANCE:
@@ -456,7 +483,7 @@ def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: floa
     for joint, names in enumerate(channels):
         columns = values[:, starts[joint] : starts[joint + 1]]
         lowered = [n.lower() for n in names]
-        position_columns = [(i, _POSITION[n]) for i, n in enumerate(lowered) if n in _POSITION]
+        position_columns = _position_channels(names)
         if position_columns:
             positions[joint] = np.repeat(rest[joint][None], frames, axis=0)
             for column, axis in position_columns:
@@ -577,7 +604,7 @@ def frame_values(motion: Motion, layout: BVHLayout) -> tuple[np.ndarray, np.ndar
     start = 0
     for joint, names in enumerate(layout.channels):
         lowered = [n.lower() for n in names]
-        position_columns = [(start + i, _POSITION[n]) for i, n in enumerate(lowered) if n in _POSITION]
+        position_columns = [(start + i, axis) for i, axis in _position_channels(names)]
         if joint == motion.root:
             positions_changed = not (reuse and np.array_equal(layout.root_positions, motion.root_positions))
         else:
@@ -691,7 +718,7 @@ def _with_root_translation(layout: BVHLayout, motion: Motion) -> BVHLayout:
 
 
 def _has_position(layout: BVHLayout, joint: int) -> bool:
-    return any(n.lower() in _POSITION for n in layout.channels[joint])
+    return bool(_position_channels(layout.channels[joint]))
 
 
 def _num(value: float) -> str:

@@ -50,12 +50,14 @@ def resample(motion, target_fps: float, target_frames: int | None = None):
     """A :class:`~rootmotion.Motion` at ``target_fps`` (animated offsets are resampled linearly too)."""
     if target_fps == motion.fps and target_frames in (None, motion.num_frames):
         return motion
-    rotations, root_positions = resample_arrays(
-        motion.rotations, motion.root_positions, motion.fps, target_fps, target_frames
-    )
+    return resample_at(motion, sample_times(motion.num_frames, motion.fps, target_fps, target_frames), target_fps)
+
+
+def resample_at(motion, times: np.ndarray, fps: float):
+    """The :class:`~rootmotion.Motion` at fractional frame indices ``times`` (in
+    [0, T - 1]), as a clip at ``fps``: a stretch of a longer clip can be resampled alone."""
+    rotations, root_positions = interpolate_arrays(motion.rotations, motion.root_positions, times)
     offsets = motion.offsets
     if offsets.ndim == 3:
-        _, offsets = resample_arrays(motion.rotations, offsets, motion.fps, target_fps, target_frames)
-    return motion.replace(
-        fps=float(target_fps), rotations=rotations, root_positions=root_positions, offsets=offsets
-    )
+        _, offsets = interpolate_arrays(motion.rotations, offsets, times)
+    return motion.replace(fps=float(fps), rotations=rotations, root_positions=root_positions, offsets=offsets)
