@@ -60,6 +60,19 @@ def test_fractional_epochs_and_gru_clipping(tiny_dataset, tmp_path):
     assert summary["status"] == "finished" and 0 < summary["epochs"] <= 0.75
 
 
+def test_cosine_schedule_decays_over_the_budget(tiny_dataset, tmp_path):
+    run = train(tiny_config(tiny_dataset, tmp_path / "cosine", epochs=3, lr_schedule="cosine"), progress=False)
+    with open(run / "steps.csv", newline="") as handle:
+        rates = [float(row["lr"]) for row in csv.DictReader(handle)]
+    assert rates[0] == pytest.approx(1e-3) and rates[-1] < 0.05 * rates[0]
+    assert all(later <= earlier for earlier, later in zip(rates, rates[1:]))
+    constant = train(tiny_config(tiny_dataset, tmp_path / "constant", epochs=1), progress=False)
+    with open(constant / "steps.csv", newline="") as handle:
+        assert {float(row["lr"]) for row in csv.DictReader(handle)} == {1e-3}
+    with pytest.raises(ValueError, match="unknown lr_schedule"):
+        tiny_config(tiny_dataset, tmp_path / "bad", lr_schedule="step")
+
+
 def test_non_finite_gradient_stops_cleanly(tiny_dataset, tmp_path):
     run = train(tiny_config(tiny_dataset, tmp_path / "nan", lr=1e30, epochs=5), progress=False)
     summary = json.loads((run / "summary.json").read_text())

@@ -65,6 +65,7 @@ _TRAIN_FLAGS = {
     "--minutes": ("minutes", float, "training-time budget in minutes"),
     "--batch-size": ("batch_size", int, "windows per step (paper: 64)"),
     "--lr": ("lr", float, "Adam learning rate (paper: 1e-3)"),
+    "--lr-schedule": ("lr_schedule", str, "constant (paper) or cosine: decay to 0 over the epochs or minutes budget"),
     "--window": ("window", int, "frames per window (paper: 256)"),
     "--stride": ("stride", int, "frames between windows (paper: 16)"),
     "--fps": ("fps", float, "frame rate clips are resampled to (paper: 60)"),

@@ -8,9 +8,22 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import tomllib
 from typing import Any
+
+
+LR_SCHEDULES = ("constant", "cosine")
+
+
+def learning_rate(config: "TrainConfig", used: float) -> float:
+    """The rate after a fraction ``used`` (0..1) of the run's budget. Cosine decays to zero
+    at the end of whichever budget (epochs or minutes) runs out first, so a time-budgeted
+    run on a slow machine still ends at a low rate rather than mid-plateau."""
+    if config.lr_schedule == "cosine":
+        return config.lr * 0.5 * (1.0 + math.cos(math.pi * min(max(used, 0.0), 1.0)))
+    return config.lr
 
 
 @dataclasses.dataclass
@@ -28,6 +41,7 @@ class TrainConfig:
     minutes: float | None = None  # training-time budget (steps and data loading); whichever comes first
     lr: float = 1e-3
     betas: tuple[float, float] = (0.9, 0.999)
+    lr_schedule: str = "constant"  # the paper's; or "cosine" (ours): lr * (1 + cos(pi * budget used)) / 2
     grad_clip: float | None = None  # the paper clips the GRU at 5.0 (the default for "gru")
     representation: str = "paper"  # or "heading" (ours): see rootmotion.features.representations
     augment_yaw: bool = False  # turn each window by a random angle about the vertical (not the paper's)
@@ -44,6 +58,8 @@ class TrainConfig:
         self.betas = tuple(self.betas)  # type: ignore[assignment]
         if isinstance(self.data, str):
             self.data = [self.data]
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"unknown lr_schedule {self.lr_schedule!r}; known: {', '.join(LR_SCHEDULES)}")
         if self.grad_clip is None and self.model == "gru":
             self.grad_clip = 5.0
 

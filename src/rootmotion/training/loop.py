@@ -42,12 +42,12 @@ from ..features.representations import make_representation
 from ..formats import atomic_write, atomic_write_text
 from ..models import count_parameters
 from ..models.estimator import RootEstimator
-from .config import TrainConfig
+from .config import TrainConfig, learning_rate
 
 # settings a resumed run must keep: they shape the model, the data or the order of steps
 _FIXED_ON_RESUME = ("model", "model_options", "representation", "data", "train_split", "fps", "window", "stride",
-                    "batch_size", "seed", "augment_yaw", "augment_proportions", "augment_tempo")
-STEP_FIELDS = ["step", "epoch", "loss", "windows_per_s", "elapsed_s"]
+                    "batch_size", "seed", "augment_yaw", "augment_proportions", "augment_tempo", "lr_schedule")
+STEP_FIELDS = ["step", "epoch", "loss", "lr", "windows_per_s", "elapsed_s"]
 EPOCH_FIELDS = ["epoch", "step", "train_loss", "val_loss", "elapsed_s"]
 
 
@@ -364,6 +364,9 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
             for features, target, mask in loader:
                 features, target, mask = augment(features, target, mask, config, parents, segments)
                 features, target, mask = features.to(device), target.to(device), mask.to(device)
+                lr = learning_rate(config, max(step / total_steps, elapsed / budget_s if budget_s else 0.0))
+                for group in optimizer.param_groups:
+                    group["lr"] = lr
                 optimizer.zero_grad(set_to_none=True)
                 loss = masked_mse(model(features, mask), target, mask)
                 loss.backward()
@@ -380,9 +383,10 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
                 epoch_loss[1] += len(features)
                 if ranks.main:
                     rate = len(features) * ranks.world / max(seconds, 1e-9)
-                    logs[0].write({"step": step, "epoch": round(step / steps_per_epoch, 4), "loss": float(loss.detach()), "windows_per_s": round(rate, 2), "elapsed_s": round(elapsed, 2)})
+                    logs[0].write({"step": step, "epoch": round(step / steps_per_epoch, 4), "loss": float(loss.detach()), "lr": lr, "windows_per_s": round(rate, 2), "elapsed_s": round(elapsed, 2)})
                     if writer:
                         writer.add_scalar("train/loss_cm2", float(loss.detach()), step)
+                        writer.add_scalar("train/lr", lr, step)
                     bar.update(1)
                     bar.set_postfix(loss=f"{float(loss.detach()):.1f}", windows_s=f"{rate:.0f}")
                 out_of_time = budget_s is not None and elapsed >= budget_s
