@@ -34,10 +34,11 @@ LICENCE = (
 )
 
 
-SETTINGS = ("epochs", "minutes", "batch_size", "lr", "betas", "stride", "augment_yaw", "augment_tempo", "augment_proportions", "seed")
+SETTINGS = ("epochs", "minutes", "batch_size", "lr", "lr_schedule", "betas", "stride", "augment_yaw", "augment_tempo", "augment_proportions", "seed")
 
 
-def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str, Any]], demo: dict[str, dict], data: list[str]) -> str:
+def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str, Any]], whole: list[dict[str, Any]],
+               demo: dict[str, dict], data: list[str]) -> str:
     config = json.loads((run / "config.json").read_text())
     summary = json.loads((run / "summary.json").read_text())
     description = estimator.description()
@@ -66,12 +67,16 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
         "",
         "## How it measures on the test split",
         "",
-        "Per window, the network's own answers (`rootmotion evaluate`); `estimate` and `demo` also pass the stitched "
-        "trajectory through a Gaussian of one frame (`--smoothing`), which lowers the jitter below.",
+        "What `rootmotion estimate` gives (`rootmotion evaluate ... --whole-clips`): each clip estimated whole "
+        "(overlapping windows stitched, feet planted, a Gaussian of one frame), then scored on the same windows:",
+        "",
+        format_table(whole),
+        "",
+        "The network's own answers per window, the paper's protocol (`rootmotion evaluate`):",
         "",
         format_table(results),
         "",
-        "MSE (cm²) per content:",
+        "MSE (cm²) per content, per window:",
         "",
         format_content_table(results),
         "",
@@ -95,17 +100,16 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Pa
     estimator = load_estimator(best if best.exists() else run)
     test = WindowDataset(preprocess(resolve(data, "test"), estimator.fps), estimator.window, 16)
     kinematic = KinematicBaseline.fit(preprocess(resolve(data, "train"), estimator.fps), estimator.window)
-    results = []
+    results, whole = [], []
     for name, candidate in (("default model", estimator), ("kinematic baseline", kinematic)):
-        result = evaluate(candidate, test)
-        result["model"] = name
-        results.append(result)
+        for scores, whole_clips in ((results, False), (whole, True)):
+            scores.append({**evaluate(candidate, test, whole_clips=whole_clips), "model": name})
     truth = demo_clip().motion
     demo = {"default model": demo_metrics(truth, estimator), "kinematic baseline": demo_metrics(truth, kinematic_for(truth))}
     buffer = io.BytesIO()
     torch.save(estimator.checkpoint(), buffer)
     atomic_write(out, buffer.getvalue())
-    atomic_write_text(out.with_name("MODEL_CARD.md"), model_card(run, estimator, chosen, results, demo, data))
+    atomic_write_text(out.with_name("MODEL_CARD.md"), model_card(run, estimator, chosen, results, whole, demo, data))
     return out
 
 
