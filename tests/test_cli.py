@@ -152,3 +152,11 @@ def test_estimate_refuses_clashing_outputs(tmp_path, capsys):
     assert "same output" in capsys.readouterr().err
     assert main(["estimate", str(tmp_path / "a"), str(tmp_path / "b"), "-o", str(tmp_path / "out.bvh"), "--model", "x"]) == 2
     assert "output folder" in capsys.readouterr().err
+
+
+def test_estimate_refuses_floor_with_keep_height(tmp_path, capsys):
+    from rootmotion import procedural
+
+    procedural.walk(seconds=0.5, fps=30.0).save(tmp_path / "walk.bvh")
+    assert main(["estimate", str(tmp_path / "walk.bvh"), "--keep-height", "--floor", "0", "-o", str(tmp_path / "out.bvh")]) == 2
+    assert "--floor" in capsys.readouterr().err and not (tmp_path / "out.bvh").exists()

@@ -159,6 +159,21 @@ def test_planting_holds_feet_that_a_drifting_estimate_lets_slide():
     np.testing.assert_allclose(plant_feet(truth, feet, clip.fps), truth, atol=0.5)  # a right path stays right
 
 
+def test_floor_puts_another_rigs_feet_on_its_ground():
+    from rootmotion.estimation.contacts import floor_under
+
+    clip = procedural.walk_clip(seconds=5.0).motion  # this rig's toes stand at height 0, the model's rig's 4 cm up
+    own, grounded, raised = (estimate(clip, None, floor=floor) for floor in (None, 0.0, 5.0))
+    feet = [clip.index(name) for name in ("Foot_L", "Toes_L", "Foot_R", "Toes_R")]
+    standing = lambda motion: np.median(floor_under(motion.global_positions()[:, feet, 1], clip.fps))
+    assert standing(own) > 2.0 and abs(standing(grounded)) < 0.5  # measured 2.7 and ~0 (on the clip's frames, not the model's)
+    vertical_error = lambda motion: np.abs(motion.root_positions[:, 1] - clip.root_positions[:, 1]).mean()
+    assert vertical_error(grounded) < 0.7 * vertical_error(own)  # measured 6.0 -> 3.3 cm
+    np.testing.assert_allclose(raised.root_positions - grounded.root_positions, np.broadcast_to([0, 5.0, 0], clip.root_positions.shape), atol=1e-6)
+    with pytest.raises(ValueError, match="keep_height"):
+        estimate(clip, None, keep_height=True, floor=0.0)
+
+
 def test_bfloat16_arithmetic_moves_the_default_model_by_little():
     from rootmotion.estimation import resolve_estimator, root_trajectory
 

@@ -22,11 +22,12 @@ def test_streamed_estimate_is_the_whole_clip_estimate(tmp_path, fps, suffix):
     source, target = tmp_path / f"walk{suffix}", tmp_path / f"walk-root{suffix}"
     clip = _long_walk(source, fps=fps)
     model = resolve_estimator(None)  # windows, stitching, planting and smoothing all on
-    written = estimate_file(source, target, model, block_bytes=4000)  # dozens of blocks, windows across them
+    floor = 0.0 if suffix.endswith(".gz") else None
+    written = estimate_file(source, target, model, block_bytes=4000, floor=floor)  # dozens of blocks, windows across them
     with BVHFrames(source, 4000) as frames:
         blocks = sum(1 for _ in frames.blocks())
     assert blocks > 20
-    streamed, whole = read_bvh(target), estimate(clip, model)
+    streamed, whole = read_bvh(target), estimate(clip, model, floor=floor)
     np.testing.assert_allclose(streamed.root_positions, whole.root_positions, atol=1e-5)
     np.testing.assert_array_equal(streamed.rotations, clip.rotations)
     np.testing.assert_allclose(written.root_positions, whole.global_positions()[:, whole.root], atol=1e-5)

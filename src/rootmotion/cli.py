@@ -141,7 +141,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     estimator = load_any(args.model, args.data, args.window, args.fps, args.device, progress=not args.quiet)
     clips = preprocess(resolve(args.data, args.split), estimator.fps, progress=not args.quiet)
-    options = {"hop": args.hop, "smoothing": args.smoothing, "precision": args.precision, "plant": args.plant_feet} if args.whole_clips else {}
+    options = _estimate_options(args) if args.whole_clips else {}
     result = evaluate(estimator, WindowDataset(clips, estimator.window, args.stride), args.batch_size, args.device, args.whole_clips, **options)
     result["split"] = args.split
     result["whole_clips"] = args.whole_clips
@@ -198,13 +198,15 @@ def _estimate(args: argparse.Namespace) -> int:
     clashes = sorted({t for t in targets if targets.count(t) > 1})
     if clashes:
         raise InputError("two inputs would be written to the same output (same file name in different folders)", clashes[0])
+    if args.keep_height and args.floor is not None:
+        raise InputError("--floor sets the height that --keep-height keeps: give one of them", "command line")
     estimator = resolve_estimator(args.model)
     failed = 0
     for path, target in zip(inputs, targets):
         try:
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
-            estimated = estimate_file(path, target, estimator, keep_start=not args.origin, keep_height=args.keep_height, hop=args.hop,
-                                      smoothing=args.smoothing, precision=args.precision, plant=args.plant_feet)
+            estimated = estimate_file(path, target, estimator, keep_start=not args.origin, keep_height=args.keep_height,
+                                      **_estimate_options(args))
             roots = estimated.root_positions
             stem = strip_motion_suffix(target)
             if args.npz:
@@ -421,6 +423,13 @@ def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> 
                         help=prefix + "hold the feet the estimate puts on the ground (default: on for a trained model)")
     parser.add_argument("--precision", default="auto", metavar="auto|float32|bfloat16",
                         help=prefix + "the network's arithmetic (default auto: bfloat16 where the CPU has it natively, else float32)")
+    parser.add_argument("--floor", type=float, metavar="CM",
+                        help=prefix + "the height at which the rig's lowest foot joint stands, e.g. 0 if its toes touch the ground "
+                        "(default: the model's own rig's, ankles about 12 cm and toes 4 cm up)")
+
+
+def _estimate_options(args: argparse.Namespace) -> dict:
+    return {"hop": args.hop, "smoothing": args.smoothing, "precision": args.precision, "plant": args.plant_feet, "floor": args.floor}
 
 
 def _terminate(signum, frame) -> None:

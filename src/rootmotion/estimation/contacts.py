@@ -25,6 +25,22 @@ from ..evaluation.metrics import CONTACT_HEIGHT, CONTACT_SPEED
 FLOOR_REACH_S = 1.0  # the floor under a frame: the lowest foot point within this many seconds
 
 
+def floor_under(heights: np.ndarray, fps: float) -> np.ndarray:
+    """The floor under each frame (T,): the lowest of the foot points' heights (T, F) within
+    ``FLOOR_REACH_S``, so that a jump's flight is measured from the floor it left."""
+    reach = max(int(round(FLOOR_REACH_S * fps)), 1)
+    return minimum_filter1d(heights.min(axis=1), size=2 * reach + 1, mode="nearest")
+
+
+def stand_on_floor(roots: np.ndarray, feet: np.ndarray, fps: float, floor: float) -> np.ndarray:
+    """Root positions (T, 3) raised or lowered as a whole so that the foot points ``feet``
+    (T, F, 3, relative to the root) stand at height ``floor`` cm: where a rig's joints sit
+    above its soles is a convention of the rig, which joint rotations cannot tell (the
+    default model's training rig stands with its ankles at about 12 cm, toes at 4 cm)."""
+    standing = np.median(floor_under(roots[:, None, 1] + feet[..., 1], fps))
+    return roots + [0.0, floor - standing, 0.0]
+
+
 def plant_feet(roots: np.ndarray, feet: np.ndarray, fps: float) -> np.ndarray:
     """Root positions (T, 3) in cm with planted feet held, from the estimate ``roots`` (T, 3)
     and the foot points relative to the root ``feet`` (T, F, 3). Heights are kept."""
@@ -33,8 +49,7 @@ def plant_feet(roots: np.ndarray, feet: np.ndarray, fps: float) -> np.ndarray:
     world = roots[:, None, :] + feet
     steps = np.diff(world, axis=0)  # (T-1, F, 3)
     speeds = np.linalg.norm(steps, axis=-1) * fps
-    reach = max(int(round(FLOOR_REACH_S * fps)), 1)
-    floor = minimum_filter1d(world[..., 1].min(axis=1), size=2 * reach + 1, mode="nearest")
+    floor = floor_under(world[..., 1], fps)
     low = world[:-1, :, 1] <= floor[:-1, None] + CONTACT_HEIGHT
     weights = np.clip(1.0 - speeds / CONTACT_SPEED, 0.0, 1.0) * low  # (T-1, F)
     correction = -(weights[..., None] * steps[..., [0, 2]]).sum(axis=1) / np.maximum(weights.sum(axis=1), 1.0)[:, None]

@@ -21,7 +21,7 @@ from ..kinematics import quaternions as quat
 from ..kinematics import forward_kinematics, resample, resample_arrays
 from ..models.estimator import check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
-from .contacts import plant_feet
+from .contacts import plant_feet, stand_on_floor
 from .stitch import default_hop, smooth_trajectory, stitch_windows
 
 DEFAULT_MODEL = "default"
@@ -106,12 +106,13 @@ def native_bfloat16() -> bool:
 
 def stitched_trajectory(features, estimator, hop: int | None = None, batch_size: int = 64,
                         smoothing: float | None = None, precision: str = "auto",
-                        plant: bool | None = None) -> np.ndarray:
+                        plant: bool | None = None, floor: float | None = None) -> np.ndarray:
     """Root positions (T, 3) in cm at the estimator's frame rate from features (T, C) (an
     array or :class:`ClipFeatures`): windows, network, stitching, foot planting, smoothing.
 
     ``plant`` holds the feet the estimate puts on the ground (:mod:`.contacts`);
-    ``smoothing`` is the Gaussian's sigma in frames (0: none). Both default to the
+    ``smoothing`` is the Gaussian's sigma in frames (0: none); ``floor`` (cm), if given, is
+    the height at which the rig's lowest foot joint stands (:func:`.contacts.stand_on_floor`). Both default to the
     estimator's own ``plants_feet`` and ``smoothing`` (a trained model's; the baselines
     have neither). ``precision`` is the network's arithmetic: "auto" is bfloat16 where the
     CPU has it natively (on the validation split's whole-clip estimates the default model's
@@ -133,12 +134,15 @@ def stitched_trajectory(features, estimator, hop: int | None = None, batch_size:
             roots = estimator(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks))
         return roots.double().numpy()
 
-    if not plant:
+    if not plant and floor is None:
         return smooth_trajectory(stitch_windows(predict, features, length, hop, batch_size), smoothing)
     joints, feet = len(estimator.joint_names), [j - 1 for j in foot_joints(estimator.joint_names)]
     features = _Recorded(features, lambda block: split_features(block, joints)[1][:, feet])
     roots = stitch_windows(predict, features, length, hop, batch_size)
-    return smooth_trajectory(plant_feet(roots, features.recorded, estimator.fps), smoothing)
+    if plant:
+        roots = plant_feet(roots, features.recorded, estimator.fps)
+    roots = smooth_trajectory(roots, smoothing)
+    return roots if floor is None else stand_on_floor(roots, features.recorded, estimator.fps, floor)
 
 
 class _Recorded:
@@ -161,11 +165,11 @@ class _Recorded:
         return block
 
 
-def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_size: int = 64,
-                    smoothing: float | None = None, precision: str = "auto", plant: bool | None = None) -> np.ndarray:
+def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_size: int = 64, smoothing: float | None = None,
+                    precision: str = "auto", plant: bool | None = None, floor: float | None = None) -> np.ndarray:
     """The estimated world root positions (T, 3) in cm on the clip's own frames (see
     :func:`stitched_trajectory` for the options)."""
-    roots = stitched_trajectory(ClipFeatures(motion, estimator), estimator, hop, batch_size, smoothing, precision, plant)
+    roots = stitched_trajectory(ClipFeatures(motion, estimator), estimator, hop, batch_size, smoothing, precision, plant, floor)
     return on_clip_frames(roots, estimator.fps, motion.fps, motion.num_frames)
 
 
@@ -187,21 +191,28 @@ def estimate(
     smoothing: float | None = None,
     precision: str = "auto",
     plant: bool | None = None,
+    floor: float | None = None,
 ) -> Motion:
     """The clip with an estimated root trajectory.
 
     ``keep_start`` places the estimate where the clip's root started (on the ground
     plane); otherwise it starts above the origin. ``keep_height`` keeps the clip's own root
     height and estimates only the horizontal path. ``model`` is None (the shipped default),
-    a checkpoint or run folder, or a loaded estimator. ``smoothing``, ``precision`` and
-    ``plant``: see :func:`stitched_trajectory`.
+    a checkpoint or run folder, or a loaded estimator. ``smoothing``, ``precision``,
+    ``plant`` and ``floor``: see :func:`stitched_trajectory`.
     """
     if motion.num_frames == 0:
         raise InputError("the clip has no frames", motion.name or None)
+    check_height_options(keep_height, floor)
     estimator = resolve_estimator(model)
-    roots = root_trajectory(motion, estimator, hop, batch_size, smoothing, precision, plant)
+    roots = root_trajectory(motion, estimator, hop, batch_size, smoothing, precision, plant, floor)
     _, local = place_root(roots, root_track(motion), keep_start, keep_height)
     return motion.replace(root_positions=local)
+
+
+def check_height_options(keep_height: bool, floor: float | None) -> None:
+    if keep_height and floor is not None:
+        raise ValueError("floor sets the height that keep_height keeps: give one of them")
 
 
 def root_track(motion: Motion) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:

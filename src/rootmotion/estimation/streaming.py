@@ -24,7 +24,8 @@ from ..formats import load
 from ..formats.bvh import BVHFrames
 from ..kinematics.resample import resample_at, sample_times
 from ..motion import Motion
-from .estimate import estimate, feature_function, on_clip_frames, place_root, resolve_estimator, root_track, stitched_trajectory
+from .estimate import (check_height_options, estimate, feature_function, on_clip_frames, place_root, resolve_estimator, root_track,
+                       stitched_trajectory)
 
 BLOCK_BYTES = 1 << 23  # frame text parsed at a time: 8 MB, about 7,000 frames of a 22-joint rig
 
@@ -46,7 +47,8 @@ def estimate_file(source: str | os.PathLike, target: str | os.PathLike, model: A
                   keep_height: bool = False, block_bytes: int = BLOCK_BYTES, **options) -> Estimated:
     """Estimate the root of the motion file ``source`` and write the result to ``target``
     (atomically); BVH to BVH streams. ``options``: hop, batch_size, smoothing, precision,
-    plant (see :func:`.estimate.stitched_trajectory`)."""
+    plant, floor (see :func:`.estimate.stitched_trajectory`)."""
+    check_height_options(keep_height, options.get("floor"))
     estimator = resolve_estimator(model)
     source, target = os.fspath(source), os.fspath(target)
     bvh = lambda path: path.lower().endswith((".bvh", ".bvh.gz"))
