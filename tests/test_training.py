@@ -73,6 +73,41 @@ def test_cosine_schedule_decays_over_the_budget(tiny_dataset, tmp_path):
         tiny_config(tiny_dataset, tmp_path / "bad", lr_schedule="step")
 
 
+def test_sliding_loss_follows_the_evaluation_contact_rule():
+    import numpy as np
+
+    from rootmotion import procedural
+    from rootmotion.evaluation.metrics import contacts
+    from rootmotion.features import foot_joints, motion_features, split_features
+    from rootmotion.training.loop import masked_sliding
+
+    clip = procedural.walk_clip(seconds=4.0).motion
+    features, truth = motion_features(clip)
+    joints = [clip.joint_names[j] for j in clip.descendants()]
+    feet = split_features(features, len(joints))[1][None, :, [j - 1 for j in foot_joints(joints)]]
+    drifting = truth + np.arange(len(truth))[:, None] * [0.3, 0.0, 0.1]  # cm per frame
+    mask = np.ones((1, len(truth)), bool)
+    planted = contacts((truth[:, None] + feet[0])[None], mask, clip.fps)
+    steps = np.diff((drifting[:, None] + feet[0])[..., [0, 2]], axis=0)[None]
+    expected = (steps**2).sum(-1)[planted].mean()
+    as_torch = lambda array: torch.from_numpy(np.asarray(array, dtype=np.float64))
+    loss = masked_sliding(as_torch(drifting[None]), as_torch(truth[None]), as_torch(feet), torch.from_numpy(mask), clip.fps)
+    assert planted.sum() > 100 and float(loss) == pytest.approx(expected, rel=1e-9) and expected > 0.05
+
+
+def test_fine_tuning_starts_from_a_checkpoint(tiny_dataset, tmp_path):
+    first = train(tiny_config(tiny_dataset, tmp_path / "first", epochs=3, representation="heading"), progress=False)
+    tuned = train(tiny_config(tiny_dataset, tmp_path / "tuned", epochs=1, init_from=str(first), model_options={},
+                              foot_sliding_weight=1.0), progress=False)
+    config = json.loads((tuned / "config.json").read_text())
+    assert config["model_options"]["hidden"] == 16 and config["representation"] == "heading"  # the checkpoint's network
+    with open(first / "steps.csv", newline="") as handle:
+        first_losses = [float(row["loss"]) for row in csv.DictReader(handle)]
+    with open(tuned / "steps.csv", newline="") as handle:
+        tuned_first = float(next(csv.DictReader(handle))["loss"])
+    assert tuned_first < first_losses[0]  # it did not start from scratch
+
+
 def test_non_finite_gradient_stops_cleanly(tiny_dataset, tmp_path):
     run = train(tiny_config(tiny_dataset, tmp_path / "nan", lr=1e30, epochs=5), progress=False)
     summary = json.loads((run / "summary.json").read_text())

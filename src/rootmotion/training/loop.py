@@ -20,6 +20,7 @@ estimator at the epoch of lowest validation loss), steps.csv (every step), metri
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -36,17 +37,20 @@ import torch.distributed as dist
 
 from ..datasets import WindowDataset, has_splits, preprocess, resolve
 from ..errors import InputError
-from ..features import bone_lengths, scale_bones, turn_about_vertical, warp_time
+from ..evaluation.metrics import CONTACT_HEIGHT, CONTACT_SPEED
+from ..features import bone_lengths, foot_joints, scale_bones, split_features, turn_about_vertical, warp_time
 from ..features.skeletons import body_segments
 from ..features.representations import make_representation
 from ..formats import atomic_write, atomic_write_text
 from ..models import count_parameters
-from ..models.estimator import RootEstimator
+from ..models.estimator import RootEstimator, check_skeleton, load_estimator
+from ..pretrained import default_model_path
 from .config import TrainConfig, learning_rate
 
 # settings a resumed run must keep: they shape the model, the data or the order of steps
 _FIXED_ON_RESUME = ("model", "model_options", "representation", "data", "train_split", "fps", "window", "stride",
-                    "batch_size", "seed", "augment_yaw", "augment_proportions", "augment_tempo", "lr_schedule")
+                    "batch_size", "seed", "augment_yaw", "augment_proportions", "augment_tempo", "lr_schedule",
+                    "foot_sliding_weight", "init_from")
 STEP_FIELDS = ["step", "epoch", "loss", "lr", "windows_per_s", "elapsed_s"]
 EPOCH_FIELDS = ["epoch", "step", "train_loss", "val_loss", "elapsed_s"]
 
@@ -55,6 +59,20 @@ def masked_mse(prediction: torch.Tensor, target: torch.Tensor, mask: torch.Tenso
     """Mean squared error (cm^2) over the valid frames and the 3 coordinates."""
     weight = mask[..., None].to(prediction.dtype)
     return ((prediction - target) ** 2 * weight).sum() / (weight.sum() * 3).clamp_min(1.0)
+
+
+def masked_sliding(prediction: torch.Tensor, target: torch.Tensor, relative_feet: torch.Tensor, mask: torch.Tensor,
+                   fps: float) -> torch.Tensor:
+    """Mean squared horizontal step (cm^2 per frame) of the feet placed on the predicted root,
+    over the frames where the ground truth's feet are in contact (the evaluation's rule,
+    :func:`rootmotion.evaluation.metrics.contacts`). ``relative_feet``: (B, N, F, 3)."""
+    true_feet = target[:, :, None] + relative_feet
+    speed = torch.linalg.vector_norm(torch.diff(true_feet, dim=1), dim=-1) * fps
+    lowest = true_feet[..., 1].masked_fill(~mask[..., None], math.inf).amin(dim=1, keepdim=True)
+    valid = (mask[:, 1:] & mask[:, :-1])[..., None]
+    planted = ((speed < CONTACT_SPEED) & (true_feet[:, :-1, :, 1] <= lowest + CONTACT_HEIGHT) & valid).to(prediction.dtype)
+    steps = torch.diff((prediction[:, :, None] + relative_feet)[..., [0, 2]], dim=1)
+    return ((steps**2).sum(-1) * planted).sum() / planted.sum().clamp_min(1.0)
 
 
 class _Ranks:
@@ -228,6 +246,13 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
             raise InputError(f"cannot resume with other settings for: {', '.join(changed)} (only the budget may change)", out)
     elif checkpoint_path.exists():
         raise InputError("this run folder already holds a run: pass --resume, or another --out", out)
+    initial = None
+    if config.init_from:
+        initial = load_estimator(default_model_path() if config.init_from == "default" else config.init_from)
+        # the run is the checkpoint's network: its settings are the run's (and its config.json's)
+        options = {k: v for k, v in initial.model.config().items() if k not in ("in_features", "window")}
+        config = dataclasses.replace(config, model=initial.model_name, model_options=options, window=initial.window,
+                                     fps=initial.fps, representation=initial.representation.name)
     if ranks.main:
         out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(out / "config.json", json.dumps(config.to_dict(), indent=2) + "\n")
@@ -260,22 +285,27 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
         print("note: the data has no splits/ folder, so there is no validation set: validation is skipped", file=sys.stderr)
     val_set = load_split(config.val_split, required=False) if validate else None
     parents = train_set.clips.parents.tolist()
-    try:
-        representation = make_representation({"name": config.representation}, train_set.clips.joint_names, parents)
-    except ValueError as error:
-        raise InputError(str(error), " ".join(config.data)) from None
     segments = body_segments(train_set.clips.joint_names, parents) if config.augment_proportions else None
-    estimator = RootEstimator(
-        config.model,
-        {"in_features": representation.width(), "window": config.window, **config.model_options},
-        train_set.clips.joint_names,
-        config.fps,
-        **normalisation(train_set, representation, config, segments),
-        representation=representation.config(),
-        parents=parents,
-        bone_lengths=bone_lengths(train_set.clips.features[:100_000], parents).tolist(),
-        offsets=train_set.clips.offsets.tolist(),
-    ).to(device)
+    if initial is not None:
+        check_skeleton(initial.joint_names, train_set.clips.joint_names, " ".join(config.data))
+        estimator = initial.to(device)  # its normalisation too: the weights were learnt on it
+    else:
+        try:
+            representation = make_representation({"name": config.representation}, train_set.clips.joint_names, parents)
+        except ValueError as error:
+            raise InputError(str(error), " ".join(config.data)) from None
+        estimator = RootEstimator(
+            config.model,
+            {"in_features": representation.width(), "window": config.window, **config.model_options},
+            train_set.clips.joint_names,
+            config.fps,
+            **normalisation(train_set, representation, config, segments),
+            representation=representation.config(),
+            parents=parents,
+            bone_lengths=bone_lengths(train_set.clips.features[:100_000], parents).tolist(),
+            offsets=train_set.clips.offsets.tolist(),
+        ).to(device)
+    joints, feet = len(parents), [j - 1 for j in foot_joints(train_set.clips.joint_names)]
     optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
     step, elapsed, epoch_loss, windows_seen = 0, 0.0, [0.0, 0], 0
     best_val_loss = math.inf
@@ -368,8 +398,13 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
                 for group in optimizer.param_groups:
                     group["lr"] = lr
                 optimizer.zero_grad(set_to_none=True)
-                loss = masked_mse(model(features, mask), target, mask)
-                loss.backward()
+                prediction = model(features, mask)
+                loss = masked_mse(prediction, target, mask)  # what is logged and validated: the paper's loss
+                objective = loss
+                if config.foot_sliding_weight:
+                    relative_feet = split_features(features, joints)[1][:, :, feet]
+                    objective = loss + config.foot_sliding_weight * masked_sliding(prediction, target, relative_feet, mask, config.fps)
+                objective.backward()
                 norm = torch.nn.utils.clip_grad_norm_(estimator.parameters(), config.grad_clip or float("inf"))
                 if ranks.any(not (torch.isfinite(norm) and torch.isfinite(loss))):
                     status = f"stopped: non-finite gradient at step {step + 1}"
