@@ -406,7 +406,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
                     objective = loss + config.foot_sliding_weight * masked_sliding(prediction, target, relative_feet, mask, config.fps)
                 objective.backward()
                 norm = torch.nn.utils.clip_grad_norm_(estimator.parameters(), config.grad_clip or float("inf"))
-                if ranks.any(not (torch.isfinite(norm) and torch.isfinite(loss))):
+                if ranks.any(not (torch.isfinite(norm) and torch.isfinite(objective))):
                     status = f"stopped: non-finite gradient at step {step + 1}"
                     break
                 optimizer.step()
