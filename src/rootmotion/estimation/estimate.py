@@ -111,10 +111,10 @@ def stitched_trajectory(features, estimator, hop: int | None = None, batch_size:
     array or :class:`ClipFeatures`): windows, network, stitching, foot planting, smoothing.
 
     ``plant`` holds the feet the estimate puts on the ground (:mod:`.contacts`);
-    ``smoothing`` is the Gaussian's sigma in frames (0: none); ``floor`` (cm), if given, is
-    the height at which the rig's lowest foot joint stands (:func:`.contacts.stand_on_floor`). Both default to the
+    ``smoothing`` is the Gaussian's sigma in frames (0: none). Both default to the
     estimator's own ``plants_feet`` and ``smoothing`` (a trained model's; the baselines
-    have neither). ``precision`` is the network's arithmetic: "auto" is bfloat16 where the
+    have neither). ``floor`` (cm), if given, is the height at which the rig's lowest foot
+    joint stands (:func:`.contacts.stand_on_floor`); by default the model's rig's. ``precision`` is the network's arithmetic: "auto" is bfloat16 where the
     CPU has it natively (on the validation split's whole-clip estimates the default model's
     MSE went from 8.59 to 8.55 cm²), float32 elsewhere.
     """
