@@ -12,9 +12,10 @@ fresh process so that peak memory is the run's own:
   the arithmetic ``estimate`` uses on this machine.
 
 Run for two lengths (``--minutes`` and a quarter of it) to show how time and peak memory
-grow with the clip's length.
+grow with the clip's length. Several ``--model`` values run one after the other on the same
+clips, so that their ratio, not their absolute numbers, is what this noisy machine tells.
 
-    PYTHONPATH=src python3 benchmarks/estimate_speed.py --model default [--minutes 60] [--hop 192]
+    PYTHONPATH=src python3 benchmarks/estimate_speed.py --model default [OTHER...] [--minutes 60] [--hop 192]
 """
 
 from __future__ import annotations
@@ -109,13 +110,13 @@ def timed_run(mode: str, path: str, model: str, out: str, hop: int | None = None
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", required=True, help="checkpoint or run folder (or default)")
+    parser.add_argument("--model", required=True, nargs="+", help="checkpoints or run folders (or default); several are run side by side")
     parser.add_argument("--minutes", type=float, default=60.0)
     parser.add_argument("--hop", type=int, help="frames between window starts (default: the estimator's default)")
     parser.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        print(json.dumps(timed_run(args.child[0], args.child[1], args.model, args.child[2], args.hop)))
+        print(json.dumps(timed_run(args.child[0], args.child[1], args.model[0], args.child[2], args.hop)))
         return
     rows = []
     hop = ["--hop", str(args.hop)] if args.hop else []
@@ -123,16 +124,17 @@ def main() -> None:
         for minutes in (args.minutes / 4, args.minutes):
             clip = os.path.join(folder, f"long-{minutes:g}.bvh")
             frames = build_clip(minutes, clip)
-            row = {"minutes": minutes, "frames": frames}
-            for mode in ("file", "memory", "model"):
-                result = subprocess.run([sys.executable, __file__, "--model", args.model, *hop, "--child", mode, clip, clip + ".out.bvh"],
-                                        capture_output=True, text=True, check=True)
-                row[mode] = json.loads(result.stdout.strip().splitlines()[-1])
-            rows.append(row)
-            file, memory, model = row["file"], row["memory"], row["model"]
-            print(f"{minutes:g} min ({frames} frames at 60 fps): estimate file to file {file['total_s']:.2f} s, peak memory {file['peak_rss_mb']:,.0f} MB; "
-                  f"in memory {memory['total_s']:.2f} s (read {memory['read_s']:.2f}, estimate {memory['estimate_s']:.2f}, write {memory['write_s']:.2f}), "
-                  f"peak {memory['peak_rss_mb']:,.0f} MB; model alone {model['model_frames_per_s']:,.0f} frames/s ({model['precision']})", flush=True)
+            for model in args.model:
+                row = {"minutes": minutes, "frames": frames, "model": model}
+                for mode in ("file", "memory", "model"):
+                    result = subprocess.run([sys.executable, __file__, "--model", model, *hop, "--child", mode, clip, clip + ".out.bvh"],
+                                            capture_output=True, text=True, check=True)
+                    row[mode] = json.loads(result.stdout.strip().splitlines()[-1])
+                rows.append(row)
+                file, memory, network = row["file"], row["memory"], row["model"]
+                print(f"{model}, {minutes:g} min ({frames} frames at 60 fps): estimate file to file {file['total_s']:.2f} s, peak memory {file['peak_rss_mb']:,.0f} MB; "
+                      f"in memory {memory['total_s']:.2f} s (read {memory['read_s']:.2f}, estimate {memory['estimate_s']:.2f}, write {memory['write_s']:.2f}), "
+                      f"peak {memory['peak_rss_mb']:,.0f} MB; model alone {network['model_frames_per_s']:,.0f} frames/s ({network['precision']})", flush=True)
     print(json.dumps(rows, indent=2))
 
 
