@@ -75,7 +75,7 @@ def timed_run(mode: str, path: str, model: str, out: str, hop: int | None = None
 
     import rootmotion
     from rootmotion.estimation import estimate_file, resolve_estimator
-    from rootmotion.estimation.estimate import native_bfloat16
+    from rootmotion.estimation.estimate import native_bfloat16, network_for
     from rootmotion.estimation.stitch import batches_of_windows, default_hop
     from rootmotion.features import motion_features
     from rootmotion.kinematics import resample
@@ -98,13 +98,13 @@ def timed_run(mode: str, path: str, model: str, out: str, hop: int | None = None
     if mode == "model":
         motion = rootmotion.load(path)
         features, _ = motion_features(resample(motion, estimator.fps))
-        bfloat16 = native_bfloat16()
+        network = network_for(estimator)  # in the arithmetic estimate uses here
         started = time.perf_counter()
-        with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bfloat16):
+        with torch.inference_mode():
             for _, windows, masks in batches_of_windows(features, estimator.window, hop or default_hop(estimator.window), 64):
-                estimator(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks))
+                network(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks))
         times.update(model_frames_per_s=motion.num_frames / (time.perf_counter() - started),
-                     precision="bfloat16" if bfloat16 else "float32")
+                     precision="bfloat16" if native_bfloat16() else "float32")
     return times
 
 

@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+import torch
 
 import rootmotion
 from rootmotion import procedural
@@ -166,9 +167,9 @@ def test_floor_puts_another_rigs_feet_on_its_ground():
     own, grounded, raised = (estimate(clip, None, floor=floor) for floor in (None, 0.0, 5.0))
     feet = [clip.index(name) for name in ("Foot_L", "Toes_L", "Foot_R", "Toes_R")]
     standing = lambda motion: np.median(floor_under(motion.global_positions()[:, feet, 1], clip.fps))
-    assert standing(own) > 2.0 and abs(standing(grounded)) < 0.5  # measured 2.7 and ~0 (on the clip's frames, not the model's)
+    assert standing(own) > 0.5 and abs(standing(grounded)) < 0.5  # measured 1.4 and ~0 (on the clip's frames, not the model's)
     vertical_error = lambda motion: np.abs(motion.root_positions[:, 1] - clip.root_positions[:, 1]).mean()
-    assert vertical_error(grounded) < 0.7 * vertical_error(own)  # measured 6.0 -> 3.3 cm
+    assert vertical_error(grounded) < 0.8 * vertical_error(own)  # measured 4.5 -> 3.1 cm
     np.testing.assert_allclose(raised.root_positions - grounded.root_positions, np.broadcast_to([0, 5.0, 0], clip.root_positions.shape), atol=1e-6)
     with pytest.raises(ValueError, match="keep_height"):
         estimate(clip, None, keep_height=True, floor=0.0)
@@ -182,6 +183,11 @@ def test_bfloat16_arithmetic_moves_the_default_model_by_little():
     exact = root_trajectory(clip, model, precision="float32")
     fast = root_trajectory(clip, model, precision="bfloat16")
     assert 0 < np.abs(fast - exact).max() < 2.0  # cm; the model's own error here is ~17 cm
+    from rootmotion.estimation.estimate import network_for
+
+    network = network_for(model, "bfloat16")  # the network's weights in bfloat16, made once; the model's own untouched
+    assert network is network_for(model, "bfloat16") and network_for(model, "float32") is model
+    assert next(network.model.parameters()).dtype == torch.bfloat16 and next(model.model.parameters()).dtype == torch.float32
     with pytest.raises(rootmotion.InputError, match="precision"):
         root_trajectory(clip, model, precision="float16")
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import os
+import weakref
 from typing import Any, Callable
 
 import numpy as np
@@ -19,7 +20,7 @@ from ..features import HORIZONTAL, features_from_kinematics, foot_joints, motion
 from ..features.skeletons import match_joints
 from ..kinematics import quaternions as quat
 from ..kinematics import forward_kinematics, resample, resample_arrays
-from ..models.estimator import check_rest_pose, check_skeleton, load_estimator
+from ..models.estimator import RootEstimator, check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
 from .contacts import plant_feet, stand_on_floor
 from .stitch import default_hop, smooth_trajectory, stitch_windows
@@ -99,9 +100,26 @@ PRECISIONS = ("auto", "float32", "bfloat16")
 @functools.cache
 def native_bfloat16() -> bool:
     """Whether this CPU multiplies bfloat16 in hardware (AMX or AVX-512 BF16): there the
-    network runs 1.5 times faster in it; elsewhere bfloat16 is emulated and slower."""
+    network runs faster in it; elsewhere bfloat16 is emulated and slower."""
     checks = ("_is_amx_tile_supported", "_is_avx512_bf16_supported")
     return any(getattr(torch.cpu, check, lambda: False)() for check in checks)
+
+
+_BFLOAT16_COPIES: "weakref.WeakKeyDictionary[RootEstimator, RootEstimator]" = weakref.WeakKeyDictionary()
+
+
+def network_for(estimator, precision: str = "auto"):
+    """The estimator as :func:`stitched_trajectory` runs it in ``precision``: for bfloat16, a
+    copy with its network's weights in bfloat16 (made once per estimator: its weights are
+    not expected to change while it estimates). Baselines have no network and run as they are."""
+    if precision not in PRECISIONS:
+        raise InputError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
+    bfloat16 = precision == "bfloat16" or (precision == "auto" and native_bfloat16())
+    if not bfloat16 or not isinstance(estimator, RootEstimator):
+        return estimator
+    if estimator not in _BFLOAT16_COPIES:
+        _BFLOAT16_COPIES[estimator] = estimator.with_network_in(torch.bfloat16)
+    return _BFLOAT16_COPIES[estimator]
 
 
 def stitched_trajectory(features, estimator, hop: int | None = None, batch_size: int = 64,
@@ -114,25 +132,22 @@ def stitched_trajectory(features, estimator, hop: int | None = None, batch_size:
     ``smoothing`` is the Gaussian's sigma in frames (0: none). Both default to the
     estimator's own ``plants_feet`` and ``smoothing`` (a trained model's; the baselines
     have neither). ``floor`` (cm), if given, is the height at which the rig's lowest foot
-    joint stands (:func:`.contacts.stand_on_floor`); by default the model's rig's. ``precision`` is the network's arithmetic: "auto" is bfloat16 where the
-    CPU has it natively (on the validation split's whole-clip estimates the default model's
-    MSE went from 8.59 to 8.55 cm²), float32 elsewhere.
+    joint stands (:func:`.contacts.stand_on_floor`); by default the model's rig's.
+    ``precision`` is the network's arithmetic (:func:`network_for`): "auto" is bfloat16 where
+    the CPU has it natively (the default model's MSE on the validation split's whole-clip
+    estimates: 6.10 cm² against 6.05 in float32), float32 elsewhere.
     """
-    if precision not in PRECISIONS:
-        raise InputError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
     smoothing = getattr(estimator, "smoothing", 0.0) if smoothing is None else smoothing
     plant = getattr(estimator, "plants_feet", False) if plant is None else plant
     length = estimator.window
     hop = hop or default_hop(length)
     if length > 1 and not 0 < hop < length:
         raise InputError(f"the hop between windows must be between 1 and {length - 1} frames, got {hop}")
-    bfloat16 = precision == "bfloat16" or (precision == "auto" and native_bfloat16())
+    network = network_for(estimator, precision)
 
     @torch.inference_mode()
     def predict(windows: np.ndarray, masks: np.ndarray) -> np.ndarray:
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bfloat16):
-            roots = estimator(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks))
-        return roots.double().numpy()
+        return network(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks)).double().numpy()
 
     if not plant and floor is None:
         return smooth_trajectory(stitch_windows(predict, features, length, hop, batch_size), smoothing)

@@ -9,6 +9,7 @@ constructor arguments, weights, normalisation, the features' joint names and the
 
 from __future__ import annotations
 
+import copy
 import os
 import pickle
 from typing import Any
@@ -70,8 +71,21 @@ class RootEstimator(nn.Module):
         normalised = (inputs - self.feature_mean) / self.feature_std
         if mask is not None:
             normalised = normalised.masked_fill(~mask[..., None], 0.0)
-        outputs = self.model(normalised, mask) * self.target_std + self.target_mean
+        dtype = self.feature_mean.dtype if self.network_dtype is None else self.network_dtype
+        outputs = self.model(normalised.to(dtype), mask).to(normalised.dtype) * self.target_std + self.target_mean
         return self.representation.decode(outputs, context)
+
+    # the network's arithmetic when it differs from float32: see with_network_in
+    network_dtype: torch.dtype | None = None
+
+    def with_network_in(self, dtype: torch.dtype) -> "RootEstimator":
+        """A copy whose network holds its weights in ``dtype`` (inputs, normalisation and
+        outputs stay float32). On CPUs that multiply bfloat16 natively this runs faster than
+        autocast, which casts the activations around every layer."""
+        other = copy.deepcopy(self)
+        other.model.to(dtype)
+        other.network_dtype = dtype
+        return other
 
     def description(self) -> dict[str, Any]:
         """Everything but the weights: enough to rebuild the estimator."""
