@@ -11,7 +11,8 @@ Published design followed:
 - the Universal Transformer (Dehghani et al. 2019): the same block applied ``repeats`` times.
 
 Our choices where the paper is silent (the parameter count does not constrain them):
-- 8 heads (d_k = 16); bias-free attention projections, which the count requires;
+- 8 heads (d_k = 16), as ARCHITECTURE.md suggests (the shipped default model uses 4 of 32,
+  which the CPU's flash-attention kernel runs faster); bias-free attention projections, which the count requires;
 - LeakyReLU slope 0.2, applied after the embedding and at the end of every repeat;
 - the PE is added after the embedding's activation, once (no per-repeat timestep encoding);
 - LN non-affine, after each residual sum; no dropout; NAT's diagonal mask is not used;
