@@ -96,7 +96,7 @@ class RootAttention(nn.Module):
     def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
         """Root positions ``(B, N, 3)`` from features ``(B, N, C)``; ``mask`` is True on real frames."""
         n = features.shape[1]
-        pe = self.pe[:n] if n <= self.pe.shape[0] else sinusoid(n, self.hidden, features.device)
+        pe = self.pe[:n] if n <= self.pe.shape[0] else sinusoid(n, self.hidden, features.device).to(self.pe.dtype)
 
         # Positional attention: query = key = PE, so its weights are the same in every repeat
         # and in every window: one (heads, N, N) matrix, applied to the whole batch at once.
