@@ -25,7 +25,7 @@ from ..features import HORIZONTAL, cut_windows, window_starts
 def default_hop(length: int) -> int:
     """Frames between window starts: half a window, so every frame is seen by two windows.
     A quarter overlap (hop 3N/4) is 1.5 times faster; on the validation split's whole-clip
-    estimates of the current default model it measured 6.15 against 6.07 cm² (the earlier
+    estimates of the current default model's first stage it measured 6.15 against 6.07 cm² (the earlier
     default: 16.4 against 15.8 on long clips, 1,413 against 858 on the demo's run)."""
     return max(length // 2, 1)
 

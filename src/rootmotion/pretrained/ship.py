@@ -34,7 +34,7 @@ LICENCE = (
 )
 
 
-SETTINGS = ("epochs", "minutes", "batch_size", "lr", "lr_schedule", "betas", "stride", "augment_yaw", "augment_tempo", "augment_proportions", "seed")
+SETTINGS = ("init_from", "epochs", "minutes", "batch_size", "lr", "lr_schedule", "foot_sliding_weight", "betas", "stride", "augment_yaw", "augment_tempo", "augment_proportions", "seed")
 
 
 def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str, Any]], whole: list[dict[str, Any]],
