@@ -71,12 +71,9 @@ class RootEstimator(nn.Module):
         normalised = (inputs - self.feature_mean) / self.feature_std
         if mask is not None:
             normalised = normalised.masked_fill(~mask[..., None], 0.0)
-        dtype = self.feature_mean.dtype if self.network_dtype is None else self.network_dtype
-        outputs = self.model(normalised.to(dtype), mask).to(normalised.dtype) * self.target_std + self.target_mean
+        network_dtype = next(self.model.parameters()).dtype  # float32, or another: see with_network_in
+        outputs = self.model(normalised.to(network_dtype), mask).to(normalised.dtype) * self.target_std + self.target_mean
         return self.representation.decode(outputs, context)
-
-    # the network's arithmetic when it differs from float32: see with_network_in
-    network_dtype: torch.dtype | None = None
 
     def with_network_in(self, dtype: torch.dtype) -> "RootEstimator":
         """A copy whose network holds its weights in ``dtype`` (inputs, normalisation and
@@ -84,7 +81,6 @@ class RootEstimator(nn.Module):
         autocast, which casts the activations around every layer."""
         other = copy.deepcopy(self)
         other.model.to(dtype)
-        other.network_dtype = dtype
         return other
 
     def description(self) -> dict[str, Any]:
