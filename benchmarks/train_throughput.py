@@ -5,8 +5,13 @@ N = 256 frames, 165 inputs (the paper's 24 joints), on random data; its FLOPs pe
 counted by ``torch.utils.flop_counter``; and the machine's fp32 matmul rate measured in the
 same run, so the fraction of the limit a model reaches is visible. Models and the matmul
 probe are interleaved over rounds (the machines are noisy); the best round is reported.
+``attention-plain`` is the same network run by ``literal_forward`` (``nn.MultiheadAttention``
+as ARCHITECTURE.md writes it), the plain PyTorch reference. ``--padded-windows K`` makes K
+windows of each batch short clips, as real batches have (on Bandai-Namco's training split
+12% of the windows, 8 of 64, are clips of 39-255 frames padded to 256).
 
-    python benchmarks/train_throughput.py [--models attention gru cnn] [--rounds 3] [--steps 5]
+    python benchmarks/train_throughput.py [--models attention attention-plain gru cnn]
+        [--padded-windows 8] [--rounds 3] [--steps 5]
 """
 
 from __future__ import annotations
@@ -17,9 +22,36 @@ import platform
 import time
 
 import torch
-from torch.utils.flop_counter import FlopCounterMode
+from torch.utils import flop_counter
 
 from rootmotion.models import build, count_parameters
+from rootmotion.models.attention import literal_forward
+
+# torch's FLOP registry knows the CUDA attention kernels but not the CPU flash kernel, which it
+# counts as 0 FLOPs; count it with torch's own formulas for the CUDA kernels.
+CPU_ATTENTION_FLOPS = {
+    torch.ops.aten._scaled_dot_product_flash_attention_for_cpu:
+        lambda query, key, value, *_, out_shape=None, **__: flop_counter.sdpa_flop_count(query, key, value),
+    torch.ops.aten._scaled_dot_product_flash_attention_for_cpu_backward:
+        lambda grad, query, key, value, *_, out_shape=None, **__: flop_counter.sdpa_backward_flop_count(grad, query, key, value),
+}
+
+
+class PlainAttention(torch.nn.Module):
+    """The attention model run by ``literal_forward``: the plain PyTorch reference."""
+
+    def __init__(self, model: torch.nn.Module) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, features, mask):
+        return literal_forward(self.model, features, mask)
+
+
+def make_model(name: str, inputs: int, window: int) -> torch.nn.Module:
+    if name == "attention-plain":
+        return PlainAttention(build("attention", inputs, window))
+    return build(name, inputs, window)
 
 
 def matmul_rate(size: int = 2048, repeats: int = 10) -> float:
@@ -36,14 +68,14 @@ def matmul_rate(size: int = 2048, repeats: int = 10) -> float:
 
 def training_step(model, optimizer, features, target, mask) -> None:
     optimizer.zero_grad(set_to_none=True)
-    loss = ((model(features, mask) - target) ** 2).mean()
+    loss = (model(features, mask) - target)[mask].square().mean()
     loss.backward()
     optimizer.step()
 
 
 def step_flops(model, features, target, mask) -> int:
-    with FlopCounterMode(display=False) as counter:
-        loss = ((model(features, mask) - target) ** 2).mean()
+    with flop_counter.FlopCounterMode(display=False, custom_mapping=CPU_ATTENTION_FLOPS) as counter:
+        loss = (model(features, mask) - target)[mask].square().mean()
         loss.backward()
     model.zero_grad(set_to_none=True)
     return counter.get_total_flops()
@@ -51,10 +83,11 @@ def step_flops(model, features, target, mask) -> int:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--models", nargs="+", default=["attention", "gru", "cnn"])
+    parser.add_argument("--models", nargs="+", default=["attention", "attention-plain", "gru", "cnn"])
     parser.add_argument("--batch", type=int, default=64)
     parser.add_argument("--window", type=int, default=256)
     parser.add_argument("--inputs", type=int, default=165)
+    parser.add_argument("--padded-windows", type=int, default=0, help="windows per batch that are short clips, padded")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--steps", type=int, default=5, help="timed steps per model per round")
     parser.add_argument("--threads", type=int, default=None)
@@ -66,9 +99,12 @@ def main() -> None:
     features = torch.randn(args.batch, args.window, args.inputs)
     target = torch.randn(args.batch, args.window, 3)
     mask = torch.ones(args.batch, args.window, dtype=torch.bool)
+    lengths = torch.linspace(39, args.window - 1, args.padded_windows).long()
+    for row, length in zip(torch.randperm(args.batch)[: args.padded_windows], lengths):
+        mask[row, length:] = False
     setups = {}
     for name in args.models:
-        model = build(name, args.inputs, args.window)
+        model = make_model(name, args.inputs, args.window)
         optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
         training_step(model, optimizer, features, target, mask)  # warm-up
         setups[name] = (model, optimizer, step_flops(model, features, target, mask))
@@ -94,11 +130,12 @@ def main() -> None:
         rows.append(row)
         print(f"| {name} | {row['parameters']:,} | {row['gflop_per_step']:.1f} | {seconds:.3f} | {row['windows_per_s']:.1f} | "
               f"{row['gflop_per_s']:.1f} | {row['fraction']:.0%} |")
-    print(f"\nbatch {args.batch}, N = {args.window}, {args.inputs} inputs; best of {args.rounds} rounds of {args.steps} steps; "
+    padded = f", {args.padded_windows} of them padded (lengths {lengths.min()}-{lengths.max()})" if args.padded_windows else ""
+    print(f"\nbatch {args.batch}{padded}, N = {args.window}, {args.inputs} inputs; best of {args.rounds} rounds of {args.steps} steps; "
           "Adam's update is timed but not counted in the FLOPs")
     if args.json:
         with open(args.json, "w") as handle:
-            json.dump({"matmul_flops": limit, "rows": rows}, handle, indent=2)
+            json.dump({"matmul_flops": limit, "padded_windows": args.padded_windows, "rows": rows}, handle, indent=2)
 
 
 if __name__ == "__main__":

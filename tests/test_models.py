@@ -8,7 +8,7 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from rootmotion.models import MODELS, available, build, count_parameters
-from rootmotion.models.attention import RootAttention
+from rootmotion.models.attention import RootAttention, literal_forward
 from rootmotion.models.cnn import RootUNet
 from rootmotion.models.gru import RootGRU
 
@@ -177,30 +177,18 @@ def test_cnn_dropout_only_on_the_middle_levels() -> None:
     assert torch.equal(model(x), model(x))
 
 
-def reference_attention(model: RootAttention, features: Tensor, mask: Tensor | None) -> Tensor:
-    """ARCHITECTURE.md section 1, written literally with the nn.MultiheadAttention modules."""
-    pad = None if mask is None else ~mask
-    pe = model.pe[: features.shape[1]].expand(features.shape[0], -1, -1)
-    h = F.leaky_relu(model.embed(features), model.negative_slope) + pe
-    for _ in range(model.repeats):
-        attended, _ = model.self_attn(h, h, h, key_padding_mask=pad, need_weights=False)
-        h = F.layer_norm(h + attended, (model.hidden,))
-        attended, _ = model.pos_attn(pe, pe, h, key_padding_mask=pad, need_weights=False)
-        h = F.layer_norm(h + attended, (model.hidden,))
-        h = F.leaky_relu(h, model.negative_slope)
-    if pad is not None:
-        h = h.masked_fill(pad[..., None], 0.0)
-    return model.out(h.transpose(1, 2)).transpose(1, 2)
-
-
-@pytest.mark.parametrize("masked", [True, False])
-def test_attention_matches_module_reference(masked: bool) -> None:
+@pytest.mark.parametrize("masked", ["padded at the end", "holes", None])
+def test_attention_matches_module_reference(masked: str | None) -> None:
+    """Also with full and padded windows in one batch, which the model runs apart."""
     torch.manual_seed(0)
     model = build("attention", 165, 32)
     features, mask = padded_batch(165)
+    if masked == "holes":
+        mask[1, 3:6] = False
     mask = mask if masked else None
-    expected = reference_attention(model, features, mask)
-    torch.testing.assert_close(model(features, mask), expected, atol=1e-5, rtol=1e-5)
+    expected = literal_forward(model, features, mask)
+    real = slice(None) if mask is None else mask  # padded frames' outputs are not defined
+    torch.testing.assert_close(model(features, mask)[real], expected[real], atol=1e-5, rtol=1e-5)
 
 
 def test_attention_longer_than_window() -> None:

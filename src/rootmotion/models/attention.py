@@ -94,7 +94,26 @@ class RootAttention(nn.Module):
         return x.transpose(1, 2).flatten(2)
 
     def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
-        """Root positions ``(B, N, 3)`` from features ``(B, N, C)``; ``mask`` is True on real frames."""
+        """Root positions ``(B, N, 3)`` from features ``(B, N, C)``; ``mask`` is True on real frames.
+
+        Windows without padding run apart from the padded ones, and those only up to their
+        last real frame (their outputs beyond it are 0): one short clip in a batch would
+        otherwise send all of it through the masked attention kernel, about 25% slower, and
+        on Bandai-Namco 12% of the training windows are padded, so nearly every batch has one.
+        The results on real frames are the same either way.
+        """
+        full = None if mask is None else mask.all(1)
+        if full is None or bool(full.all()):
+            return self._forward(features, None)
+        roots = features.new_zeros(*features.shape[:2], 3, dtype=torch.promote_types(features.dtype, torch.float32))
+        if bool(full.any()):
+            roots[full] = self._forward(features[full], None)
+        padded = ~full
+        length = int(mask[padded].any(0).nonzero().max()) + 1
+        roots[padded, :length] = self._forward(features[padded, :length], mask[padded, :length])
+        return roots
+
+    def _forward(self, features: Tensor, mask: Tensor | None) -> Tensor:
         n = features.shape[1]
         pe = self.pe[:n] if n <= self.pe.shape[0] else sinusoid(n, self.hidden, features.device).to(self.pe.dtype)
 
@@ -104,9 +123,8 @@ class RootAttention(nn.Module):
         pos_q = self._split_heads(F.linear(pe, w_q))
         pos_k = self._split_heads(F.linear(pe, w_k))
         pos_weights = (pos_q @ pos_k.transpose(-1, -2) * (self.hidden // self.heads) ** -0.5).softmax(-1)  # (heads, N, N)
-        padded = mask is not None and not bool(mask.all())  # no mask at all is the faster kernel
-        keep = mask[:, None, None, :] if padded else None  # (B, 1, 1, N): keys that count
-        keys = mask.to(features.dtype) if padded else None  # (B, N)
+        keep = mask[:, None, None, :] if mask is not None else None  # (B, 1, 1, N): keys that count
+        keys = mask.to(features.dtype) if mask is not None else None  # (B, N)
         if keys is not None:
             # softmax over the valid keys only = the full softmax renormalised over them
             total = torch.einsum("hqk,bk->bhq", pos_weights, keys).clamp_min(1e-30)[..., None]
@@ -127,4 +145,36 @@ class RootAttention(nn.Module):
 
         if mask is not None:
             h = h.masked_fill(~mask[..., None], 0.0)
-        return self.out(h.transpose(1, 2)).transpose(1, 2)
+        return self._output(h)
+
+    def _output(self, h: Tensor) -> Tensor:
+        """``self.out`` (Conv1d, zero padding) on channels-last ``h`` as one matmul over its taps.
+
+        The same sums as ``self.out(h.transpose(1, 2)).transpose(1, 2)``, without the
+        transposes and the CPU convolution's backward, which took 4% of a training step.
+        In float32 at least, whatever the network's dtype: the taps' sum is the root position.
+        """
+        n, taps = h.shape[1], self.out.kernel_size[0]
+        dtype = torch.promote_types(h.dtype, torch.float32)
+        per_tap = F.linear(h.to(dtype), self.out.weight.to(dtype).permute(2, 0, 1).flatten(0, 1))  # (B, N, taps * 3)
+        per_tap = F.pad(per_tap, (0, 0, taps // 2, taps // 2))
+        return sum(per_tap[:, tap : tap + n, 3 * tap : 3 * tap + 3] for tap in range(taps)) + self.out.bias.to(dtype)
+
+
+def literal_forward(model: RootAttention, features: Tensor, mask: Tensor | None = None) -> Tensor:
+    """ARCHITECTURE.md section 1 written literally with the ``nn.MultiheadAttention`` modules.
+
+    The plain PyTorch reference that ``RootAttention.forward`` is tested and benchmarked against.
+    """
+    pad = None if mask is None else ~mask
+    pe = model.pe[: features.shape[1]].expand(features.shape[0], -1, -1)
+    h = F.leaky_relu(model.embed(features), model.negative_slope) + pe
+    for _ in range(model.repeats):
+        attended, _ = model.self_attn(h, h, h, key_padding_mask=pad, need_weights=False)
+        h = F.layer_norm(h + attended, (model.hidden,))
+        attended, _ = model.pos_attn(pe, pe, h, key_padding_mask=pad, need_weights=False)
+        h = F.layer_norm(h + attended, (model.hidden,))
+        h = F.leaky_relu(h, model.negative_slope)
+    if pad is not None:
+        h = h.masked_fill(pad[..., None], 0.0)
+    return model.out(h.transpose(1, 2)).transpose(1, 2)
