@@ -8,10 +8,13 @@ probe are interleaved over rounds (the machines are noisy); the best round is re
 ``attention-plain`` is the same network run by ``literal_forward`` (``nn.MultiheadAttention``
 as ARCHITECTURE.md writes it), the plain PyTorch reference. ``--padded-windows K`` makes K
 windows of each batch short clips, as real batches have (on Bandai-Namco's training split
-12% of the windows, 8 of 64, are clips of 39-255 frames padded to 256).
+12% of the windows, 8 of 64, are clips of 39-255 frames padded to 256). The attention
+kernel's own rate is measured too (fused SDPA, forward and backward, at the model's heads),
+and with it each model's *ceiling*: the fraction it would reach if its attention ran at that
+rate and every other FLOP at the matmul rate, with nothing else taking time.
 
     python benchmarks/train_throughput.py [--models attention attention-plain gru cnn]
-        [--padded-windows 8] [--rounds 3] [--steps 5]
+        [--padded-windows 8] [--heads 8] [--rounds 3] [--steps 5]
 """
 
 from __future__ import annotations
@@ -48,10 +51,10 @@ class PlainAttention(torch.nn.Module):
         return literal_forward(self.model, features, mask)
 
 
-def make_model(name: str, inputs: int, window: int) -> torch.nn.Module:
+def make_model(name: str, inputs: int, window: int, heads: int) -> torch.nn.Module:
     if name == "attention-plain":
-        return PlainAttention(build("attention", inputs, window))
-    return build(name, inputs, window)
+        return PlainAttention(build("attention", inputs, window, heads=heads))
+    return build(name, inputs, window, **({"heads": heads} if name == "attention" else {}))
 
 
 def matmul_rate(size: int = 2048, repeats: int = 10) -> float:
@@ -66,6 +69,20 @@ def matmul_rate(size: int = 2048, repeats: int = 10) -> float:
     return 2 * size**3 / best
 
 
+def attention_rate(batch: int, heads: int, window: int, width: int, repeats: int = 5) -> float:
+    """FLOP/s of the fused attention kernel, forward and backward, best of ``repeats``."""
+    query, key, value = (torch.randn(batch, heads, window, width // heads, requires_grad=True) for _ in range(3))
+    grad = torch.randn(batch, heads, window, width // heads)
+    flops = flop_counter.sdpa_flop_count(query.shape, key.shape, value.shape)
+    flops += flop_counter.sdpa_backward_flop_count(grad.shape, query.shape, key.shape, value.shape)
+    best = float("inf")
+    for _ in range(repeats + 1):  # the first warms up
+        started = time.perf_counter()
+        torch.nn.functional.scaled_dot_product_attention(query, key, value).backward(grad)
+        best = min(best, time.perf_counter() - started)
+    return flops / best
+
+
 def training_step(model, optimizer, features, target, mask) -> None:
     optimizer.zero_grad(set_to_none=True)
     loss = (model(features, mask) - target)[mask].square().mean()
@@ -73,12 +90,14 @@ def training_step(model, optimizer, features, target, mask) -> None:
     optimizer.step()
 
 
-def step_flops(model, features, target, mask) -> int:
+def step_flops(model, features, target, mask) -> tuple[int, int]:
+    """FLOPs of one forward and backward: all of them, and the attention kernel's."""
     with flop_counter.FlopCounterMode(display=False, custom_mapping=CPU_ATTENTION_FLOPS) as counter:
         loss = (model(features, mask) - target)[mask].square().mean()
         loss.backward()
     model.zero_grad(set_to_none=True)
-    return counter.get_total_flops()
+    counts = counter.get_flop_counts()["Global"]
+    return counter.get_total_flops(), sum(counts.get(op, 0) for op in CPU_ATTENTION_FLOPS)
 
 
 def main() -> None:
@@ -87,6 +106,7 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=64)
     parser.add_argument("--window", type=int, default=256)
     parser.add_argument("--inputs", type=int, default=165)
+    parser.add_argument("--heads", type=int, default=8, help="the attention models' heads (the paper configuration: 8)")
     parser.add_argument("--padded-windows", type=int, default=0, help="windows per batch that are short clips, padded")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--steps", type=int, default=5, help="timed steps per model per round")
@@ -104,38 +124,42 @@ def main() -> None:
         mask[row, length:] = False
     setups = {}
     for name in args.models:
-        model = make_model(name, args.inputs, args.window)
+        model = make_model(name, args.inputs, args.window, args.heads)
         optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
         training_step(model, optimizer, features, target, mask)  # warm-up
         setups[name] = (model, optimizer, step_flops(model, features, target, mask))
     best = {name: float("inf") for name in args.models}
-    rates = []
+    rates, attention_rates = [], []
     for _ in range(args.rounds):
         rates.append(matmul_rate())
+        attention_rates.append(attention_rate(args.batch, args.heads, args.window, 128))
         for name, (model, optimizer, _) in setups.items():
             started = time.perf_counter()
             for _ in range(args.steps):
                 training_step(model, optimizer, features, target, mask)
             best[name] = min(best[name], (time.perf_counter() - started) / args.steps)
-    limit = max(rates)
+    limit, attention_limit = max(rates), max(attention_rates)
     print(f"machine: {platform.processor() or platform.machine()}, {torch.get_num_threads()} torch threads, torch {torch.__version__}")
-    print(f"fp32 matmul (2048x2048): {limit / 1e9:.1f} GFLOP/s (best of {args.rounds} rounds)\n")
-    print("| model | parameters | GFLOP per step (fwd+bwd) | s per step | windows/s | GFLOP/s | fraction of matmul rate |")
-    print("|---|---|---|---|---|---|---|")
+    print(f"fp32 matmul (2048x2048): {limit / 1e9:.1f} GFLOP/s; attention kernel ({args.batch}x{args.heads}x{args.window}x{128 // args.heads}, fwd+bwd): "
+          f"{attention_limit / 1e9:.1f} GFLOP/s (best of {args.rounds} rounds)\n")
+    print("| model | parameters | GFLOP per step (fwd+bwd) | of it attention | s per step | windows/s | GFLOP/s | fraction of matmul rate | ceiling |")
+    print("|---|---|---|---|---|---|---|---|---|")
     rows = []
-    for name, (model, _, flops) in setups.items():
+    for name, (model, _, (flops, attention_flops)) in setups.items():
         seconds = best[name]
-        row = {"model": name, "parameters": count_parameters(model), "gflop_per_step": flops / 1e9, "seconds_per_step": seconds,
-               "windows_per_s": args.batch / seconds, "gflop_per_s": flops / seconds / 1e9, "fraction": flops / seconds / limit}
+        ceiling = flops / ((flops - attention_flops) / limit + attention_flops / attention_limit) / limit
+        row = {"model": name, "parameters": count_parameters(model), "gflop_per_step": flops / 1e9,
+               "attention_gflop_per_step": attention_flops / 1e9, "seconds_per_step": seconds, "windows_per_s": args.batch / seconds,
+               "gflop_per_s": flops / seconds / 1e9, "fraction": flops / seconds / limit, "ceiling": ceiling}
         rows.append(row)
-        print(f"| {name} | {row['parameters']:,} | {row['gflop_per_step']:.1f} | {seconds:.3f} | {row['windows_per_s']:.1f} | "
-              f"{row['gflop_per_s']:.1f} | {row['fraction']:.0%} |")
+        print(f"| {name} | {row['parameters']:,} | {row['gflop_per_step']:.1f} | {row['attention_gflop_per_step']:.1f} | {seconds:.3f} | "
+              f"{row['windows_per_s']:.1f} | {row['gflop_per_s']:.1f} | {row['fraction']:.0%} | {ceiling:.0%} |")
     padded = f", {args.padded_windows} of them padded (lengths {lengths.min()}-{lengths.max()})" if args.padded_windows else ""
     print(f"\nbatch {args.batch}{padded}, N = {args.window}, {args.inputs} inputs; best of {args.rounds} rounds of {args.steps} steps; "
           "Adam's update is timed but not counted in the FLOPs")
     if args.json:
         with open(args.json, "w") as handle:
-            json.dump({"matmul_flops": limit, "padded_windows": args.padded_windows, "rows": rows}, handle, indent=2)
+            json.dump({"matmul_flops": limit, "attention_flops": attention_limit, "padded_windows": args.padded_windows, "rows": rows}, handle, indent=2)
 
 
 if __name__ == "__main__":

@@ -98,8 +98,8 @@ class RootAttention(nn.Module):
 
         Windows without padding run apart from the padded ones, and those only up to their
         last real frame (their outputs beyond it are 0): one short clip in a batch would
-        otherwise send all of it through the masked attention kernel, about 25% slower, and
-        on Bandai-Namco 12% of the training windows are padded, so nearly every batch has one.
+        otherwise send all of it through the slower masked attention kernel, and on
+        Bandai-Namco 12% of the training windows are padded, so nearly every batch has one.
         The results on real frames are the same either way.
         """
         full = None if mask is None else mask.all(1)
