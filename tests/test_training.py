@@ -173,6 +173,7 @@ def test_reproduce_writes_the_report(tiny_dataset, tmp_path):
         assert row in table, row
     results = json.loads((out / "results.json").read_text())
     assert [r["model"] for r in results["results"]] == ["attention", "static", "kinematic"]
+    assert results["results"][0]["weights"] == "lowest val loss, epoch 1"  # chosen on val, not the last state
     assert (out / "learning_curves.png").stat().st_size > 0 and (out / "trajectories.png").stat().st_size > 0
     # issued again, it reuses the finished run instead of training anew
     before = (out / "runs" / "attention" / "checkpoint.pt").stat().st_mtime_ns

@@ -55,6 +55,15 @@ def _run_model(model: str, run: pathlib.Path, epochs: float | None, minutes: flo
     return run
 
 
+def _chosen_weights(run: pathlib.Path) -> tuple[pathlib.Path, str]:
+    """The run's weights with the lowest validation loss (best.pt), else its last state, and which."""
+    best = run / "best.pt"
+    if best.exists():
+        epoch = torch.load(best, map_location="cpu", weights_only=True)["epoch"]
+        return best, f"lowest val loss, epoch {epoch:g}"
+    return run / "checkpoint.pt", "last"
+
+
 def reproduce(
     epochs: float | None = None,
     minutes: float | None = None,
@@ -80,7 +89,8 @@ def reproduce(
     train_clips = preprocess(resolve(data, "train"), 60.0, progress=progress)
     test_clips = preprocess(resolve(data, "test"), 60.0, progress=progress)
     test_set = WindowDataset(test_clips, 256, 16)
-    estimators: dict[str, Any] = {m: load_estimator(run) for m, run in runs.items()}
+    weights = {m: _chosen_weights(run) for m, run in runs.items()}
+    estimators: dict[str, Any] = {m: load_estimator(path) for m, (path, _) in weights.items()}
     for name, baseline in BASELINES.items():
         estimators[name] = baseline.fit(train_clips, 256)
     results = []
@@ -89,6 +99,7 @@ def reproduce(
         result["model"] = name
         if name in runs:
             result["training"] = json.loads((runs[name] / "summary.json").read_text())
+            result["weights"] = weights[name][1]
         results.append(result)
 
     plot_learning_curves(runs, out / "learning_curves.png")
@@ -140,8 +151,8 @@ def _markdown(report: dict[str, Any], examples) -> str:
         "",
         "## The paper's table beside ours",
         "",
-        "| model | paper MSE | paper parameters | measured MSE (cm²) | measured parameters | epochs trained | training time | windows/s |",
-        "|---|---|---|---|---|---|---|---|",
+        "| model | paper MSE | paper parameters | measured MSE (cm²) | measured parameters | epochs trained | weights evaluated | training time | windows/s |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for model in ("gru", "cnn", "attention"):
         if model not in by_name:
@@ -151,12 +162,13 @@ def _markdown(report: dict[str, Any], examples) -> str:
         training = result.get("training", {})
         lines.append(
             f"| {PAPER_NAMES[model]} ({model}) | {paper_mse} | {paper_params:,} | {result['overall']['mse_cm2']:.2f} | "
-            f"{result['parameters']:,} | {training.get('epochs', float('nan')):.3g} | {training.get('training_s', 0) / 60:.1f} min | "
+            f"{result['parameters']:,} | {training.get('epochs', float('nan')):.3g} | {result.get('weights', 'last')} | "
+            f"{training.get('training_s', 0) / 60:.1f} min | "
             f"{training.get('windows_per_s', float('nan')):.1f} |"
         )
     for name in BASELINES:
         if name in by_name:
-            lines.append(f"| {name} baseline | | | {by_name[name]['overall']['mse_cm2']:.2f} | 0 | | | |")
+            lines.append(f"| {name} baseline | | | {by_name[name]['overall']['mse_cm2']:.2f} | 0 | | | | |")
     lines += [
         "",
         "The paper's inputs were 24 joints (165 features); Bandai-Namco's skeleton below the root has 21 joints "
