@@ -196,7 +196,8 @@ def _markdown(report: dict[str, Any], examples) -> str:
         "",
         "Trajectories: " + "; ".join(title for title, _, _ in examples) + " (the longest test window of each, ground truth in black).",
         "",
-        f"Produced by `rootmotion reproduce` in {report['wall_clock_s'] / 60:.0f} minutes of wall-clock time.",
+        f"Produced by `rootmotion reproduce`; its last invocation took {report['wall_clock_s'] / 60:.0f} minutes of wall-clock time "
+        "(runs that earlier invocations finished are reused, not retrained).",
         "",
     ]
     ordering = sorted((r for r in results if r["model"] in PAPER_TABLE), key=lambda r: r["overall"]["mse_cm2"])
