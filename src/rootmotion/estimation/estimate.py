@@ -135,7 +135,7 @@ def stitched_trajectory(features, estimator, hop: int | None = None, batch_size:
     joint stands (:func:`.contacts.stand_on_floor`); by default the model's rig's.
     ``precision`` is the network's arithmetic (:func:`network_for`): "auto" is bfloat16 where
     the CPU has it natively (the default model's MSE on the validation split's whole-clip
-    estimates: 5.97 cm² against 5.93 in float32), float32 elsewhere.
+    estimates: 5.05 cm² against 4.98 in float32), float32 elsewhere.
     """
     smoothing = getattr(estimator, "smoothing", 0.0) if smoothing is None else smoothing
     plant = getattr(estimator, "plants_feet", False) if plant is None else plant
