@@ -169,7 +169,7 @@ def test_floor_puts_another_rigs_feet_on_its_ground():
     standing = lambda motion: np.median(floor_under(motion.global_positions()[:, feet, 1], clip.fps))
     assert standing(own) > 0.5 and abs(standing(grounded)) < 0.5  # measured 1.4 and ~0 (on the clip's frames, not the model's)
     vertical_error = lambda motion: np.abs(motion.root_positions[:, 1] - clip.root_positions[:, 1]).mean()
-    assert vertical_error(grounded) < 0.8 * vertical_error(own)  # measured 4.7 -> 3.3 cm
+    assert vertical_error(grounded) < 0.8 * vertical_error(own)  # measured 4.8 -> 3.4 cm
     np.testing.assert_allclose(raised.root_positions - grounded.root_positions, np.broadcast_to([0, 5.0, 0], clip.root_positions.shape), atol=1e-6)
     with pytest.raises(ValueError, match="keep_height"):
         estimate(clip, None, keep_height=True, floor=0.0)

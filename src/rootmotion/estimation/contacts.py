@@ -13,14 +13,14 @@ Chosen on the validation split (whole-clip estimates of the earlier default mode
 the one-frame smoothing): MSE 8.55 -> 8.21 cm², mean horizontal error 3.09 -> 2.42 cm, foot
 sliding 0.122 -> 0.089 cm/frame, jitter 136 -> 133 m/s³; for the model trained against
 sliding, 6.41 -> 5.97 cm², 2.36 -> 1.78 cm, 0.090 -> 0.061 cm/frame (weight 200), and
-5.047 -> 5.048 cm², 2.13 -> 1.74 cm, 0.076 -> 0.052 cm/frame (the current default, weight 500).
-Every variant that slid less
-cost more MSE (earlier default): ramps ending at 30 or 40 cm/s (0.075 / 0.066 cm/frame at
-9.74 / 12.96 cm²), holding a point fully below 10 cm/s (0.084 at 8.58), a stance that lasts
-while the point stays under 50 cm/s once it was under 20 (0.062 at 16.24), the single most
-planted point instead of the weighted mean (0.100 at 8.22), two passes (8.66). Most of what
-is left (55 %) comes from the 12 % of true contact frames where the estimate moves the foot
-faster than 20 cm/s: a root-speed error that a rule on the estimate cannot see.
+5.047 -> 5.048 cm², 2.13 -> 1.74 cm, 0.076 -> 0.052 cm/frame (the current default, weight
+500). Every variant that slid less cost more MSE (earlier default): ramps ending at 30 or
+40 cm/s (0.075 / 0.066 cm/frame at 9.74 / 12.96 cm²), holding a point fully below 10 cm/s
+(0.084 at 8.58), a stance that lasts while the point stays under 50 cm/s once it was under
+20 (0.062 at 16.24), the single most planted point instead of the weighted mean (0.100 at
+8.22), two passes (8.66). Most of what is left (55 %) comes from the 12 % of true contact
+frames where the estimate moves the foot faster than 20 cm/s: a root-speed error that a
+rule on the estimate cannot see.
 """
 
 from __future__ import annotations

@@ -105,12 +105,13 @@ class RootAttention(nn.Module):
         full = None if mask is None else mask.all(1)
         if full is None or bool(full.all()):
             return self._forward(features, None)
-        roots = features.new_zeros(*features.shape[:2], 3, dtype=torch.promote_types(features.dtype, torch.float32))
-        if bool(full.any()):
-            roots[full] = self._forward(features[full], None)
         padded = ~full
         length = int(mask[padded].any(0).nonzero().max()) + 1
-        roots[padded, :length] = self._forward(features[padded, :length], mask[padded, :length])
+        padded_roots = self._forward(features[padded, :length], mask[padded, :length])
+        roots = padded_roots.new_zeros(*features.shape[:2], 3)
+        roots[padded, :length] = padded_roots
+        if bool(full.any()):
+            roots[full] = self._forward(features[full], None)
         return roots
 
     def _forward(self, features: Tensor, mask: Tensor | None) -> Tensor:
