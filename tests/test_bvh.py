@@ -1,4 +1,5 @@
 import gzip
+import warnings
 
 import numpy as np
 import pytest
@@ -115,7 +116,10 @@ BAD_FILES = {
     "no motion": (SAMPLE_BVH.split("MOTION")[0], "no MOTION"),
     "frames not a number": (SAMPLE_BVH.replace("Frames: 3", "Frames: three"), "line 25: Frames is not a whole number"),
     "bad frame time": (SAMPLE_BVH.replace("0.0333333", "-1"), "line 26: Frame Time must be positive"),
-    "too many frame lines": (SAMPLE_BVH.replace("Frames: 3", "Frames: 2"), "Frames says 2"),
+    "no frame lines": (SAMPLE_BVH.split("1 90 2")[0], "line 27: no frame lines after Frame Time (3 announced)"),
+    "huge value": (SAMPLE_BVH.replace("2 91 3", "2 1e308 3"), "line 28: value 1e308 is beyond ±1e+07"),
+    "huge offset": (SAMPLE_BVH.replace("OFFSET 10 -40 0", "OFFSET 10 -4e9 0"), "line 8: OFFSET has a value beyond"),
+    "joint in an End Site": (SAMPLE_BVH.replace("\t\t\tOFFSET 0 -45 0", "\t\t\tJOINT x"), "line 12: JOINT inside an End Site"),
     "bad offset": (SAMPLE_BVH.replace("OFFSET 10 -40 0", "OFFSET 10 -40"), "line 8: OFFSET needs 3 numbers"),
     "channel count": (SAMPLE_BVH.replace("CHANNELS 3 X", "CHANNELS 4 X"), "line 9"),
 }
@@ -145,7 +149,8 @@ def mutations():
     """Byte-level damage to a valid file: cuts, insertions, replacements, deletions."""
     data = SAMPLE_BVH.encode()
     position = st.integers(0, len(data))
-    junk = st.binary(min_size=1, max_size=8) | st.sampled_from([b"{", b"}", b"nan", b"\n", b"-", b"e", b"JOINT", b"CHANNELS 2"])
+    junk = st.binary(min_size=1, max_size=8) | st.sampled_from([b"{", b"}", b"nan", b"\n", b"\n\n", b"-", b"e", b"JOINT", b"CHANNELS 2",
+                                                              b"1e308", b"9e9", b"Frames: 999999999"])
     cut = position.map(lambda i: data[:i])
     insert = st.tuples(position, junk).map(lambda a: data[: a[0]] + a[1] + data[a[0]:])
     replace = st.tuples(position, junk).map(lambda a: data[: a[0]] + a[1] + data[a[0] + len(a[1]):])
@@ -157,13 +162,72 @@ def mutations():
 @given(mutations())
 def test_fuzz_only_input_errors_escape(data):
     try:
-        motion = parse_bvh(data)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", rootmotion.InputWarning)
+            motion = parse_bvh(data)
     except InputError as error:
         assert str(error) and "\n" not in str(error)
         return
-    # whatever parses must also write and read back
+    # whatever parses has finite kinematics, and writes and reads back
+    assert np.isfinite(motion.global_positions()).all()
     again = parse_bvh(format_bvh(motion))
     assert again.num_frames == motion.num_frames
+
+
+BLENDER_READS = {  # files Blender's importer reads that a strict reader refuses
+    "blank line after MOTION": (SAMPLE_BVH.replace("MOTION\r\n", "MOTION\r\n\r\n"), 3, None),
+    "blank lines around Frame Time": (SAMPLE_BVH.replace("Frame Time", "\r\n \r\nFrame Time"), 3, None),
+    "top-level JOINT": (SAMPLE_BVH.replace("ROOT mixamorig:Hips", "JOINT mixamorig:Hips"), 3, None),
+    "Frames one less than the lines": (SAMPLE_BVH.replace("Frames: 3", "Frames: 2"), 3, "line 25: Frames says 2 but the file has 3 frame lines; read 3"),
+    "Frames more than the lines": (SAMPLE_BVH.replace("Frames: 3", "Frames: 999999999"), 3, "Frames says 999999999"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BLENDER_READS))
+def test_reads_what_blender_reads(case, sample_bvh, tmp_path):
+    text, frames, warning = BLENDER_READS[case]
+    path = tmp_path / "tolerated.bvh"
+    path.write_bytes(text.encode())
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        motion = rootmotion.load(path)
+    found = [str(w.message) for w in caught if issubclass(w.category, rootmotion.InputWarning)]
+    assert len(found) == (warning is not None)
+    if warning:
+        assert warning in found[0] and found[0].startswith(str(path)) and "\n" not in found[0]
+    expected = rootmotion.load(sample_bvh)
+    assert motion.num_frames == frames and motion.joint_names == expected.joint_names
+    np.testing.assert_array_equal(motion.global_positions(), expected.global_positions())
+
+
+def test_animated_offsets_survive_a_save_without_a_layout(sample_bvh, tmp_path):
+    motion = rootmotion.load(sample_bvh)
+    offsets = np.repeat(motion.offsets[None], motion.num_frames, axis=0)
+    offsets[:, 1, 1] = [-40, -42, -44]  # the leg stretches
+    stretched = motion.replace(offsets=offsets, source=None)
+    stretched.save(tmp_path / "stretched.bvh")
+    again = rootmotion.load(tmp_path / "stretched.bvh")
+    np.testing.assert_allclose(again.global_positions(), stretched.global_positions(), atol=1e-6)
+
+
+def test_no_file_is_written_with_non_finite_values(sample_bvh, tmp_path):
+    motion = rootmotion.load(sample_bvh)
+    broken = motion.root_positions.copy()
+    broken[1, 0] = np.nan
+    with pytest.raises(InputError, match="the root positions has non-finite values"):
+        motion.replace(root_positions=broken).save(tmp_path / "out.bvh")
+    assert list(tmp_path.iterdir()) == [sample_bvh]
+
+
+def test_outputs_honour_the_umask(sample_bvh, tmp_path):
+    import os
+
+    previous = os.umask(0o027)
+    try:
+        rootmotion.load(sample_bvh).save(tmp_path / "out.bvh")
+    finally:
+        os.umask(previous)
+    assert (tmp_path / "out.bvh").stat().st_mode & 0o777 == 0o640
 
 
 def test_interrupted_write_leaves_nothing(sample_bvh, tmp_path, monkeypatch):

@@ -85,13 +85,68 @@ def test_estimate_batch_reports_bad_files_and_goes_on(tiny_dataset, tmp_path, ca
     assert not list((tmp_path / "out").glob("*.part"))
 
 
-def test_estimate_without_a_shipped_model_says_so(sample_bvh, capsys):
+def test_estimate_without_a_shipped_model_says_so(sample_bvh, tmp_path, monkeypatch, capsys):
     import rootmotion.pretrained as pretrained
 
-    if pretrained.DEFAULT_CHECKPOINT.exists():
-        return
+    monkeypatch.setattr(pretrained, "DEFAULT_CHECKPOINT", tmp_path / "missing" / "default.pt")
     assert main(["estimate", str(sample_bvh)]) == 2
-    assert "no default model" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "no default model" in err and err.count("\n") == 1
+    assert not (sample_bvh.parent / "sample-root.bvh").exists()
+
+
+def test_estimate_refuses_to_replace_its_input_without_overwrite(tmp_path, capsys):
+    from rootmotion import procedural
+
+    clip = tmp_path / "walk.bvh"
+    procedural.walk(seconds=1.0, fps=30.0).save(clip)
+    before = clip.read_bytes()
+    assert main(["estimate", str(clip), "-o", str(clip)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--overwrite" in err and str(clip) in err
+    assert main(["estimate", str(clip), "-o", str(tmp_path)]) == 2  # the same file through a folder
+    capsys.readouterr()
+    assert clip.read_bytes() == before
+    assert main(["estimate", str(clip), "-o", str(clip), "--overwrite"]) == 0
+    assert clip.read_bytes() != before and rootmotion.load(clip).num_frames == 31
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.bvh"]
+
+
+def test_bad_values_exit_2_and_write_nothing(sample_bvh, tmp_path, capsys):
+    huge = tmp_path / "huge.bvh"
+    huge.write_text(sample_bvh.read_text().replace("2 91 3", "2 1e308 3"))
+    assert main(["estimate", str(huge), "-o", str(tmp_path / "out.bvh")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "huge.bvh: line 28: value 1e308 is beyond" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["huge.bvh", "sample.bvh"]
+
+
+def test_a_header_that_lies_warns_once_and_stays_small(tmp_path):
+    """Frames: 999999999 over three frame lines: read the lines, one warning, little memory."""
+    from rootmotion import procedural
+
+    clip = tmp_path / "walk.bvh"
+    procedural.walk(seconds=2.0, fps=30.0).save(clip)
+    text = clip.read_text()
+    count = next(line for line in text.splitlines() if line.startswith("Frames:"))
+    clip.write_text(text.replace(count, "Frames: 999999999"))
+    code = ("import sys\nfrom rootmotion import cli\ncode = cli.main(sys.argv[1:])\n"
+            "print([l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1])\nsys.exit(code)\n")
+    result = subprocess.run([sys.executable, "-c", code, "estimate", str(clip), "-o", str(tmp_path / "out.bvh")],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert result.stderr.count("\n") == 1 and result.stderr.startswith(f"warning: {clip}: line ")
+    assert "Frames says 999999999 but the file has 61 frame lines" in result.stderr
+    assert int(result.stdout.split()[-1]) < 1 << 20  # kB: under 1 GB
+    assert rootmotion.load(tmp_path / "out.bvh").num_frames == 61
+
+
+def test_a_missing_extra_is_named_in_one_line(sample_bvh, tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # as if the plot extra were not installed
+    assert main(["plot", str(sample_bvh), "-o", str(tmp_path / "out.png")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "pip install 'rootmotion[plot]'" in err
+    assert not (tmp_path / "out.png").exists()
 
 
 def test_demo_writes_everything(tiny_dataset, tmp_path, capsys):

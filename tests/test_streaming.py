@@ -46,7 +46,8 @@ def test_streamed_estimate_is_the_whole_clip_estimate(tmp_path, fps, suffix):
 @pytest.mark.parametrize("damage, message", [
     (lambda lines, at: lines.__setitem__(at, lines[at].replace(b" ", b" x", 1)), "not a number"),
     (lambda lines, at: lines.__setitem__(at, lines[at].rsplit(b" ", 1)[0]), "values, expected"),
-    (lambda lines, at: lines.__delitem__(slice(at, None)), "truncated MOTION|Frames says"),
+    (lambda lines, at: lines.__setitem__(-2, lines[-2].rsplit(b" ", 3)[0]), "truncated MOTION"),
+    (lambda lines, at: lines.__setitem__(at, b"1e308 " + lines[at].split(b" ", 1)[1]), "beyond"),
 ])
 def test_bad_frames_deep_in_a_file_are_named_and_nothing_is_written(tmp_path, damage, message):
     source, target = tmp_path / "walk.bvh", tmp_path / "out.bvh"
@@ -61,6 +62,22 @@ def test_bad_frames_deep_in_a_file_are_named_and_nothing_is_written(tmp_path, da
         read_bvh(source)
     assert str(streamed.value) == str(whole.value)  # same file, line and problem as the whole-file reader
     assert not target.exists() and list(tmp_path.iterdir()) == [source]
+
+
+@pytest.mark.parametrize("frames_line", [b"Frames: 999999999", b"Frames: 100", b"Frames: 1000"])
+def test_a_frames_count_that_disagrees_reads_the_lines_and_warns(tmp_path, frames_line):
+    """More frame lines than Frames says, fewer, or a count no file of this size holds: the
+    lines are estimated (through the whole-clip reader, which warns once), as when the
+    count is right."""
+    source, target, honest = tmp_path / "walk.bvh", tmp_path / "out.bvh", tmp_path / "honest-root.bvh"
+    clip = _long_walk(source, seconds=3.0)
+    estimate_file(source, honest, "default", block_bytes=4000)
+    text = source.read_bytes()
+    count = next(line for line in text.split(b"\n") if line.startswith(b"Frames:"))
+    source.write_bytes(text.replace(count, frames_line))
+    with pytest.warns(rootmotion.InputWarning, match=f"line \\d+: Frames says {frames_line.split()[1].decode()} but the file has {clip.num_frames}"):
+        estimate_file(source, target, "default", block_bytes=4000)
+    np.testing.assert_array_equal(read_bvh(target).root_positions, read_bvh(honest).root_positions)
 
 
 def test_a_root_without_position_channels_gets_them(tmp_path):

@@ -5,12 +5,12 @@ Data flows one way: file -> :class:`Motion` -> features -> model -> root traject
 :mod:`rootmotion.motion`.
 """
 
-from .errors import InputError, RootmotionError
+from .errors import InputError, InputWarning, RootmotionError
 from .formats import load, save
 from .motion import Motion
 
 __version__ = "0.1.0"
-__all__ = ["Motion", "load", "save", "estimate", "InputError", "RootmotionError", "__version__"]
+__all__ = ["Motion", "load", "save", "estimate", "InputError", "InputWarning", "RootmotionError", "__version__"]
 
 
 def estimate(motion: Motion, model=None, **options) -> Motion:

@@ -15,6 +15,9 @@ from .errors import RootmotionError
 
 EXIT_BAD_INPUT = 2
 
+# optional modules -> the extra that installs them (pyproject.toml)
+_EXTRAS = {"matplotlib": "plot", "imageio_ffmpeg": "plot", "PIL": "plot", "tensorboard": "train"}
+
 
 def threading_is_main() -> bool:
     import threading
@@ -201,6 +204,10 @@ def _estimate(args: argparse.Namespace) -> int:
     clashes = sorted({t for t in targets if targets.count(t) > 1})
     if clashes:
         raise InputError("two inputs would be written to the same output (same file name in different folders)", clashes[0])
+    replaced = [str(p) for p, t in zip(inputs, targets) if os.path.exists(t) and os.path.samefile(p, t)]
+    if replaced and not args.overwrite:
+        raise InputError("the output would replace this input, and its original root with it: "
+                         "name another output with -o, or give --overwrite", replaced[0])
     if args.keep_height and args.floor is not None:
         raise InputError("--floor sets the height that --keep-height keeps: give one of them", "command line")
     estimator = resolve_estimator(args.model)
@@ -356,6 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_estimate_options(estimate)
     estimate.add_argument("--keep-height", action="store_true", help="keep the clip's own root height; estimate the path only")
     estimate.add_argument("--origin", action="store_true", help="start the path above the origin instead of where the clip starts")
+    estimate.add_argument("--overwrite", action="store_true", help="allow an output to replace its input (the original root is lost)")
     estimate.add_argument("--npz", action="store_true", help="also write the root positions (.root.npz beside each output)")
     estimate.add_argument("--csv", action="store_true", help="also write the root positions (.root.csv beside each output)")
     estimate.set_defaults(run=_estimate)
@@ -439,12 +447,25 @@ def _terminate(signum, frame) -> None:
     raise KeyboardInterrupt  # so that a kill unwinds like Ctrl-C and no partial file is left
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None, _default=None) -> None:
+    from .errors import InputWarning
+
+    if issubclass(category, InputWarning):
+        print(f"warning: {message}", file=sys.stderr)  # one line, like an error
+    else:
+        _default(message, category, filename, lineno, file, line)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    import functools
     import signal
+    import warnings
 
     args = build_parser().parse_args(argv)
     if threading_is_main():
         signal.signal(signal.SIGTERM, _terminate)
+    if not isinstance(warnings.showwarning, functools.partial):
+        warnings.showwarning = functools.partial(_show_warning, _default=warnings.showwarning)
     run: Callable[[argparse.Namespace], int] = args.run
     try:
         return run(args)
@@ -454,6 +475,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except ModuleNotFoundError as error:
+        extra = _EXTRAS.get((error.name or "").split(".")[0])
+        if extra is None:
+            raise
+        print(f"rootmotion {args.command} needs {error.name}, which comes with the {extra} extra: "
+              f"pip install 'rootmotion[{extra}]'", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -9,6 +9,13 @@ class RootmotionError(Exception):
     """Base class for every error rootmotion raises on purpose."""
 
 
+def _where(problem: str, path: str | None, line: int | None) -> str:
+    where = [] if path is None else [path]
+    if line is not None:
+        where.append(f"line {line}")
+    return ": ".join([*where, problem]) if where else problem
+
+
 class InputError(RootmotionError, ValueError):
     """Bad input data. ``str(error)`` is ``path:line: problem`` (line omitted when unknown)."""
 
@@ -16,14 +23,16 @@ class InputError(RootmotionError, ValueError):
         self.problem = problem
         self.path = None if path is None else os.fspath(path)
         self.line = line
-        super().__init__(self._format())
-
-    def _format(self) -> str:
-        where = [] if self.path is None else [self.path]
-        if self.line is not None:
-            where.append(f"line {self.line}")
-        return ": ".join([*where, self.problem]) if where else self.problem
+        super().__init__(_where(problem, self.path, line))
 
     def at(self, path: str | os.PathLike) -> "InputError":
         """The same error, naming the file (for errors raised before the path was known)."""
         return InputError(self.problem, path, self.line)
+
+
+class InputWarning(UserWarning):
+    """Input read with a repair the user should know of (a Frames count that disagrees with
+    the frame lines): one line, ``path: line N: problem``, like an error."""
+
+    def __init__(self, problem: str, path: str | os.PathLike | None = None, line: int | None = None):
+        super().__init__(_where(problem, None if path is None else os.fspath(path), line))

@@ -40,7 +40,8 @@ class Estimated(NamedTuple):
 
 class _NotStreamable(Exception):
     """A file to estimate in memory: its root has no position channels (the header must
-    change), or the whole file decides another root than its first block."""
+    change), the whole file decides another root than its first block, or its Frames count
+    is not its number of frame lines (the in-memory reader reads the lines and warns)."""
 
 
 def estimate_file(source: str | os.PathLike, target: str | os.PathLike, model: Any = None, keep_start: bool = True,
@@ -65,12 +66,14 @@ def estimate_file(source: str | os.PathLike, target: str | os.PathLike, model: A
 def _estimate_bvh(source: str, target: str, estimator, keep_start: bool, keep_height: bool, block_bytes: int,
                   options: dict) -> Estimated:
     with BVHFrames(source, block_bytes) as frames:
+        if frames.frames > frames.most_frames():
+            raise _NotStreamable  # a header that lies: no room made for its count
         features = _StreamedFeatures(frames, estimator)
         if not frames.root_has_position_channels():
             raise _NotStreamable  # the root gets position channels: the header changes
         roots = stitched_trajectory(features, estimator, **options)
         features.read_to_end()
-        if not frames.root_holds():
+        if not frames.root_holds() or frames.frames_read != frames.frames:
             raise _NotStreamable
     track = features.track()
     roots = on_clip_frames(roots, estimator.fps, frames.fps, frames.frames)
@@ -90,7 +93,8 @@ class _StreamedFeatures:
         self.buffer: list[Motion] = []  # the blocks read and still needed, from frame self.start on
         self.start = 0
         self.tracks: list[tuple] = []
-        self._read()
+        if not self._read():
+            raise _NotStreamable  # no frame lines: the whole-file reader says so
         self.template = self.buffer[0]
         self.compute = feature_function(self.template, estimator)
         self.times = sample_times(frames.frames, frames.fps, estimator.fps)  # clip frame of every model frame
@@ -121,6 +125,8 @@ class _StreamedFeatures:
         lowest, highest = int(np.floor(times[0])), min(int(np.ceil(times[-1])) + 1, self.frames.frames - 1)
         while self.start + sum(m.num_frames for m in self.buffer) <= highest and self._read():
             pass
+        if self.start + sum(m.num_frames for m in self.buffer) <= highest:
+            raise _NotStreamable  # fewer frame lines than the header says
         while self.buffer and self.start + self.buffer[0].num_frames <= lowest:
             self.start += self.buffer.pop(0).num_frames
         block = self._joined()

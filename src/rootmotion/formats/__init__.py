@@ -61,6 +61,20 @@ def save(motion: Motion, path: str | os.PathLike, **options) -> None:
         write_amass(motion, path, **options)
 
 
+def check_finite(values, what: str, path: str | os.PathLike) -> None:
+    """Refuse to write a non-finite number: a file with NaN in it is garbage that looks done."""
+    import numpy as np
+
+    if not np.isfinite(values).all():
+        raise InputError(f"{what} has non-finite values (NaN or infinity); nothing written", path)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write(path, text.encode("utf-8"))
 
@@ -80,6 +94,7 @@ def atomic_file(path: str | os.PathLike, compress: bool = False) -> Iterator[Bin
     folder = os.path.dirname(os.path.abspath(path))
     descriptor, temporary = tempfile.mkstemp(prefix=".rootmotion-", suffix=".part", dir=folder)
     try:
+        os.chmod(temporary, 0o666 & ~_umask())  # mkstemp's 0600 would hide the output from everyone else
         with os.fdopen(descriptor, "wb") as file:
             if compress:
                 with gzip.GzipFile(fileobj=file, mode="wb", compresslevel=6, mtime=0) as packed:

@@ -42,7 +42,7 @@ import numpy as np
 from ..errors import InputError
 from ..kinematics import quaternions as quat
 from ..motion import Motion
-from . import atomic_write, smpl
+from . import atomic_write, check_finite, smpl
 
 # Joints per model: SMPL, SMPL+H, SMPL-X.
 _MODEL_JOINTS = {24: "SMPL", 52: "SMPL+H", 55: "SMPL-X"}
@@ -192,6 +192,8 @@ def write_amass(motion: Motion, path: str | os.PathLike) -> None:
     poses = quat.to_axis_angle(rotations).reshape(motion.num_frames, -1)
     trans = quat.rotate(to_z_up, motion.root_positions / _CM_PER_M) - smpl.PELVIS_REST
     source = motion.source if isinstance(motion.source, AMASSSource) else AMASSSource(np.zeros(10), "male")
+    check_finite(poses, "the poses", path)
+    check_finite(trans, "the root translation", path)
 
     buffer = io.BytesIO()
     np.savez(

@@ -2,7 +2,12 @@
 
 What the reader accepts: any hierarchy; any number and order of channels per joint,
 position channels on any joint, every Euler order (per joint: orders may differ inside one
-file), End Sites, tabs, CRLF, odd spacing, joint names with spaces or colons. Rotation
+file), End Sites, tabs, CRLF, odd spacing, joint names with spaces or colons, and what
+Blender's importer also reads: blank lines around the Frames and Frame Time lines, a
+top-level ``JOINT`` for ``ROOT``, and a Frames count that disagrees with the complete frame
+lines (the lines are read, with an :class:`~rootmotion.errors.InputWarning`). Refused, with
+the line named: anything that is not a number, NaN or infinity, and values beyond
+:data:`MAX_VALUE` (no motion holds them; near float64's limit kinematics overflows). Rotation
 channels are intrinsic, applied in channel order, in degrees. A joint's position channels
 replace its OFFSET (as in the Bandai-Namco files, which repeat the bone offset in them).
 
@@ -33,7 +38,7 @@ from typing import Iterator
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, InputWarning
 from ..kinematics import quaternions as quat
 from ..motion import Motion
 from . import strip_motion_suffix
@@ -48,6 +53,10 @@ _WHITESPACE = np.zeros(256, dtype=bool)
 _WHITESPACE[[9, 10, 11, 12, 13, 32]] = True
 # Position channels that move less than this (cm) are a bone offset written with float noise.
 _STATIC_TOLERANCE = 1e-4
+# No value in a motion file is larger: 100 km in cm, 10 km in mm, an angle of 10^7 degrees
+# (still exact to 1e-9 degrees). Beyond it forward kinematics loses the millimetre, and
+# near float64's limit it overflows into NaN.
+MAX_VALUE = 1e7
 
 
 @dataclasses.dataclass
@@ -84,15 +93,16 @@ def read_bvh(path: str | os.PathLike) -> Motion:
     except (OSError, EOFError, gzip.BadGzipFile) as error:
         raise InputError(f"broken gzip data ({error})", path) from None
     try:
-        motion = parse_bvh(data)
+        motion = parse_bvh(data, path)
     except InputError as error:
         raise error.at(path) from None
     motion.name = strip_motion_suffix(os.path.basename(path))
     return motion
 
 
-def parse_bvh(data: bytes | str) -> Motion:
-    """Parse BVH text (bytes or str). Errors are :class:`InputError` naming the line."""
+def parse_bvh(data: bytes | str, path: str | None = None) -> Motion:
+    """Parse BVH text (bytes or str). Errors are :class:`InputError` naming the line;
+    ``path`` names the file in warnings."""
     if isinstance(data, str):
         data = data.encode("utf-8")
     if not data.strip():
@@ -107,9 +117,10 @@ def parse_bvh(data: bytes | str) -> Motion:
     header = _decode(data[: match.start()])
     skeleton = _parse_hierarchy(header)
     motion_line = header.count("\n") + 1
-    frames, frame_time, fps, first_data_line, block = _parse_motion_header(data[match.end():], motion_line)
+    frames, frame_time, fps, frames_line, first_data_line, block = _parse_motion_header(data[match.end():], motion_line)
     num_channels = sum(len(c) for c in skeleton["channels"])
     values = _parse_frames(block, frames, num_channels, first_data_line)
+    _check_count(frames, len(values), frames_line, first_data_line, path)
     motion = _build_motion(skeleton, values, frame_time, fps)
     motion.source.text = block
     return motion
@@ -141,11 +152,11 @@ class BVHFrames:
             self._file = gzip.GzipFile(fileobj=raw) if raw.read(2) == b"\x1f\x8b" else raw
             raw.seek(0)
             data = b""
-            while True:  # up to the MOTION line and the two after it
+            while True:  # up to the MOTION line and the Frame Time line after it
                 chunk = self._file.read(1 << 16)
                 data += chunk
                 match = re.search(rb"^[ \t]*MOTION[ \t]*\r?$", data, flags=re.MULTILINE | re.IGNORECASE)
-                if not chunk or (match and data.count(b"\n", match.end()) >= 3):
+                if not chunk or (match and re.search(rb"^[ \t]*frame[ \t]*time[^\n]*\n", data[match.end():], re.MULTILINE | re.IGNORECASE)):
                     break
         except (EOFError, gzip.BadGzipFile) as error:
             raise InputError(f"broken gzip data ({error})", self.path) from None
@@ -156,7 +167,8 @@ class BVHFrames:
                 parse_bvh(data)  # names the problem
             header = _decode(data[: match.start()])
             self.skeleton = _parse_hierarchy(header)
-            self.frames, self.frame_time, self.fps, self.first_line, rest = _parse_motion_header(data[match.end():], header.count("\n") + 1)
+            self.frames, self.frame_time, self.fps, self.frames_line, self.first_line, rest = _parse_motion_header(
+                data[match.end():], header.count("\n") + 1)
         except InputError as error:
             raise error.at(self.path) from None
         self.header = data[: len(data) - len(rest)]
@@ -176,36 +188,49 @@ class BVHFrames:
         self._raw.close()
 
     def blocks(self) -> Iterator[tuple[int, bytes, bool]]:
-        """``(first line number, text of whole frame lines, whether it is the last)``."""
+        """``(first line number, text of whole frame lines, whether it is the last)``; one
+        chunk is read ahead, so that the last block is known as such (a short last line is
+        a truncated file, not a bad frame)."""
         line, pending = self.first_line, self._rest
+        chunk = self._read_chunk()
         while True:
-            try:
-                chunk = self._file.read(self.block_bytes)
-            except (EOFError, gzip.BadGzipFile) as error:
-                raise InputError(f"broken gzip data ({error})", self.path) from None
+            following = self._read_chunk() if chunk else b""
             pending += chunk
-            cut = pending.rfind(b"\n") + 1 if chunk else len(pending)
+            last = not following
+            cut = len(pending) if last else pending.rfind(b"\n") + 1
             block, pending = pending[:cut], pending[cut:]
-            if block or not chunk:
-                yield line, block, not chunk
+            if block or last:
+                yield line, block, last
             line += block.count(b"\n")
-            if not chunk:
+            if last:
                 return
+            chunk = following
+
+    def _read_chunk(self) -> bytes:
+        try:
+            return self._file.read(self.block_bytes)
+        except (EOFError, gzip.BadGzipFile) as error:
+            raise InputError(f"broken gzip data ({error})", self.path) from None
+
+    def most_frames(self) -> int:
+        """The most frame lines the file's size leaves room for (each value takes at least
+        two bytes; deflate packs at most 1032 bytes into one): a Frames count above it is
+        a header that lies, not a clip to make room for."""
+        size = os.fstat(self._raw.fileno()).st_size * (1032 if self._file is not self._raw else 1)
+        return size // (2 * max(self.channels, 1)) + 1
 
     def motions(self) -> Iterator[Motion]:
-        """The motion of every block, in file order, the frame count checked
-        against the header's as the whole-file reader checks it. The root is decided on the
-        first block (``root``); :meth:`root_holds` says, once all are read, whether the
-        whole file decides the same one."""
-        parsed, self.block_frames = 0, []  # frames per block, to rewrite the blocks in a second pass
+        """The motion of every block, in file order; ``frames_read`` counts them (the
+        caller compares it with the header's ``frames``). The root is decided on the first
+        block (``root``); :meth:`root_holds` says, once all are read, whether the whole
+        file decides the same one."""
+        self.frames_read, self.block_frames = 0, []  # frames per block, to rewrite the blocks in a second pass
         for line, block, last in self.blocks():
             try:
-                values = _parse_frames(block, self.frames if last else None, self.channels, line, parsed, self.first_line - 2)
-                if parsed + len(values) > self.frames:
-                    raise InputError(f"Frames says {self.frames} but the file has more frame lines", line=self.first_line - 2)
+                values = _parse_frames(block, self.frames if last else None, self.channels, line, self.frames_read)
             except InputError as error:
                 raise error.at(self.path) from None
-            parsed += len(values)
+            self.frames_read += len(values)
             self.block_frames.append(len(values))
             if not len(values):
                 continue
@@ -229,8 +254,9 @@ class BVHFrames:
         to ``target`` with only the root's position channels rewritten from
         ``root_positions`` (T, 3), the root's translation in its parent's frame; written
         atomically, gzip-compressed if ``target`` ends in ``.gz``."""
-        from . import atomic_file
+        from . import atomic_file, check_finite
 
+        check_finite(root_positions, "the root positions", target)
         names = self.skeleton["channels"][self.root]
         first = sum(len(c) for c in self.skeleton["channels"][: self.root])
         channels = _position_channels(names)
@@ -261,6 +287,8 @@ def _numbers(tokens: list[str], count: int, what: str, line: int) -> list[float]
         raise InputError(f"{what} has a value that is not a number: {' '.join(tokens)!r}", line=line) from None
     if not all(math.isfinite(n) for n in numbers):
         raise InputError(f"{what} has a NaN or infinite value", line=line)
+    if not all(abs(n) <= MAX_VALUE for n in numbers):
+        raise InputError(f"{what} has a value beyond ±{MAX_VALUE:g}, which no motion holds", line=line)
     return numbers
 
 
@@ -287,8 +315,9 @@ def _parse_hierarchy(header: str) -> dict:
             elif keyword in ("ROOT", "JOINT"):
                 if keyword == "ROOT" and stack:
                     raise InputError("ROOT inside another joint (unbalanced braces?)", line=line_number)
-                if keyword == "JOINT" and (not stack or stack[-1] == "end"):
-                    raise InputError("JOINT outside a joint's braces", line=line_number)
+                if stack and stack[-1] == "end":
+                    raise InputError(f"{keyword} inside an End Site (End Sites have no joints below them)", line=line_number)
+                # a JOINT at the top is a root, as Blender's importer reads it
                 rest = tokens[1:]
                 name_tokens = rest[: rest.index("{")] if "{" in rest else rest
                 if not name_tokens:
@@ -360,13 +389,19 @@ def _last_joint(stack: list) -> int:
 
 
 def _parse_motion_header(data: bytes, motion_line: int):
-    """Frames and Frame Time lines; returns them with the raw frame block and its first line."""
-    lines = data.split(b"\n", 3)
-    # lines[0] is the rest of the MOTION line.
+    """Frames and Frame Time lines (blank lines around them skipped, as Blender's importer
+    does); returns them with the raw frame block and its first line."""
     fields = {}
-    for offset, key in ((1, "frames"), (2, "frame time")):
-        line_number = motion_line + offset
-        text = _decode(lines[offset]).strip() if len(lines) > offset else ""
+    line_number, position = motion_line, data.find(b"\n") + 1  # past the rest of the MOTION line
+    for key in ("frames", "frame time"):
+        while True:
+            end = data.find(b"\n", position)
+            end = len(data) if end < 0 else end
+            text = _decode(data[position:end]).strip() if position < len(data) else ""
+            line_number += 1
+            position = end + 1
+            if text or position > len(data):
+                break
         label, _, value = text.partition(":")
         if label.strip().lower() != key:
             raise InputError(f"expected '{key.title()}:' after MOTION", line=line_number)
@@ -390,17 +425,17 @@ def _parse_motion_header(data: bytes, motion_line: int):
         raise InputError(f"Frame Time {time_text} is not a plausible frame interval (gives {fps:.3g} fps)", line=time_line)
     if round(fps) >= 1 and abs(fps - round(fps)) < 1e-3:  # "0.0333333" means 30 fps
         fps = float(round(fps))
-    block = lines[3] if len(lines) > 3 else b""
-    return frames, time_text, fps, motion_line + 3, block
+    block = data[min(position, len(data)):]
+    return frames, time_text, fps, frames_line, line_number + 1, block
 
 
-def _parse_frames(block: bytes, frames: int | None, channels: int, first_line: int,
-                  frames_before: int = 0, frames_line: int | None = None) -> np.ndarray:
+def _parse_frames(block: bytes, frames: int | None, channels: int, first_line: int, frames_before: int = 0) -> np.ndarray:
     """(frames, channels) float64 from the frame block, or an InputError naming the bad line.
 
-    A block of a longer file: ``frames`` is the file's announced count (None while more
-    blocks follow), ``frames_before`` the frames of the blocks before it, ``frames_line``
-    the line of the Frames header."""
+    ``frames`` is the file's announced count, used only to tell a last line cut off while
+    being written (None while more blocks follow); ``frames_before`` the frames of the
+    blocks before this one. A count that disagrees with the complete lines is the caller's
+    to report (:func:`_check_count`): the lines are what is read."""
     raw = np.frombuffer(block, dtype=np.uint8)
     space = _WHITESPACE[raw]
     token_start = ~space
@@ -413,15 +448,12 @@ def _parse_frames(block: bytes, frames: int | None, channels: int, first_line: i
     counts = np.diff(before)
     filled = np.flatnonzero(counts)
     wrong = filled[counts[filled] != channels]
-    found = frames_before + len(filled)
-    if frames is not None and found < frames and (wrong.size == 0 or wrong[0] == filled[-1]):
-        # a short last line as well as too few lines: cut off while being written
-        raise InputError(f"truncated MOTION: {frames} frames announced, {found} found", line=first_line + (int(filled[-1]) if filled.size else 0))
     if wrong.size:
         line = int(wrong[0])
+        found = frames_before + len(filled) - 1
+        if frames is not None and line == filled[-1] and found < frames:  # a short last line: cut off while being written
+            raise InputError(f"truncated MOTION: {frames} frames announced, {found} complete", line=first_line + line)
         raise InputError(f"frame has {int(counts[line])} values, expected {channels}", line=first_line + line)
-    if frames is not None and found != frames:
-        raise InputError(f"Frames says {frames} but the file has {found} frame lines", line=first_line - 2 if frames_line is None else frames_line)
     frames = len(filled)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
@@ -429,9 +461,19 @@ def _parse_frames(block: bytes, frames: int | None, channels: int, first_line: i
             values = np.fromstring(block, dtype=np.float64, sep=" ")
         except ValueError:
             values = np.empty(0)
-    if values.size != frames * channels or not np.isfinite(values).all():
+    if values.size != frames * channels or not (np.abs(values) <= MAX_VALUE).all():
         _raise_bad_value(block, first_line)
     return values.reshape(frames, channels)
+
+
+def _check_count(announced: int, found: int, frames_line: int, first_line: int, path: str | None) -> None:
+    """No frame lines is an error; a Frames count that disagrees with the complete frame
+    lines is a warning (Blender's importer reads the lines too)."""
+    if not found:
+        raise InputError(f"no frame lines after Frame Time ({announced} announced)", path, first_line)
+    if found != announced:
+        warnings.warn(InputWarning(f"Frames says {announced} but the file has {found} frame lines; read {found}", path, frames_line),
+                      stacklevel=2)
 
 
 def _raise_bad_value(block: bytes, first_line: int) -> None:
@@ -443,6 +485,8 @@ def _raise_bad_value(block: bytes, first_line: int) -> None:
                 raise InputError(f"not a number: {_decode(token)[:40]!r}", line=first_line + number) from None
             if not math.isfinite(value):
                 raise InputError(f"NaN or infinite value {_decode(token)!r}", line=first_line + number)
+            if abs(value) > MAX_VALUE:
+                raise InputError(f"value {_decode(token)[:40]} is beyond ±{MAX_VALUE:g}, which no motion holds", line=first_line + number)
     raise InputError("unreadable frame data", line=first_line)
 
 
@@ -569,10 +613,14 @@ def _find_root(parents: list[int], moving: list[int], has_position: list[int], r
 
 def default_layout(motion: Motion) -> BVHLayout:
     """A conventional layout for a motion that did not come from BVH: 6 channels on the
-    root, ZXY rotations everywhere, a zero End Site under every leaf."""
+    root, ZXY rotations everywhere, position channels on every joint whose offset is
+    animated (the OFFSET line holds one frame only), a zero End Site under every leaf."""
     rotation_channels = ["Zrotation", "Xrotation", "Yrotation"]
+    animated = np.zeros(motion.num_joints, dtype=bool)
+    if motion.offsets.ndim == 3:
+        animated = np.ptp(motion.offsets, axis=0).max(axis=-1) > 0
     channels = [
-        (["Xposition", "Yposition", "Zposition"] if j == motion.root else []) + rotation_channels
+        (["Xposition", "Yposition", "Zposition"] if j == motion.root or animated[j] else []) + rotation_channels
         for j in range(motion.num_joints)
     ]
     has_child = np.zeros(motion.num_joints, dtype=bool)
@@ -730,8 +778,10 @@ def write_bvh(motion: Motion, path: str | os.PathLike, compresslevel: int = 6) -
 
     The file appears complete or not at all: it is written beside the target and renamed.
     """
-    from . import atomic_write
+    from . import atomic_write, check_finite
 
+    for what, values in (("the rotations", motion.rotations), ("the root positions", motion.root_positions), ("the offsets", motion.offsets)):
+        check_finite(values, what, path)
     text = bvh_bytes(motion)
     if os.fspath(path).lower().endswith(".gz"):
         text = gzip.compress(text, compresslevel=compresslevel, mtime=0)
