@@ -155,7 +155,7 @@ def test_demo_writes_everything(tiny_dataset, tmp_path, capsys):
                  "--representation", "heading", "--model-option", "hidden=16", "--model-option", "heads=2",
                  "--out", str(run), "--quiet", "--threads", "1"]) == 0
     out = tmp_path / "demo"
-    assert main(["demo", "--model", str(run), "--out", str(out), "--no-video", "--quiet"]) == 0
+    assert main(["demo", "--model", str(run), "--out", str(out), "--no-video", "--quiet", "--procedural"]) == 0
     printed = capsys.readouterr().out
     assert "kinematic baseline" in printed and "ground truth" in printed
     report = json.loads((out / "metrics.json").read_text())

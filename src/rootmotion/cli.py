@@ -326,7 +326,7 @@ def _render(args: argparse.Namespace) -> int:
 def _demo(args: argparse.Namespace) -> int:
     from .demo import format_report, run_demo
 
-    print(format_report(run_demo(args.out, args.model, video=not args.no_video, progress=not args.quiet)))
+    print(format_report(run_demo(args.out, args.model, video=not args.no_video, progress=not args.quiet, procedural_clip=args.procedural)))
     return 0
 
 
@@ -337,10 +337,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"rootmotion {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    demo = commands.add_parser("demo", help="the main job end to end on a bundled procedural walk and run")
+    demo = commands.add_parser("demo", help="the main job end to end on a bundled real capture (a CMU walk)")
     demo.add_argument("--out", default="rootmotion-demo", help="folder for the BVH files, plot, video and metrics")
     demo.add_argument("--model", default="default", help="the shipped default model, or a checkpoint / run folder")
     demo.add_argument("--no-video", action="store_true", help="skip the video")
+    demo.add_argument("--procedural", action="store_true", help="a procedural walk that turns into a run instead of the capture")
     demo.add_argument("--quiet", action="store_true", help="no progress bar")
     demo.set_defaults(run=_demo)
 

@@ -1,7 +1,9 @@
-"""The main job end to end, with nothing but the package: a procedural walk that turns
-into a run (known root, real flight phases) loses its root translation, gets it back from
-the default model and from the kinematic baseline, and everything is written out to look
-at: the BVH files, a plot, a video, and the metrics against the known truth.
+"""The main job end to end, with nothing but the package: a real capture (the bundled CMU
+walk, another studio and rig than the default model learnt from; see ``data/README.md``)
+loses its root translation, gets it back from the default model and from the kinematic
+baseline, and everything is written out to look at: the BVH files, a plot, a video, and the
+metrics against the capture's own root. ``procedural=True`` runs the same on a procedural
+walk that turns into a run (known root, real flight phases), which the tests use.
 """
 
 from __future__ import annotations
@@ -17,15 +19,30 @@ from . import procedural
 from .estimation import estimate, resolve_estimator
 from .evaluation.metrics import window_metrics
 from .features import foot_joints, motion_features, split_features, window_targets
-from .formats import atomic_write_text
+from .formats import atomic_write_text, load
 from .models.baselines import KinematicBaseline
+from .motion import Motion
+
+DEMO_CLIP = pathlib.Path(__file__).parent / "data" / "cmu-35_01.bvh.gz"
+DEMO_CM_PER_UNIT = 1.2791  # the cgspeed DAZ rig's unit (data/README.md)
 
 
-def kinematic_for(motion) -> KinematicBaseline:
-    """The kinematic baseline calibrated on a procedural skeleton, whose planted toes touch
-    the floor (contact height 0)."""
-    joint_names = [motion.joint_names[j] for j in motion.descendants()]
-    return KinematicBaseline(joint_names, motion.fps, 256, contact_height=0.0)
+def demo_clip() -> Motion:
+    """The bundled CMU walk in centimetres, without its first frame (a synthetic rest pose)."""
+    motion = load(DEMO_CLIP)
+    motion = motion.frames(1, motion.num_frames)
+    return motion.replace(offsets=motion.offsets * DEMO_CM_PER_UNIT, root_positions=motion.root_positions * DEMO_CM_PER_UNIT,
+                          source=None, name="CMU 35_01 (walk)")
+
+
+def kinematic_for(motion: Motion) -> KinematicBaseline:
+    """The kinematic baseline on the clip's own skeleton, told the height at which its lowest
+    foot point stands (the median over the clip; the estimates are not)."""
+    below = motion.descendants()
+    joint_names = [motion.joint_names[j] for j in below]
+    feet = below[[i for i in foot_joints(joint_names)]]
+    floor = float(np.median(motion.global_positions()[:, feet, 1].min(axis=1)))
+    return KinematicBaseline(joint_names, motion.fps, 256, contact_height=floor)
 
 
 def clip_metrics(truth, estimated) -> dict[str, float]:
@@ -47,13 +64,15 @@ def demo_metrics(truth, estimator) -> dict[str, float]:
     return clip_metrics(truth, estimate(stripped, estimator, keep_start=False))
 
 
-def run_demo(out: str | os.PathLike = "rootmotion-demo", model: Any = None, video: bool = True, progress: bool = True) -> dict[str, Any]:
+def run_demo(out: str | os.PathLike = "rootmotion-demo", model: Any = None, video: bool = True, progress: bool = True,
+             procedural_clip: bool = False) -> dict[str, Any]:
     from .visualisation.plot import plot_clips
     from .visualisation.render import render_clips
 
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    truth = procedural.demo_clip(fps=60.0).motion
+    truth = procedural.demo_clip(fps=60.0).motion if procedural_clip else demo_clip()
+    clip = "procedural walk then run" if procedural_clip else "CMU 35_01, a walk captured at 120 fps on a DAZ-named rig"
     truth.name = "ground truth"
     stripped = truth.replace(root_positions=np.zeros_like(truth.root_positions))  # the root is lost
     estimator = resolve_estimator(model)
@@ -69,11 +88,13 @@ def run_demo(out: str | os.PathLike = "rootmotion-demo", model: Any = None, vide
     for name, motion in estimates.items():
         files[name] = out / f"demo-{name.split()[0]}.bvh"
         motion.save(files[name])
-    files["plot"] = plot_clips(truth, estimates, out / "demo.png", title="rootmotion demo: a walk that turns into a run")
+    before = stripped.replace(root_positions=stripped.root_positions + truth.global_positions()[:1, truth.root])
+    before.name = "input (root removed)"
+    files["plot"] = plot_clips(truth, {"input (root removed)": before, **estimates}, out / "demo.png", title=f"rootmotion demo: {clip}")
     if video:
         files["video"] = render_clips({"ground truth": truth, **estimates}, out / "demo.mp4", progress=progress)
     report = {
-        "clip": f"procedural walk then run, {truth.num_frames} frames at {truth.fps:g} fps",
+        "clip": f"{clip}, {truth.num_frames} frames at {truth.fps:g} fps",
         "metrics": {name: clip_metrics(truth, motion) for name, motion in estimates.items()},
         "files": {name: str(path) for name, path in files.items()},
     }
