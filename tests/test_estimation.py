@@ -56,7 +56,7 @@ def kinematic():
     features, roots = motion_features(clip)
 
     class Clips:  # what KinematicBaseline.fit reads
-        joint_names = [clip.joint_names[j] for j in clip.descendants()]
+        _, joint_names, parents = clip.skeleton_below_root()
         fps = clip.fps
 
     Clips.features, Clips.root_positions = features, roots
@@ -142,8 +142,9 @@ def test_smoothing_removes_vibration_and_keeps_the_path():
 
 def test_planting_holds_feet_that_a_drifting_estimate_lets_slide():
     from rootmotion.estimation.contacts import plant_feet
-    from rootmotion.evaluation.metrics import contacts, foot_sliding
+    from rootmotion.evaluation.metrics import foot_sliding
     from rootmotion.features import foot_joints, motion_features, split_features
+    from rootmotion.features.contacts import foot_contacts
 
     clip = procedural.walk_clip(seconds=6.0).motion
     features, truth = motion_features(clip)
@@ -151,22 +152,23 @@ def test_planting_holds_feet_that_a_drifting_estimate_lets_slide():
     feet = split_features(features, len(joints))[1][:, [j - 1 for j in foot_joints(joints)]]
     t = np.arange(len(truth))[:, None] / clip.fps
     drifting = truth + t * [6.0, 0.0, -4.0] + np.sin(3 * t) * [5.0, 0.0, 0.0]  # feet creep at 3 to 16 cm/s
-    planted = plant_feet(drifting, feet, clip.fps)
-    in_contact = contacts((truth[:, None] + feet)[None], np.ones((1, len(truth)), bool), clip.fps)
+    leg = 80.0  # cm: the contact speed is 20 cm/s
+    planted = plant_feet(drifting, feet, clip.fps, leg)
+    in_contact = foot_contacts((truth[:, None] + feet)[None], clip.fps, leg)
     sliding = lambda roots: foot_sliding((roots[:, None] + feet)[None], in_contact)[0]
     # a point at v cm/s keeps v/20 of its step (the ramp): measured 45 % of the sliding left
     assert sliding(truth) < 1e-6 and sliding(planted) < 0.55 * sliding(drifting)
     np.testing.assert_array_equal(planted[:, 1], drifting[:, 1])  # heights are the estimate's
-    np.testing.assert_allclose(plant_feet(truth, feet, clip.fps), truth, atol=0.5)  # a right path stays right
+    np.testing.assert_allclose(plant_feet(truth, feet, clip.fps, leg), truth, atol=0.5)  # a right path stays right
 
 
 def test_floor_puts_another_rigs_feet_on_its_ground():
-    from rootmotion.estimation.contacts import floor_under
+    from rootmotion.features.contacts import floor_under
 
     clip = procedural.walk_clip(seconds=5.0).motion  # this rig's toes stand at height 0, the model's rig's 4 cm up
     own, grounded, raised = (estimate(clip, None, floor=floor) for floor in (None, 0.0, 5.0))
     feet = [clip.index(name) for name in ("Foot_L", "Toes_L", "Foot_R", "Toes_R")]
-    standing = lambda motion: np.median(floor_under(motion.global_positions()[:, feet, 1], clip.fps))
+    standing = lambda motion: np.median(floor_under(motion.global_positions()[None, :, feet, 1], clip.fps)[0].min(axis=-1))
     assert standing(own) > 0.5 and abs(standing(grounded)) < 0.5  # measured 1.4 and ~0 (on the clip's frames, not the model's)
     vertical_error = lambda motion: np.abs(motion.root_positions[:, 1] - clip.root_positions[:, 1]).mean()
     assert vertical_error(grounded) < 0.8 * vertical_error(own)  # measured 4.8 -> 3.4 cm

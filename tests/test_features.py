@@ -180,3 +180,34 @@ def test_warping_time_reads_the_motion_at_another_tempo():
     torch.testing.assert_close(warped[1, 1:80:2, 4 * joints :], (window[1, :40, 4 * joints :] + window[1, 1:41, 4 * joints :]) / 2)
     norms = warped[1, :, : 4 * joints].unflatten(-1, (joints, 4)).norm(dim=-1)
     torch.testing.assert_close(norms, torch.ones_like(norms))
+
+
+def test_one_contact_rule_for_numpy_and_torch_at_any_rate_and_size():
+    """Contacts in leg lengths and seconds: the same frames at 30, 60 and 120 fps, on a body
+    twice the size, and numpy and torch agree."""
+    import torch
+
+    from rootmotion import procedural
+    from rootmotion.features import foot_joints
+    from rootmotion.features.contacts import foot_contacts, leg_chains, leg_length
+    from rootmotion.kinematics import resample
+
+    clip = procedural.walk_clip(seconds=4.0, fps=120.0).motion
+    below, names, parents = clip.skeleton_below_root()
+    feet = [below[j] for j in foot_joints(names)]
+    legs = leg_chains(names, parents)
+
+    def planted(motion, scale=1.0):
+        positions = motion.global_positions() * scale
+        relative = positions[:, below[1:]] - positions[:, below[:1]]
+        leg = leg_length(relative[None], legs)
+        contacts = foot_contacts(positions[None][:, :, feet], motion.fps, leg)[0]
+        assert np.array_equal(contacts, foot_contacts(torch.from_numpy(positions[None][:, :, feet]), motion.fps,
+                                                      torch.from_numpy(leg))[0].numpy())
+        return contacts.mean(axis=0), leg[0]
+
+    fraction, leg = planted(clip)
+    assert 60 < leg < 110 and 0.2 < fraction.mean() < 0.8  # a walk: each foot down part of the time
+    np.testing.assert_allclose(planted(clip, 2.0)[0], fraction)  # a giant walks the same walk
+    for fps in (30.0, 60.0):
+        np.testing.assert_allclose(planted(resample(clip, fps))[0], fraction, atol=0.06)

@@ -77,8 +77,8 @@ def test_sliding_loss_follows_the_evaluation_contact_rule():
     import numpy as np
 
     from rootmotion import procedural
-    from rootmotion.evaluation.metrics import contacts
     from rootmotion.features import foot_joints, motion_features, split_features
+    from rootmotion.features.contacts import foot_contacts
     from rootmotion.training.loop import masked_sliding
 
     clip = procedural.walk_clip(seconds=4.0).motion
@@ -87,11 +87,12 @@ def test_sliding_loss_follows_the_evaluation_contact_rule():
     feet = split_features(features, len(joints))[1][None, :, [j - 1 for j in foot_joints(joints)]]
     drifting = truth + np.arange(len(truth))[:, None] * [0.3, 0.0, 0.1]  # cm per frame
     mask = np.ones((1, len(truth)), bool)
-    planted = contacts((truth[:, None] + feet[0])[None], mask, clip.fps)
+    planted = foot_contacts((truth[:, None] + feet[0])[None], clip.fps, 85.0, mask)
     steps = np.diff((drifting[:, None] + feet[0])[..., [0, 2]], axis=0)[None]
     expected = (steps**2).sum(-1)[planted].mean()
     as_torch = lambda array: torch.from_numpy(np.asarray(array, dtype=np.float64))
-    loss = masked_sliding(as_torch(drifting[None]), as_torch(truth[None]), as_torch(feet), torch.from_numpy(mask), clip.fps)
+    loss = masked_sliding(as_torch(drifting[None]), as_torch(truth[None]), as_torch(feet), torch.from_numpy(mask), clip.fps,
+                          torch.tensor([85.0], dtype=torch.float64))
     assert planted.sum() > 100 and float(loss) == pytest.approx(expected, rel=1e-9) and expected > 0.05
 
 

@@ -56,7 +56,7 @@ def test_plot_rejects_unknown_formats(walk, tmp_path):
 def test_planted_feet_and_sliding(walk):
     feet = plot.foot_joints(walk)
     assert [walk.joint_names[j] for j in feet] == ["Foot_L", "Toes_L", "Foot_R", "Toes_R"]
-    planted = plot.planted(walk.global_positions()[:, feet], walk.fps)
+    planted = plot.planted(walk, walk.global_positions(), feet)
     assert 0.2 < planted.mean() < 0.9  # a walk plants each foot for a good part of the time
     times = np.arange(walk.num_frames) / walk.fps
     same, slides = render._prepare_clips(["a", "b"], [walk, walk], times), render._prepare_clips(["a", "b"], [walk, drifting(walk)], times)

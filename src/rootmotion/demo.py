@@ -19,6 +19,7 @@ from . import procedural
 from .estimation import estimate, resolve_estimator
 from .evaluation.metrics import window_metrics
 from .features import foot_joints, motion_features, split_features, window_targets
+from .features.contacts import leg_chains, leg_length
 from .formats import atomic_write_text, load
 from .models.baselines import KinematicBaseline
 from .motion import Motion
@@ -38,23 +39,22 @@ def demo_clip() -> Motion:
 def kinematic_for(motion: Motion) -> KinematicBaseline:
     """The kinematic baseline on the clip's own skeleton, told the height at which its lowest
     foot point stands (the median over the clip; the estimates are not)."""
-    below = motion.descendants()
-    joint_names = [motion.joint_names[j] for j in below]
-    feet = below[[i for i in foot_joints(joint_names)]]
+    below, joint_names, parents = motion.skeleton_below_root()
+    feet = below[foot_joints(joint_names)]
     floor = float(np.median(motion.global_positions()[:, feet, 1].min(axis=1)))
-    return KinematicBaseline(joint_names, motion.fps, 256, contact_height=floor)
+    return KinematicBaseline(joint_names, motion.fps, 256, contact_height=floor, parents=list(parents))
 
 
 def clip_metrics(truth, estimated) -> dict[str, float]:
     """The evaluation metrics of a whole clip taken as one window."""
     features, true_roots = motion_features(truth)
     _, estimated_roots = motion_features(estimated)
-    joints = len(truth.descendants())
-    names = [truth.joint_names[j] for j in truth.descendants()]
-    _, relative = split_features(features, joints)
+    _, names, parents = truth.skeleton_below_root()
+    _, relative = split_features(features, len(names))
     feet = [j - 1 for j in foot_joints(names)]
     mask = np.ones((1, len(features)), dtype=bool)
-    metrics = window_metrics(window_targets(estimated_roots[None]), window_targets(true_roots[None]), mask, relative[None][:, :, feet], truth.fps)
+    leg = leg_length(relative[None], leg_chains(names, parents), mask)
+    metrics = window_metrics(window_targets(estimated_roots[None]), window_targets(true_roots[None]), mask, relative[None][:, :, feet], truth.fps, leg)
     return {name: float(values[0]) for name, values in metrics.items()}
 
 

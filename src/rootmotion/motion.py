@@ -106,6 +106,14 @@ class Motion:
             inside[j] = inside[self.parents[j]]
         return np.flatnonzero(inside)
 
+    def skeleton_below_root(self) -> tuple[np.ndarray, list[str], np.ndarray]:
+        """The root and the joints below it (what the features see): their indices, names,
+        and parents as indices among them (-1 for the root)."""
+        below = self.descendants()
+        position = {int(j): i for i, j in enumerate(below)}
+        parents = np.array([position.get(int(self.parents[j]), -1) for j in below])
+        return below, [self.joint_names[j] for j in below], parents
+
     def index(self, name: str) -> int:
         try:
             return self.joint_names.index(name)

@@ -104,12 +104,9 @@ def preprocess(
         except RootmotionError as error:
             print(f"skipped: {error}", file=sys.stderr)
             continue
-        subtree = motion.descendants()
-        names = [motion.joint_names[j] for j in subtree]
+        subtree, names, clip_parents = motion.skeleton_below_root()
         if joint_names is None:
-            joint_names, reference = names, file
-            position = {int(j): i for i, j in enumerate(subtree)}
-            parents = np.array([position.get(int(motion.parents[j]), -1) for j in subtree])
+            joint_names, reference, parents = names, file, clip_parents
             offsets = motion.rest_offsets()[subtree]
         elif names != joint_names:
             differ = sorted(set(names) ^ set(joint_names)) or ["(same names, other order)"]

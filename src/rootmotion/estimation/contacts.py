@@ -4,8 +4,9 @@ A network's root path is right on average but lets planted feet drift a little e
 (the default model: 0.12 cm per frame of ground-truth contact on validation clips, three
 times the capture's own 0.04). Where the estimate itself shows a foot point low and slow,
 the root's horizontal step is corrected by that point's step, so the point stands still;
-a point counts fully at rest and not at all from ``CONTACT_SPEED`` up, with a linear ramp
-between, and several planted points share the correction by their weights. This is the
+a point counts fully at rest and not at all from the contact speed up, with a linear ramp
+between (:func:`rootmotion.features.contacts.contact_weights`), and several planted points
+share the correction by their weights. This is the
 kinematic baseline's rule, applied only where the network already says a foot is down,
 so flight phases keep the network's path.
 
@@ -26,40 +27,28 @@ rule on the estimate cannot see.
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import minimum_filter1d
 
-from ..evaluation.metrics import CONTACT_HEIGHT, CONTACT_SPEED
-
-FLOOR_REACH_S = 1.0  # the floor under a frame: the lowest foot point within this many seconds
-
-
-def floor_under(heights: np.ndarray, fps: float) -> np.ndarray:
-    """The floor under each frame (T,): the lowest of the foot points' heights (T, F) within
-    ``FLOOR_REACH_S``, so that a jump's flight is measured from the floor it left."""
-    reach = max(int(round(FLOOR_REACH_S * fps)), 1)
-    return minimum_filter1d(heights.min(axis=1), size=2 * reach + 1, mode="nearest")
+from ..features.contacts import contact_weights, floor_under
 
 
 def stand_on_floor(roots: np.ndarray, feet: np.ndarray, fps: float, floor: float) -> np.ndarray:
     """Root positions (T, 3) raised or lowered as a whole so that the foot points ``feet``
-    (T, F, 3, relative to the root) stand at height ``floor`` cm: where a rig's joints sit
+    (T, F, 3, relative to the root) stand at height ``floor``: where a rig's joints sit
     above its soles is a convention of the rig, which joint rotations cannot tell (the
     default model's training rig stands with its ankles at about 12 cm, toes at 4 cm)."""
-    standing = np.median(floor_under(roots[:, None, 1] + feet[..., 1], fps))
+    heights = (roots[:, None, 1] + feet[..., 1])[None]
+    standing = np.median(floor_under(heights, fps)[0].min(axis=-1))
     return roots + [0.0, floor - standing, 0.0]
 
 
-def plant_feet(roots: np.ndarray, feet: np.ndarray, fps: float) -> np.ndarray:
-    """Root positions (T, 3) in cm with planted feet held, from the estimate ``roots`` (T, 3)
-    and the foot points relative to the root ``feet`` (T, F, 3). Heights are kept."""
+def plant_feet(roots: np.ndarray, feet: np.ndarray, fps: float, leg: float) -> np.ndarray:
+    """Root positions (T, 3) with planted feet held, from the estimate ``roots`` (T, 3), the
+    foot points relative to the root ``feet`` (T, F, 3) and the leg length. Heights are kept."""
     if len(roots) < 2:
         return roots
     world = roots[:, None, :] + feet
     steps = np.diff(world, axis=0)  # (T-1, F, 3)
-    speeds = np.linalg.norm(steps, axis=-1) * fps
-    floor = floor_under(world[..., 1], fps)
-    low = world[:-1, :, 1] <= floor[:-1, None] + CONTACT_HEIGHT
-    weights = np.clip(1.0 - speeds / CONTACT_SPEED, 0.0, 1.0) * low  # (T-1, F)
+    weights = contact_weights(world[None], fps, leg)[0]  # (T-1, F)
     correction = -(weights[..., None] * steps[..., [0, 2]]).sum(axis=1) / np.maximum(weights.sum(axis=1), 1.0)[:, None]
     planted = roots.copy()
     planted[1:, [0, 2]] = roots[0, [0, 2]] + np.cumsum(np.diff(roots[:, [0, 2]], axis=0) + correction, axis=0)

@@ -17,6 +17,7 @@ import torch
 
 from ..errors import InputError
 from ..features import HORIZONTAL, features_from_kinematics, foot_joints, motion_features, split_features
+from ..features.contacts import leg_chains, leg_length
 from ..features.skeletons import match_joints
 from ..kinematics import quaternions as quat
 from ..kinematics import forward_kinematics, resample, resample_arrays
@@ -152,17 +153,27 @@ def stitched_trajectory(features, estimator, hop: int | None = None, batch_size:
     if not plant and floor is None:
         return smooth_trajectory(stitch_windows(predict, features, length, hop, batch_size), smoothing)
     joints, feet = len(estimator.joint_names), [j - 1 for j in foot_joints(estimator.joint_names)]
-    features = _Recorded(features, lambda block: split_features(block, joints)[1][:, feet])
+    if getattr(estimator, "parents", None) is None:
+        raise InputError("foot planting and --floor need the model's skeleton (its parents); this model keeps none")
+    legs = leg_chains(estimator.joint_names, estimator.parents)
+
+    def feet_and_leg(block: np.ndarray) -> np.ndarray:
+        relative = split_features(block, joints)[1]
+        leg = leg_length(relative[:, None], legs)  # per frame
+        return np.concatenate([relative[:, feet], np.repeat(leg[:, None, None], 3, axis=2)], axis=1)
+
+    features = _Recorded(features, feet_and_leg)
     roots = stitch_windows(predict, features, length, hop, batch_size)
+    foot_points, leg = features.recorded[:, :-1], float(np.median(features.recorded[:, -1, 0]))
     if plant:
-        roots = plant_feet(roots, features.recorded, estimator.fps)
+        roots = plant_feet(roots, foot_points, estimator.fps, leg)
     roots = smooth_trajectory(roots, smoothing)
-    return roots if floor is None else stand_on_floor(roots, features.recorded, estimator.fps, floor)
+    return roots if floor is None else stand_on_floor(roots, foot_points, estimator.fps, floor)
 
 
 class _Recorded:
-    """Features that keep ``part(block)`` of every block sliced from them (the foot points,
-    seen anyway by the windows, so the clip's features are computed once)."""
+    """Features that keep ``part(block)`` of every block sliced from them (the foot points
+    and the leg length, seen anyway by the windows, so the clip's features are computed once)."""
 
     def __init__(self, features, part: Callable[[np.ndarray], np.ndarray]):
         self.features, self.part = features, part

@@ -18,6 +18,7 @@ import torch
 
 from ..datasets import WindowDataset, preprocess, resolve
 from ..features import foot_joints, split_features
+from ..features.contacts import leg_chains, leg_length
 from ..models import count_parameters
 from ..models.baselines import BASELINES
 from ..models.estimator import check_skeleton, load_estimator
@@ -55,6 +56,7 @@ def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: st
     check_skeleton(estimator.joint_names, dataset.clips.joint_names, "evaluation data")
     joints = len(dataset.clips.joint_names)
     feet = [j - 1 for j in foot_joints(dataset.clips.joint_names)]
+    legs = leg_chains(dataset.clips.joint_names, dataset.clips.parents)
     estimator = estimator.to(device).eval()
     per_window: dict[str, list[np.ndarray]] = defaultdict(list)
     model_seconds, frames = 0.0, 0
@@ -78,7 +80,8 @@ def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: st
             model_seconds += time.perf_counter() - started
             frames += int(mask.sum())
         _, relative = split_features(features.numpy().astype(np.float64), joints)
-        metrics = window_metrics(estimate.numpy().astype(np.float64), target.numpy().astype(np.float64), mask.numpy(), relative[:, :, feet], dataset.clips.fps)
+        metrics = window_metrics(estimate.numpy().astype(np.float64), target.numpy().astype(np.float64), mask.numpy(), relative[:, :, feet],
+                                 dataset.clips.fps, leg_length(relative, legs, mask.numpy()))
         for name, values in metrics.items():
             per_window[name].append(values)
     values = {name: np.concatenate(parts) for name, parts in per_window.items()}

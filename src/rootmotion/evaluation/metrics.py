@@ -4,18 +4,16 @@ Units: positions in cm; MSE in cm^2 over the 3 coordinates (the paper's metric);
 m/s^3; foot sliding in cm per frame at the evaluation frame rate. Every metric is averaged
 over a window's valid frames first, then over windows.
 
-Foot contact (for sliding) is judged on the ground truth: a foot point is in contact from
-frame t to t+1 when it moves slower than ``CONTACT_SPEED`` (cm/s, so the rule holds at any
-frame rate) and sits within ``CONTACT_HEIGHT`` cm of the lowest that point gets in the
-window. Sliding is then how far the estimate moves that point horizontally per frame.
+Foot contact (for sliding) is judged on the ground truth by the one rule of
+:mod:`rootmotion.features.contacts` (in leg lengths and seconds). Sliding is then how far
+the estimate moves a planted point horizontally per frame.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-CONTACT_SPEED = 20.0  # cm/s, between HuMoR's 15 and GVHMR's 25
-CONTACT_HEIGHT = 10.0  # cm above the point's lowest height in the window
+from ..features.contacts import foot_contacts
 
 
 def _mean_over(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -42,15 +40,6 @@ def jitter(roots: np.ndarray, mask: np.ndarray, fps: float) -> np.ndarray:
     return _mean_over(np.linalg.norm(third, axis=-1) * fps**3 / 100.0, valid)
 
 
-def contacts(feet: np.ndarray, mask: np.ndarray, fps: float) -> np.ndarray:
-    """(W, N-1, F) True where a ground-truth foot point is planted from frame t to t+1."""
-    speed = np.linalg.norm(np.diff(feet, axis=1), axis=-1) * fps
-    lowest = np.where(mask[..., None], feet[..., 1], np.inf).min(axis=1, keepdims=True)
-    low = feet[:, :-1, :, 1] <= lowest + CONTACT_HEIGHT
-    valid = (mask[:, 1:] & mask[:, :-1])[..., None]
-    return (speed < CONTACT_SPEED) & low & valid
-
-
 def foot_sliding(feet: np.ndarray, planted: np.ndarray) -> np.ndarray:
     """Mean horizontal displacement per frame (cm) of foot points (W, N, F, 3) while planted."""
     steps = np.linalg.norm(np.diff(feet[..., [0, 2]], axis=1), axis=-1)  # (W, N-1, F)
@@ -60,13 +49,13 @@ def foot_sliding(feet: np.ndarray, planted: np.ndarray) -> np.ndarray:
 
 
 def window_metrics(
-    estimate: np.ndarray, target: np.ndarray, mask: np.ndarray, feet_relative: np.ndarray, fps: float
+    estimate: np.ndarray, target: np.ndarray, mask: np.ndarray, feet_relative: np.ndarray, fps: float, leg: np.ndarray | float
 ) -> dict[str, np.ndarray]:
     """Every metric per window. ``feet_relative`` (W, N, F, 3): foot points relative to the root,
-    which with a root trajectory gives the feet in the world."""
+    which with a root trajectory gives the feet in the world; ``leg``: the leg length (W,) in cm."""
     true_feet = target[:, :, None, :] + feet_relative
     estimated_feet = estimate[:, :, None, :] + feet_relative
-    planted = contacts(true_feet, mask, fps)
+    planted = foot_contacts(true_feet, fps, leg, mask)
     return {
         **position_errors(estimate, target, mask),
         "jitter_m_s3": jitter(estimate, mask, fps),

@@ -24,7 +24,8 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from .paper import foot_joints, num_features, split_features
+from .contacts import leg_chains, leg_length
+from .paper import num_features, split_features
 
 _LEFT = re.compile(r"(^|[^a-z])l($|[^a-z])|left")
 _RIGHT = re.compile(r"(^|[^a-z])r($|[^a-z])|right")
@@ -68,22 +69,7 @@ class HeadingRepresentation(PaperRepresentation):
         super().__init__(joint_names)
         if parents is None:
             raise ValueError("the heading representation needs the skeleton's parents")
-        feet = set(foot_joints(joint_names))
-        children_of_root = [j for j, p in enumerate(parents) if p == 0]
-        legs: dict[str, list[int]] = {}
-        for top in children_of_root:
-            chain, joint = [0, top], top
-            while joint not in feet:
-                below = [j for j, p in enumerate(parents) if p == joint]
-                if not below:
-                    break
-                joint = below[0]
-                chain.append(joint)
-            side = side_of(joint_names[top])
-            if joint in feet and side and side not in legs:
-                legs[side] = chain
-        if set(legs) != {"left", "right"}:
-            raise ValueError(f"cannot find a left and a right leg (root child down to a foot) in {', '.join(joint_names)}")
+        legs = leg_chains(joint_names, parents)
         self.legs = legs  # root, hip, ..., foot, in subtree indices
 
     def width(self) -> int:
@@ -98,7 +84,7 @@ class HeadingRepresentation(PaperRepresentation):
         facing_x, facing_z = across[..., 2], -across[..., 0]
         heading = torch.atan2(facing_x, facing_z)  # (B, N) about +Y, 0 when facing +Z
         cos, sin = torch.cos(heading)[..., None], torch.sin(heading)[..., None]
-        scale = self._leg_length(positions, mask)  # (B, 1, 1)
+        scale = self._leg_length(relative, mask)  # (B, 1, 1)
         local = _turn(relative, cos[..., None], -sin[..., None]) / scale[..., None]
         step = torch.diff(relative, dim=1, prepend=relative[:, :1])
         velocity = _turn(step, cos[..., None], -sin[..., None]) / scale[..., None]
@@ -121,14 +107,8 @@ class HeadingRepresentation(PaperRepresentation):
         horizontal = torch.cumsum(world, dim=1)
         return torch.stack([horizontal[..., 0], outputs[..., 1], horizontal[..., 2]], dim=-1)
 
-    def _leg_length(self, positions: Tensor, mask: Tensor | None) -> Tensor:
-        lengths = []
-        for chain in self.legs.values():
-            bones = positions[..., chain[2:], :] - positions[..., chain[1:-1], :]
-            lengths.append(bones.norm(dim=-1).sum(dim=-1))  # hip to foot, (B, N)
-        length = torch.stack(lengths).mean(dim=0)
-        weight = torch.ones_like(length) if mask is None else mask.to(length.dtype)
-        return ((length * weight).sum(dim=1) / weight.sum(dim=1).clamp_min(1.0)).clamp_min(1e-3)[:, None, None]
+    def _leg_length(self, relative: Tensor, mask: Tensor | None) -> Tensor:
+        return leg_length(relative, self.legs, mask)[:, None, None]
 
 
 def _turn(vectors: Tensor, cos: Tensor, sin: Tensor) -> Tensor:

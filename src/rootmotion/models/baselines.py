@@ -40,9 +40,10 @@ class StaticBaseline(nn.Module):
 class KinematicBaseline(nn.Module):
     model_name = "kinematic"
 
-    def __init__(self, joint_names: list[str], fps: float, window: int, contact_height: float):
+    def __init__(self, joint_names: list[str], fps: float, window: int, contact_height: float, parents: list[int] | None = None):
         super().__init__()
         self.joint_names, self.fps, self.window = list(joint_names), fps, window
+        self.parents = None if parents is None else [int(p) for p in parents]
         self.contact_height = float(contact_height)
         self.feet = [j - 1 for j in foot_joints(self.joint_names)]  # into the relative positions
 
@@ -53,7 +54,7 @@ class KinematicBaseline(nn.Module):
         _, relative = split_features(clips.features, joints)
         feet = [j - 1 for j in foot_joints(clips.joint_names)]
         lowest = (relative[:, feet, 1] + clips.root_positions[:, 1:2]).min(axis=1)
-        return cls(clips.joint_names, clips.fps, window, float(np.median(lowest)))
+        return cls(clips.joint_names, clips.fps, window, float(np.median(lowest)), list(clips.parents))
 
     def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
         _, relative = split_features(features, len(self.joint_names))

@@ -37,8 +37,8 @@ import torch.distributed as dist
 
 from ..datasets import WindowDataset, has_splits, preprocess, resolve
 from ..errors import InputError
-from ..evaluation.metrics import CONTACT_HEIGHT, CONTACT_SPEED
 from ..features import bone_lengths, foot_joints, scale_bones, split_features, turn_about_vertical, warp_time
+from ..features.contacts import foot_contacts, leg_chains, leg_length
 from ..features.skeletons import body_segments
 from ..features.representations import make_representation
 from ..formats import atomic_write, atomic_write_text
@@ -62,15 +62,12 @@ def masked_mse(prediction: torch.Tensor, target: torch.Tensor, mask: torch.Tenso
 
 
 def masked_sliding(prediction: torch.Tensor, target: torch.Tensor, relative_feet: torch.Tensor, mask: torch.Tensor,
-                   fps: float) -> torch.Tensor:
+                   fps: float, leg: torch.Tensor) -> torch.Tensor:
     """Mean squared horizontal step (cm^2 per frame) of the feet placed on the predicted root,
-    over the frames where the ground truth's feet are in contact (the evaluation's rule,
-    :func:`rootmotion.evaluation.metrics.contacts`). ``relative_feet``: (B, N, F, 3)."""
-    true_feet = target[:, :, None] + relative_feet
-    speed = torch.linalg.vector_norm(torch.diff(true_feet, dim=1), dim=-1) * fps
-    lowest = true_feet[..., 1].masked_fill(~mask[..., None], math.inf).amin(dim=1, keepdim=True)
-    valid = (mask[:, 1:] & mask[:, :-1])[..., None]
-    planted = ((speed < CONTACT_SPEED) & (true_feet[:, :-1, :, 1] <= lowest + CONTACT_HEIGHT) & valid).to(prediction.dtype)
+    over the frames where the ground truth's feet are in contact (the one rule,
+    :func:`rootmotion.features.contacts.foot_contacts`). ``relative_feet``: (B, N, F, 3);
+    ``leg``: (B,) leg lengths in cm."""
+    planted = foot_contacts(target[:, :, None] + relative_feet, fps, leg, mask).to(prediction.dtype)
     steps = torch.diff((prediction[:, :, None] + relative_feet)[..., [0, 2]], dim=1)
     return ((steps**2).sum(-1) * planted).sum() / planted.sum().clamp_min(1.0)
 
@@ -306,6 +303,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
             offsets=train_set.clips.offsets.tolist(),
         ).to(device)
     joints, feet = len(parents), [j - 1 for j in foot_joints(train_set.clips.joint_names)]
+    legs = leg_chains(train_set.clips.joint_names, parents)
     optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
     step, elapsed, epoch_loss, windows_seen = 0, 0.0, [0.0, 0], 0
     best_val_loss = math.inf
@@ -402,8 +400,9 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
                 loss = masked_mse(prediction, target, mask)  # what is logged and validated: the paper's loss
                 objective = loss
                 if config.foot_sliding_weight:
-                    relative_feet = split_features(features, joints)[1][:, :, feet]
-                    objective = loss + config.foot_sliding_weight * masked_sliding(prediction, target, relative_feet, mask, config.fps)
+                    relative = split_features(features, joints)[1]
+                    objective = loss + config.foot_sliding_weight * masked_sliding(prediction, target, relative[:, :, feet], mask, config.fps,
+                                                                                   leg_length(relative, legs, mask))
                 objective.backward()
                 norm = torch.nn.utils.clip_grad_norm_(estimator.parameters(), config.grad_clip or float("inf"))
                 if ranks.any(not (torch.isfinite(norm) and torch.isfinite(objective))):

@@ -21,12 +21,12 @@ import numpy as np
 
 from .. import features
 from ..errors import InputError
+from ..features.contacts import CONTACT_SPEED, foot_contacts, leg_chains, leg_length
 from ..motion import Motion
 from . import save_figure
 
 # Reference first, then matplotlib's cycle without red, which the videos keep for sliding feet.
 COLOURS = ("black", "C0", "C1", "C2", "C4", "C5", "C6", "C8", "C9", "C7")
-PLANTED_CM_S = 20.0  # a foot slower than this is planted
 
 
 def colour(index: int) -> str:
@@ -52,9 +52,26 @@ def joint_speeds(positions: np.ndarray, fps: float) -> np.ndarray:
     return np.concatenate([speed[:1], speed], axis=0)
 
 
-def planted(positions: np.ndarray, fps: float, threshold_cm_s: float = PLANTED_CM_S) -> np.ndarray:
-    """(T, F) bool: foot positions (T, F, 3) moving slower than ``threshold_cm_s``."""
-    return joint_speeds(positions, fps) < threshold_cm_s
+def leg_length_of(motion: Motion, positions: np.ndarray) -> float:
+    """The clip's hip-to-ankle length (:mod:`rootmotion.features.contacts`); for a rig whose
+    legs cannot be told apart, 0.46 of its standing height (80 of 175 cm)."""
+    below, names, parents = motion.skeleton_below_root()
+    try:
+        legs = leg_chains(names, parents)
+    except ValueError:
+        return 0.46 * motion.skeleton_height()
+    relative = positions[:, below[1:]] - positions[:, below[:1]]
+    return float(leg_length(relative[None], legs)[0])
+
+
+def planted(motion: Motion, positions: np.ndarray, feet: list[int]) -> np.ndarray:
+    """(T, F) bool: where the foot joints ``feet`` of ``motion`` (world ``positions`` (T, J, 3))
+    are planted by the one contact rule, over the step into each frame as
+    :func:`joint_speeds` measures it (frame 0 takes frame 1's)."""
+    if len(positions) < 2 or not feet:
+        return np.zeros((len(positions), len(feet)), dtype=bool)
+    contacts = foot_contacts(positions[None][:, :, feet], motion.fps, leg_length_of(motion, positions))[0]
+    return np.concatenate([contacts[:1], contacts])
 
 
 def align(reference: Motion, other: Motion) -> tuple[Motion, str]:
@@ -118,7 +135,7 @@ def plot_clips(
     roots = [p[:, motion.root] for p, (_, motion, _) in zip(positions, clips)]
     feet = foot_joints(reference)
     feet_names = [reference.joint_names[j] for j in feet]
-    plants = planted(positions[0][:, feet], fps) if feet else np.zeros((reference.num_frames, 0), dtype=bool)
+    plants = planted(reference, positions[0], feet)
 
     grid = figure.add_gridspec(2, 2, width_ratios=(1.15, 1.0))
     top = figure.add_subplot(grid[:, 0])
@@ -173,7 +190,7 @@ def plot_clips(
     labels += ["start", "end"]
     if feet:
         handles.append(Line2D([], [], marker=".", color="grey", alpha=0.5, linestyle="none"))
-        labels.append(f"feet where the reference's are planted (< {PLANTED_CM_S:g} cm/s)")
+        labels.append("feet where the reference's are planted")
     if len(roots) > 1:
         handles.append(Line2D([], [], color="grey", alpha=0.5, linewidth=0.7))
         labels.append("same instant, every 0.5 s")

@@ -29,7 +29,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..motion import Motion
-from .plot import COLOURS, PLANTED_CM_S, colour, foot_joints, joint_speeds
+from ..features.contacts import CONTACT_SPEED
+from .plot import COLOURS, colour, foot_joints, joint_speeds, leg_length_of, planted
 
 FORMATS = (".mp4", ".gif")
 MAX_FPS = 30.0
@@ -123,7 +124,7 @@ def _prepare_clips(labels: list[str], motions: list[Motion], times: np.ndarray) 
     ref_positions = reference.global_positions()
     ref_feet = foot_joints(reference)
     ref_names = [reference.joint_names[j] for j in ref_feet]
-    ref_planted = joint_speeds(ref_positions[:, ref_feet], reference.fps) < PLANTED_CM_S if ref_feet else None
+    ref_planted = planted(reference, ref_positions, ref_feet) if ref_feet else None
     ref_frames = np.minimum(np.round(times * reference.fps).astype(np.int64), reference.num_frames - 1)
     clips = []
     for index, (label, motion) in enumerate(zip(labels, motions)):
@@ -141,7 +142,7 @@ def _prepare_clips(labels: list[str], motions: list[Motion], times: np.ndarray) 
         if index > 0 and common:
             columns = [c for c, _ in common]
             joints = [j for _, j in common]
-            moving = joint_speeds(positions[:, joints], motion.fps) >= PLANTED_CM_S
+            moving = joint_speeds(positions[:, joints], motion.fps) >= CONTACT_SPEED * leg_length_of(motion, positions)
             slides = ref_planted[ref_frames][:, columns] & moving[frames]
             sliding = [positions[f, joints][s] for f, s in zip(frames, slides)]
         clips.append(_Clip(label, motion, positions, frames, bones, heads[0] if heads else -1, sliding))

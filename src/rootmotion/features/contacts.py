@@ -1,0 +1,120 @@
+"""Foot contact, defined once: for the training labels and loss, the metrics, foot planting
+and the plots alike, on numpy arrays or torch tensors.
+
+A foot point is planted from frame t to t+1 when it moves slower than ``CONTACT_SPEED``
+leg lengths per second and sits within ``CONTACT_HEIGHT`` leg lengths of its floor, the
+lowest that point gets within ``FLOOR_REACH_S`` seconds (so a jump's flight is measured
+from the floor it left, and a staircase has a floor per step). Speeds in leg lengths per
+second and heights in leg lengths mean the same at 30, 60 or 120 fps and on a child or a
+giant; on the Bandai-Namco rig (80 cm from hip to ankle) they are 20 cm/s and 10 cm, the
+rule rootmotion used before in cm (between HuMoR's 15 cm/s and GVHMR's 25 cm/s).
+
+The leg length is the hip-to-ankle length along the leg (thigh and shin), averaged over
+both legs and the frames of a window.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+CONTACT_SPEED = 0.25  # leg lengths per second
+CONTACT_HEIGHT = 0.125  # leg lengths above the point's floor
+FLOOR_REACH_S = 1.0  # the floor under a frame: the lowest within this many seconds either side
+
+
+def _is_torch(array: Any) -> bool:
+    return type(array).__module__.startswith("torch")
+
+
+def leg_chains(joint_names: list[str], parents: list[int] | np.ndarray) -> dict[str, list[int]]:
+    """Each leg as joint indices: the root, then from its child down to the first foot
+    joint (``features.foot_joints``), for the sides named ``left`` and ``right``."""
+    from .paper import foot_joints
+    from .representations import side_of
+
+    parents = [int(p) for p in parents]
+    feet = set(foot_joints(joint_names))
+    legs: dict[str, list[int]] = {}
+    for top in (j for j, p in enumerate(parents) if p == 0):
+        chain, joint = [0, top], top
+        while joint not in feet:
+            below = [j for j, p in enumerate(parents) if p == joint]
+            if not below:
+                break
+            joint = below[0]
+            chain.append(joint)
+        side = side_of(joint_names[top])
+        if joint in feet and side and side not in legs:
+            legs[side] = chain
+    if set(legs) != {"left", "right"}:
+        raise ValueError(f"cannot find a left and a right leg (root child down to a foot) in {', '.join(joint_names)}")
+    return legs
+
+
+def leg_length(relative, legs: dict[str, list[int]], mask=None):
+    """(W,) hip-to-ankle length of windows of root-relative joint positions (W, N, J-1, 3),
+    the root left out as in the features (:func:`.paper.split_features`), averaged over both
+    legs and the valid frames of ``mask`` (W, N). ``legs`` from :func:`leg_chains`."""
+    torch_arrays = _is_torch(relative)
+    norm = (lambda v: v.norm(dim=-1)) if torch_arrays else (lambda v: np.linalg.norm(v, axis=-1))
+    lengths = []
+    for chain in legs.values():
+        below = [j - 1 for j in chain[1:]]  # from the hip down, into the root-less positions
+        lengths.append(norm(relative[..., below[1:], :] - relative[..., below[:-1], :]).sum(-1))
+    length = sum(lengths) / len(lengths)  # (W, N)
+    weight = (length * 0 + 1) if mask is None else mask * 1.0
+    total = (length * weight).sum(-1) / ((weight.sum(-1) + 1e-9) if not torch_arrays else weight.sum(-1).clamp_min(1e-9))
+    return total.clamp_min(1e-3) if torch_arrays else np.maximum(total, 1e-3)
+
+
+def floor_under(heights, fps: float, mask=None):
+    """(W, N, F) the floor under each foot point: its lowest height within ``FLOOR_REACH_S``
+    seconds (valid frames of ``mask`` (W, N) only)."""
+    reach = max(int(round(FLOOR_REACH_S * fps)), 1)
+    if _is_torch(heights):
+        import torch.nn.functional as F
+
+        raised = heights if mask is None else heights.masked_fill(~mask[..., None], math.inf)
+        flat = raised.permute(0, 2, 1).reshape(-1, 1, heights.shape[1])
+        floor = -F.max_pool1d(-flat, 2 * reach + 1, stride=1, padding=reach)
+        return floor.reshape(heights.shape[0], heights.shape[2], -1).permute(0, 2, 1)
+    from scipy.ndimage import minimum_filter1d
+
+    raised = heights if mask is None else np.where(mask[..., None], heights, np.inf)
+    return minimum_filter1d(raised, size=2 * reach + 1, axis=1, mode="nearest")
+
+
+def foot_contacts(feet, fps: float, leg: Any, mask=None):
+    """(W, N-1, F) True where foot point f is planted from frame t to t+1. ``feet`` (W, N, F, 3)
+    are world positions; ``leg`` the leg length (W,) or a number, in the same units."""
+    torch_arrays = _is_torch(feet)
+    leg = leg if not isinstance(leg, (int, float)) else (feet[..., 0, 0, 0] * 0 + leg)
+    leg = leg[:, None, None]
+    step = feet[:, 1:] - feet[:, :-1]
+    speed = (step.norm(dim=-1) if torch_arrays else np.linalg.norm(step, axis=-1)) * fps
+    floor = floor_under(feet[..., 1], fps, mask)
+    planted = (speed < CONTACT_SPEED * leg) & (feet[:, :-1, :, 1] <= floor[:, :-1] + CONTACT_HEIGHT * leg)
+    if mask is not None:
+        planted = planted & (mask[:, 1:] & mask[:, :-1])[..., None]
+    return planted
+
+
+def contact_weights(feet, fps: float, leg: Any, mask=None):
+    """(W, N-1, F) in [0, 1]: the soft form of :func:`foot_contacts` foot planting uses, 1 for a
+    point at rest falling linearly to 0 at ``CONTACT_SPEED``, 0 above the height band."""
+    torch_arrays = _is_torch(feet)
+    leg = leg if not isinstance(leg, (int, float)) else (feet[..., 0, 0, 0] * 0 + leg)
+    leg = leg[:, None, None]
+    step = feet[:, 1:] - feet[:, :-1]
+    speed = (step.norm(dim=-1) if torch_arrays else np.linalg.norm(step, axis=-1)) * fps
+    floor = floor_under(feet[..., 1], fps, mask)
+    low = feet[:, :-1, :, 1] <= floor[:, :-1] + CONTACT_HEIGHT * leg
+    ramp = 1.0 - speed / (CONTACT_SPEED * leg)
+    ramp = ramp.clamp(0.0, 1.0) if torch_arrays else np.clip(ramp, 0.0, 1.0)
+    weights = ramp * low
+    if mask is not None:
+        weights = weights * (mask[:, 1:] & mask[:, :-1])[..., None]
+    return weights
