@@ -1,6 +1,7 @@
 """Motion I/O: ``load`` and ``save`` pick the format from the file name.
 
-BVH (``.bvh``, ``.bvh.gz``) and AMASS (``.npz``). Writes are atomic: the data goes to a
+BVH (``.bvh``, ``.bvh.gz``), Acclaim AMC with its ASF skeleton (``.amc``, ``.amc.gz``; see
+:mod:`.asf`) and AMASS (``.npz``). Writes are atomic: the data goes to a
 temporary file in the target folder, which is renamed over the target only when complete,
 so an interrupted or failed write never leaves a partial file.
 """
@@ -16,7 +17,7 @@ from typing import BinaryIO, Iterator
 from ..errors import InputError
 from ..motion import Motion
 
-MOTION_SUFFIXES = (".bvh.gz", ".bvh", ".npz")
+MOTION_SUFFIXES = (".bvh.gz", ".bvh", ".amc.gz", ".amc", ".npz")
 
 
 def strip_motion_suffix(path: str) -> str:
@@ -31,15 +32,29 @@ def _format_of(path: str) -> str:
     lowered = path.lower()
     if lowered.endswith((".bvh", ".bvh.gz")):
         return "bvh"
+    if lowered.endswith((".amc", ".amc.gz")):
+        return "amc"
     if lowered.endswith(".npz"):
         return "amass"
-    raise InputError("unknown motion format (expected .bvh, .bvh.gz or .npz)", path)
+    if lowered.endswith((".asf", ".asf.gz")):
+        raise InputError("an ASF file holds only a skeleton: load its .amc motion file (the ASF is found beside it)", path)
+    raise InputError("unknown motion format (expected .bvh, .bvh.gz, .amc, .amc.gz or .npz)", path)
 
 
-def load(path: str | os.PathLike) -> Motion:
-    """Read a motion file. Bad input raises :class:`~rootmotion.errors.InputError`."""
+def load(path: str | os.PathLike, **options) -> Motion:
+    """Read a motion file. Bad input raises :class:`~rootmotion.errors.InputError`.
+
+    AMC files take ``asf=`` (the skeleton file, else it is looked for beside the AMC) and
+    ``fps=`` (AMC files do not say; 120 unless given)."""
     path = os.fspath(path)
-    if _format_of(path) == "bvh":
+    kind = _format_of(path)
+    if kind == "amc":
+        from .asf import read_amc
+
+        return read_amc(path, **options)
+    if options:
+        raise TypeError(f"options {', '.join(sorted(options))} apply to AMC files only")
+    if kind == "bvh":
         from .bvh import read_bvh
 
         return read_bvh(path)
@@ -49,12 +64,18 @@ def load(path: str | os.PathLike) -> Motion:
 
 
 def save(motion: Motion, path: str | os.PathLike, **options) -> None:
-    """Write ``motion`` to ``path`` in the format its name says (``.bvh``, ``.bvh.gz``, ``.npz``)."""
+    """Write ``motion`` to ``path`` in the format its name says (``.bvh``, ``.bvh.gz``,
+    ``.amc``, ``.amc.gz`` for a motion read from ASF/AMC, ``.npz``)."""
     path = os.fspath(path)
-    if _format_of(path) == "bvh":
+    kind = _format_of(path)
+    if kind == "bvh":
         from .bvh import write_bvh
 
         write_bvh(motion, path, **options)
+    elif kind == "amc":
+        from .asf import write_amc
+
+        write_amc(motion, path, **options)
     else:
         from .amass import write_amass
 
