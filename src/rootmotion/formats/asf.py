@@ -323,11 +323,12 @@ def parse_asf(data: bytes | str) -> ASFSkeleton:
     hierarchy_open = False
     parent_of: dict[str, str] = {}
     hierarchy_lines: list[tuple[int, list[str]]] = []
-    line_number = 0
-    for line_number, raw in enumerate(text.splitlines(), start=1):
+    line_number = last_line = 0
+    for line_number, raw in enumerate(text.split("\n"), start=1):
         tokens = raw.split()
         if not tokens or tokens[0].startswith("#"):
             continue
+        last_line = line_number
         keyword = tokens[0].lower()
         if keyword.startswith(":"):
             if bone is not None:
@@ -420,15 +421,15 @@ def parse_asf(data: bytes | str) -> ASFSkeleton:
             else:
                 hierarchy_lines.append((line_number, tokens))
     if bone is not None:
-        raise InputError(f"bone starting on line {bone['line']} has no 'end' (truncated file?)", line=line_number)
+        raise InputError(f"bone starting on line {bone['line']} has no 'end' (truncated file?)", line=last_line)
     if ":bonedata" not in seen:
-        raise InputError("no :bonedata section (not an ASF file?)", line=line_number)
+        raise InputError("no :bonedata section (not an ASF file?)", line=last_line)
     if ":hierarchy" not in seen:
-        raise InputError("no :hierarchy section (truncated file?)", line=line_number)
+        raise InputError("no :hierarchy section (truncated file?)", line=last_line)
     if ":root" not in seen:
-        raise InputError("no :root section", line=line_number)
+        raise InputError("no :root section", line=last_line)
     if hierarchy_open:
-        raise InputError("the :hierarchy section has no 'end' (truncated file?)", line=line_number)
+        raise InputError("the :hierarchy section has no 'end' (truncated file?)", line=last_line)
     names = {b.name for b in bones}
     for line, tokens in hierarchy_lines:
         parent, kids = tokens[0], tokens[1:]
