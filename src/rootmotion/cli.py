@@ -338,7 +338,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(run=_demo)
 
     inspect = commands.add_parser("inspect", help="summarise motion files (frames, fps, root, height, distance)")
-    inspect.add_argument("files", nargs="+", metavar="FILE", help=".bvh, .bvh.gz or AMASS .npz")
+    inspect.add_argument("files", nargs="+", metavar="FILE", help=".bvh, .bvh.gz, .amc, .amc.gz (its .asf found beside it) or AMASS .npz")
     inspect.add_argument("--json", action="store_true", help="print JSON for machines")
     inspect.set_defaults(run=_inspect)
 
@@ -350,7 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
     generate.set_defaults(run=_generate)
 
     estimate = commands.add_parser("estimate", help="put an estimated root trajectory under motion files")
-    estimate.add_argument("inputs", nargs="+", metavar="INPUT", help=".bvh, .bvh.gz, AMASS .npz, or folders of them")
+    estimate.add_argument("inputs", nargs="+", metavar="INPUT", help=".bvh, .bvh.gz, .amc, .amc.gz, AMASS .npz, or folders of them")
     estimate.add_argument("-o", "--out", help="output file (one input) or folder; default NAME-root.EXT beside each input")
     estimate.add_argument("--model", default="default", help="a checkpoint or run folder from rootmotion train, or default")
     _add_estimate_options(estimate)
@@ -401,14 +401,14 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.set_defaults(run=_reproduce)
 
     plot = commands.add_parser("plot", help="picture of the root path and height of a clip against others (where they drift, where feet slide)")
-    plot.add_argument("clip", metavar="CLIP", help="the reference (ground truth or the input): .bvh, .bvh.gz or .npz")
+    plot.add_argument("clip", metavar="CLIP", help="the reference (ground truth or the input): .bvh, .bvh.gz, .amc, .amc.gz or .npz")
     plot.add_argument("--compare", nargs="+", metavar="OTHER", help="clips to draw against it, e.g. estimates")
     plot.add_argument("-o", "--out", required=True, help="image file: .png, .pdf, .svg, ...")
     plot.add_argument("--title", help="title above the panels")
     plot.set_defaults(run=_plot)
 
     render = commands.add_parser("render", help="skeleton video of a clip and others on a floor, in a following camera")
-    render.add_argument("clip", metavar="CLIP", help="the reference (ground truth or the input): .bvh, .bvh.gz or .npz")
+    render.add_argument("clip", metavar="CLIP", help="the reference (ground truth or the input): .bvh, .bvh.gz, .amc, .amc.gz or .npz")
     render.add_argument("--compare", nargs="+", metavar="OTHER", help="clips on the same skeleton to draw with it, e.g. estimates")
     render.add_argument("-o", "--out", required=True, help="video file: .mp4 or .gif")
     render.add_argument("--layout", choices=["overlay", "side"], default="overlay", help="one scene (default) or side by side")

@@ -34,8 +34,9 @@ Bones may only have rotation dofs (``rx ry rz``); bone translation and length do
 **Frames.** An AMC has no frame rate: 120 fps unless ``fps=`` says otherwise (CMU and HDM05
 capture at 120). Frame-number lines must count up by one; each is followed by one line per bone
 with dofs (``bone values...``), in any order; bones without dofs (``lhipjoint``) may be absent.
-The frame block is parsed in one vectorised pass: tokens from the raw bytes, bone names matched
-as fixed-width byte strings, every number by one ``np.fromstring``; a slower pass runs only to
+The frame block is parsed in one vectorised pass: token boundaries from the raw bytes, bone
+names matched as fixed-width byte strings, every number converted at once (C ``float`` over the
+tokens that are not names), values placed by their bone's columns; a slower pass runs only to
 name a bad line. Values must be finite and at most 1e6 in magnitude in file units.
 
 **Finding the ASF.** ``asf=`` if given; else the first ASF (``.asf`` or ``.asf.gz``, any case)
