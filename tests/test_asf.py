@@ -384,6 +384,7 @@ def test_writing_refuses_what_an_amc_cannot_hold(tiny_files, tmp_path):
     cases = {
         "not from ASF/AMC": motion.replace(source=None),
         "offsets differ": motion.replace(offsets=motion.offsets * 2),
+        "non-finite": motion.replace(root_positions=motion.root_positions * np.nan),
         "no dof": motion.replace(rotations=np.concatenate([motion.rotations[:, :1], np.broadcast_to(quat_about("x", 0.5), (3, 1, 4)), motion.rotations[:, 2:]], axis=1)),
     }
     for expected, bad in cases.items():

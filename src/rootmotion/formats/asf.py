@@ -869,6 +869,8 @@ def amc_bytes(motion: Motion) -> bytes:
         angles = _solve_dofs(local, dof, reference[:, cols] / angle_scale)
         values[:, cols] = np.round(angles * angle_scale, 6)
         changed[cols] = True
+    if not np.isfinite(values[:, changed]).all():
+        raise InputError("the motion has non-finite values (NaN or infinity); nothing written")
     if same_frames:
         if not changed.any():
             return layout.header + layout.body
