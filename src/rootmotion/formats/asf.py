@@ -37,7 +37,7 @@ with dofs (``bone values...``), in any order; bones without dofs (``lhipjoint``)
 The frame block is parsed in one vectorised pass: token boundaries from the raw bytes, bone
 names matched as fixed-width byte strings, every number converted at once (C ``float`` over the
 tokens that are not names), values placed by their bone's columns; a slower pass runs only to
-name a bad line. Values must be finite and at most 1e6 in magnitude in file units.
+name a bad line. Values must be finite and at most :data:`.bvh.MAX_VALUE` (1e7) in magnitude in file units.
 
 **Finding the ASF.** ``asf=`` if given; else the first ASF (``.asf`` or ``.asf.gz``, any case)
 named by the AMC's subject prefix (its name up to an underscore, longest first:
@@ -69,10 +69,9 @@ from ..errors import InputError
 from ..kinematics import quaternions as quat
 from ..motion import Motion
 from . import strip_motion_suffix
-from .bvh import _WHITESPACE, _decode
+from .bvh import MAX_VALUE, _WHITESPACE, _decode
 
 DEFAULT_FPS = 120.0
-LIMIT = 1e6  # largest magnitude accepted for any value, in file units
 INCH_CM = 2.54
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 _NOT_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
@@ -278,8 +277,8 @@ def _asf_files(folder: str) -> dict[str, str]:
 def _number(token: str, what: str, line: int, allow_infinite: bool = False) -> float:
     if _NUMBER.fullmatch(token):
         value = float(token)
-        if abs(value) > LIMIT:
-            raise InputError(f"{what}: value {token} is out of range (magnitude over {LIMIT:g})", line=line)
+        if abs(value) > MAX_VALUE:
+            raise InputError(f"{what}: value {token} is out of range (magnitude over {MAX_VALUE:g})", line=line)
         return value
     if _NOT_FINITE.fullmatch(token):
         if allow_infinite and "n" != token.lstrip("+-")[:1].lower():
@@ -714,7 +713,7 @@ def _scan(body: bytes, skeleton: ASFSkeleton, columns: list[tuple[str, str]], fi
         pass
     if values.size != len(number_starts) or not np.isfinite(values).all():
         _raise_bad_value(body, number_starts, number_ends, token_line[numeric], first_line)
-    too_big = np.abs(values) > LIMIT
+    too_big = np.abs(values) > MAX_VALUE
     is_frame_number = frame_head[head_of_token[numeric]]
     frame_numbers = values[is_frame_number]
     frame_lines = token_line[numeric][is_frame_number]
@@ -727,7 +726,7 @@ def _scan(body: bytes, skeleton: ASFSkeleton, columns: list[tuple[str, str]], fi
     if too_big.any():
         k = np.flatnonzero(too_big)[0]
         token = _decode(body[number_starts[k]:number_ends[k]])
-        raise InputError(f"value {token} is out of range (magnitude over {LIMIT:g} in file units)", line=first_line + int(token_line[numeric][k]))
+        raise InputError(f"value {token} is out of range (magnitude over {MAX_VALUE:g} in file units)", line=first_line + int(token_line[numeric][k]))
     frames = len(frame_numbers)
     # place each value: row = its frame, column = its bone's first column + its place on the line
     frame_of_head = np.cumsum(frame_head) - 1
