@@ -218,3 +218,26 @@ def test_ship_writes_weights_and_a_model_card(tiny_dataset, tmp_path):
     assert shipped.stat().st_size < (run / "checkpoint.pt").stat().st_size  # no optimiser state
     estimator = load_estimator(shipped)
     assert estimator.representation.name == "heading" and estimator.bone_lengths
+
+
+def test_contact_outputs_are_learnt_beside_the_root(tiny_dataset, tmp_path):
+    """--contact-weight widens a trained network by a contact logit per foot point (the root's
+    outputs unchanged at the start) and trains it against the one contact rule's labels."""
+    from rootmotion.models.estimator import load_estimator
+
+    first = train(tiny_config(tiny_dataset, tmp_path / "first", epochs=2, representation="heading"), progress=False)
+    plain = load_estimator(first)
+    widened = plain.with_contacts([15, 16, 19, 20])
+    features, _, mask = next(iter(torch.utils.data.DataLoader(WindowDataset(preprocess(resolve(str(tiny_dataset), "val"), 30.0), 32, 8),
+                                                                batch_size=4)))
+    roots, logits = widened(features, mask, with_contacts=True)
+    torch.testing.assert_close(roots, plain(features, mask))
+    assert logits.shape == (*features.shape[:2], 4) and float(logits.abs().max()) == 0.0
+    tuned = train(tiny_config(tiny_dataset, tmp_path / "tuned", epochs=3, init_from=str(first), model_options={}, contact_weight=10.0),
+                  progress=False)
+    estimator = load_estimator(tuned)
+    from rootmotion.features import foot_joints
+
+    assert estimator.contact_points == foot_joints(estimator.joint_names)
+    _, logits = estimator(features, mask, with_contacts=True)
+    assert float(logits.abs().max()) > 0.0  # learnt

@@ -78,6 +78,8 @@ _TRAIN_FLAGS = {
     "--augment-tempo": ("augment_tempo", float, "play each window up to exp(±A) times as fast (not in the paper; e.g. 0.25)"),
     "--foot-sliding-weight": ("foot_sliding_weight", float,
                               "add this times the feet's mean squared step (cm²) in ground-truth contact to the loss (not in the paper; e.g. 10)"),
+    "--contact-weight": ("contact_weight", float,
+                         "predict each foot point's contact too, with this weight on its BCE loss (not in the paper; e.g. 10)"),
     "--init-from": ("init_from", str, "fine-tune: start from this checkpoint, run folder or 'default' (its network, normalisation, window, fps)"),
     "--grad-clip": ("grad_clip", float, "gradient norm clip (default 5.0 for gru, none otherwise)"),
     "--train-split": ("train_split", str, "split to train on: train (default), val or test"),

@@ -22,12 +22,14 @@ import numpy as np
 
 from ..errors import InputError, RootmotionError
 from ..features import cut_windows, motion_features, window_starts, window_targets
+from ..features.rigs import Rig, rig_features
 from ..formats import atomic_write, load
 from ..kinematics import resample
-from .sources import contents_of
+from ..motion import Motion
+from .sources import contents_of, labels_of
 
 # Bump when anything that shapes cached clips changes (readers, resampling, features).
-CACHE_VERSION = 4
+CACHE_VERSION = 5
 
 
 @dataclasses.dataclass
@@ -60,15 +62,29 @@ def cache_folder() -> pathlib.Path:
     return pathlib.Path(os.environ.get("ROOTMOTION_CACHE", pathlib.Path.home() / ".cache" / "rootmotion"))
 
 
-def _cache_key(files: Sequence[pathlib.Path], fps: float) -> str:
+def _cache_key(files: Sequence[pathlib.Path], fps: float, rows: list[dict[str, str]], rig: dict | None) -> str:
     entries = []
     for file in files:
         stat = file.stat()
         entries.append([str(file.resolve()), stat.st_size, stat.st_mtime_ns])
-    labels = sorted({str(f.resolve().parent.parent / "labels.csv") for f in files})
-    labels = [[p, os.stat(p).st_mtime_ns] for p in labels if os.path.exists(p)]  # contents come from them
-    blob = json.dumps({"version": CACHE_VERSION, "fps": fps, "files": entries, "labels": labels}).encode()
+    blob = json.dumps({"version": CACHE_VERSION, "fps": fps, "files": entries, "labels": rows, "rig": rig}).encode()
     return hashlib.sha256(blob).hexdigest()[:24]
+
+
+def as_labelled(motion: Motion, row: dict[str, str]) -> Motion:
+    """The clip as its ``labels.csv`` row says it is (:mod:`.sources`): its true frame rate,
+    without the leading frames that are not motion, in centimetres (the unit factor the
+    reader has not applied already: an ASF reader converts its own units, BVH is read as
+    it is)."""
+    if row.get("fps"):
+        motion = motion.replace(fps=float(row["fps"]))
+    if row.get("drop_first") and int(row["drop_first"]) > 0:
+        motion = motion.frames(int(row["drop_first"]), motion.num_frames)
+    if row.get("cm_per_unit"):
+        scale = float(row["cm_per_unit"]) / getattr(motion.source, "cm_per_unit", 1.0)
+        if abs(scale - 1.0) > 1e-9:
+            motion = motion.replace(offsets=motion.offsets * scale, root_positions=motion.root_positions * scale)
+    return motion
 
 
 def preprocess(
@@ -76,11 +92,16 @@ def preprocess(
     fps: float = 60.0,
     cache: bool = True,
     progress: bool = True,
+    rig: Rig | None = None,
 ) -> Clips:
-    """Features and root trajectories of ``files`` at ``fps``.
+    """Features and root trajectories of ``files`` at ``fps``, each clip as its
+    ``labels.csv`` row says it is (:func:`as_labelled`).
 
-    A bad file is reported on stderr and skipped. Every clip must share one skeleton (the
-    joints from the root down): a file that differs raises an InputError naming the joints.
+    A bad file is reported on stderr and skipped. Without ``rig`` every clip must share one
+    skeleton (the joints from the root down): a file that differs raises an InputError
+    naming the joints. With ``rig``, clips on other skeletons are put onto it by
+    :func:`rootmotion.features.rigs.rig_features` (joint positions only: for models that
+    read no rotations), so that capture from several studios trains and scores one model.
     """
     files = [pathlib.Path(f) for f in files]
     missing = [f for f in files if not f.is_file()]
@@ -88,7 +109,8 @@ def preprocess(
         raise InputError("no such file", missing[0])
     if not files:
         raise InputError("no motion files to preprocess")
-    key = _cache_key(files, fps)
+    rows = labels_of(files)
+    key = _cache_key(files, fps, rows, None if rig is None else rig.description())
     cached = cache_folder() / f"clips-{key}.npz"
     if cache and cached.is_file():
         try:
@@ -98,20 +120,25 @@ def preprocess(
     features, roots, kept, joint_names, reference = [], [], [], None, None
     from tqdm import tqdm
 
-    for file in tqdm(files, desc="preprocessing", unit="clip", disable=not progress, file=sys.stderr):
+    for file, row in tqdm(list(zip(files, rows)), desc="preprocessing", unit="clip", disable=not progress, file=sys.stderr):
         try:
-            motion = resample(load(file), fps)
+            motion = resample(as_labelled(load(file), row), fps)
+            subtree, names, clip_parents = motion.skeleton_below_root()
+            if rig is not None and names != rig.joint_names:
+                clip_features, clip_roots = rig_features(motion, rig), motion_features(motion)[1]
+            else:
+                clip_features, clip_roots = motion_features(motion)
         except RootmotionError as error:
             print(f"skipped: {error}", file=sys.stderr)
             continue
-        subtree, names, clip_parents = motion.skeleton_below_root()
+        if rig is not None:
+            names, clip_parents = rig.joint_names, np.array(rig.parents)
         if joint_names is None:
             joint_names, reference, parents = names, file, clip_parents
-            offsets = motion.rest_offsets()[subtree]
+            offsets = motion.rest_offsets()[subtree] if rig is None or rig.offsets is None else np.asarray(rig.offsets)
         elif names != joint_names:
             differ = sorted(set(names) ^ set(joint_names)) or ["(same names, other order)"]
             raise InputError(f"skeleton differs from {reference}: joints {', '.join(differ)}", file)
-        clip_features, clip_roots = motion_features(motion)
         features.append(clip_features.astype(np.float32))
         roots.append(clip_roots.astype(np.float32))
         kept.append(file)

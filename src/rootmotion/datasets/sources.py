@@ -2,13 +2,20 @@
 
 A data spec is one of:
 
-- ``bandai-namco`` (the default): the Bandai-Namco capture data, found through
-  ``$ROOTMOTION_BANDAI`` or a ``shared/data/bandai-namco`` folder at or above the working
-  directory, read with its standard split (``splits/{train,val,test}.txt``);
-- a folder with a ``splits/`` subfolder laid out the same way, paths relative to the
-  folder (the split applies);
+- a named set: ``bandai-namco`` (the default), ``hdm05``, ``cmu`` or ``cmu-train``, found as
+  a ``shared/data/NAME`` or ``data/NAME`` folder at or above the working directory
+  (``$ROOTMOTION_BANDAI`` points at the Bandai-Namco one), read with its split;
+- a folder with a ``splits/`` subfolder (``splits/{train,val,test}.txt``, paths relative
+  to the folder): the split applies;
 - motion files, folders (searched recursively) or ``.txt`` lists of paths (one a line,
   relative to the list), in which case every clip is used whatever the split.
+
+Several specs may be given; when every one has a split, each contributes its own.
+
+A ``labels.csv`` in a folder above a clip, with a ``file`` column relative to that folder,
+describes the clip: ``content`` (walk, run, ...), and where the file cannot be trusted,
+``fps`` (the true frame rate, over a header that lies), ``drop_first`` (leading frames
+that are not motion, such as a synthetic rest pose) and ``cm_per_unit`` (the file's unit).
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ from ..errors import InputError
 from ..formats import MOTION_SUFFIXES
 
 BANDAI = "bandai-namco"
+NAMED = (BANDAI, "hdm05", "cmu", "cmu-train")
 SPLITS = ("train", "val", "test")
 
 
@@ -53,33 +61,41 @@ def _read_list(path: pathlib.Path, base: pathlib.Path | None = None) -> list[pat
     return [base / line.strip() for line in lines if line.strip() and not line.startswith("#")]
 
 
-def find_bandai() -> pathlib.Path | None:
-    """The Bandai-Namco data folder, or None when this machine has none."""
-    override = os.environ.get("ROOTMOTION_BANDAI")
+def find_named(name: str) -> pathlib.Path | None:
+    """The folder of a named data set (:data:`NAMED`), or None when this machine has none."""
+    override = os.environ.get("ROOTMOTION_BANDAI") if name == BANDAI else None
     if override:
         return pathlib.Path(override) if pathlib.Path(override).is_dir() else None
     here = pathlib.Path.cwd().resolve()
     for folder in (here, *here.parents):
-        for candidate in (folder / "shared" / "data" / BANDAI, folder / "data" / BANDAI):
+        for candidate in (folder / "shared" / "data" / name, folder / "data" / name):
             if (candidate / "splits").is_dir():
                 return candidate
     return None
 
 
+def find_bandai() -> pathlib.Path | None:
+    """The Bandai-Namco data folder, or None when this machine has none."""
+    return find_named(BANDAI)
+
+
 def _specs(spec: Sequence[str] | str | None) -> list[str]:
     specs = [spec] if isinstance(spec, (str, os.PathLike)) else list(spec or [BANDAI])
-    if specs == [BANDAI]:
-        root = find_bandai()
-        if root is None:
-            raise InputError(f"the {BANDAI} data was not found: set ROOTMOTION_BANDAI or pass --data FOLDER", BANDAI)
-        specs = [str(root)]
-    return specs
+    found = []
+    for item in map(str, specs):
+        if item in NAMED:
+            root = find_named(item)
+            if root is None:
+                hint = "set ROOTMOTION_BANDAI or " if item == BANDAI else ""
+                raise InputError(f"the {item} data was not found: {hint}pass --data FOLDER", item)
+            item = str(root)
+        found.append(item)
+    return found
 
 
 def has_splits(spec: Sequence[str] | str | None = None) -> bool:
-    """Whether the data spec names one folder with a standard split (else every split is all of it)."""
-    specs = _specs(spec)
-    return len(specs) == 1 and (pathlib.Path(specs[0]) / "splits").is_dir()
+    """Whether every folder the data spec names has a standard split (else every split is all of it)."""
+    return all((pathlib.Path(s) / "splits").is_dir() for s in _specs(spec))
 
 
 def resolve(spec: Sequence[str] | str | None = None, split: str | None = None) -> list[pathlib.Path]:
@@ -87,27 +103,42 @@ def resolve(spec: Sequence[str] | str | None = None, split: str | None = None) -
     if split is not None and split not in SPLITS:
         raise ValueError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
     specs = _specs(spec)
-    if len(specs) == 1 and (pathlib.Path(specs[0]) / "splits").is_dir():
-        root = pathlib.Path(specs[0])
-        splits = [split] if split else list(SPLITS)
-        return [f for name in splits for f in _read_list(root / "splits" / f"{name}.txt", root)]
-    return collect_files(specs)
+    if not has_splits(specs):
+        return collect_files(specs)
+    splits = [split] if split else list(SPLITS)
+    return [f for root in map(pathlib.Path, specs) for name in splits for f in _read_list(root / "splits" / f"{name}.txt", root)]
+
+
+def labels_of(files: Sequence[pathlib.Path]) -> list[dict[str, str]]:
+    """The ``labels.csv`` row of each file (empty where none describes it): the nearest
+    such table in a folder above the file whose ``file`` column names it."""
+    tables: dict[pathlib.Path, dict[str, dict[str, str]]] = {}
+    result = []
+    for file in files:
+        resolved = file.resolve()
+        row: dict[str, str] = {}
+        for folder in resolved.parents:
+            if folder not in tables:
+                table = folder / "labels.csv"
+                rows: dict[str, dict[str, str]] = {}
+                if table.is_file():
+                    with open(table, newline="") as handle:
+                        rows = {str((folder / r["file"]).resolve()): r for r in csv.DictReader(handle) if r.get("file")}
+                tables[folder] = rows
+            if str(resolved) in tables[folder]:
+                row = tables[folder][str(resolved)]
+                break
+        result.append(row)
+    return result
 
 
 def contents_of(files: Sequence[pathlib.Path]) -> list[str]:
-    """A content label per file (walk, run, ...): from a ``labels.csv`` beside the data when
-    there is one, else the second ``_`` field of Bandai-style names, else ``"all"``."""
-    labels: dict[str, str] = {}
-    for folder in {f.resolve().parent.parent for f in files}:
-        table = folder / "labels.csv"
-        if table.is_file():
-            with open(table, newline="") as handle:
-                for row in csv.DictReader(handle):
-                    labels[str((folder / row["file"]).resolve())] = row["content"]
+    """A content label per file (walk, run, ...): from a ``labels.csv`` above the data when
+    one names it, else the second ``_`` field of Bandai-style names, else ``"all"``."""
     result = []
-    for file in files:
-        label = labels.get(str(file.resolve()))
-        if label is None:
+    for file, row in zip(files, labels_of(files)):
+        label = row.get("content")
+        if not label:
             parts = file.name.split("_")
             label = parts[1] if len(parts) >= 4 and parts[0].startswith("dataset-") else "all"
         result.append(label)

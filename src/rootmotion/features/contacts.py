@@ -118,3 +118,14 @@ def contact_weights(feet, fps: float, leg: Any, mask=None):
     if mask is not None:
         weights = weights * (mask[:, 1:] & mask[:, :-1])[..., None]
     return weights
+
+
+def contact_labels(feet, fps: float, leg: Any, mask=None):
+    """(W, N, F) 1.0 where foot point f is planted from frame t to t+1 (:func:`foot_contacts`;
+    the last frame takes the one before): the targets of a network's contact outputs."""
+    planted = foot_contacts(feet, fps, leg, mask) * 1.0
+    if _is_torch(planted):
+        import torch
+
+        return torch.cat([planted, planted[:, -1:]], dim=1)
+    return np.concatenate([planted, planted[:, -1:]], axis=1)

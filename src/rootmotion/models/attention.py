@@ -61,8 +61,10 @@ class RootAttention(nn.Module):
         heads: int = 8,
         repeats: int = 3,
         negative_slope: float = 0.2,
+        outputs: int = 3,
     ) -> None:
         super().__init__()
+        self.outputs = outputs  # 3 (the paper's root position) and, ours, a contact logit per foot point
         self.in_features = in_features
         self.window = window
         self.hidden = hidden
@@ -72,7 +74,7 @@ class RootAttention(nn.Module):
         self.embed = nn.Linear(in_features, hidden)
         self.self_attn = nn.MultiheadAttention(hidden, heads, bias=False, batch_first=True)
         self.pos_attn = nn.MultiheadAttention(hidden, heads, bias=False, batch_first=True)
-        self.out = nn.Conv1d(hidden, 3, kernel_size=3, padding=1)
+        self.out = nn.Conv1d(hidden, outputs, kernel_size=3, padding=1)
         self.register_buffer("pe", sinusoid(window, hidden), persistent=False)
 
     def config(self) -> dict[str, int | float]:
@@ -83,6 +85,7 @@ class RootAttention(nn.Module):
             "heads": self.heads,
             "repeats": self.repeats,
             "negative_slope": self.negative_slope,
+            **({"outputs": self.outputs} if self.outputs != 3 else {}),
         }
 
     def _split_heads(self, x: Tensor) -> Tensor:
@@ -108,7 +111,7 @@ class RootAttention(nn.Module):
         padded = ~full
         length = int(mask[padded].any(0).nonzero().max()) + 1
         padded_roots = self._forward(features[padded, :length], mask[padded, :length])
-        roots = padded_roots.new_zeros(*features.shape[:2], 3)
+        roots = padded_roots.new_zeros(*features.shape[:2], self.outputs)
         roots[padded, :length] = padded_roots
         if bool(full.any()):
             roots[full] = self._forward(features[full], None)
@@ -157,9 +160,22 @@ class RootAttention(nn.Module):
         """
         n, taps = h.shape[1], self.out.kernel_size[0]
         dtype = torch.promote_types(h.dtype, torch.float32)
-        per_tap = F.linear(h.to(dtype), self.out.weight.to(dtype).permute(2, 0, 1).flatten(0, 1))  # (B, N, taps * 3)
+        width = self.outputs
+        per_tap = F.linear(h.to(dtype), self.out.weight.to(dtype).permute(2, 0, 1).flatten(0, 1))  # (B, N, taps * outputs)
         per_tap = F.pad(per_tap, (0, 0, taps // 2, taps // 2))
-        return sum(per_tap[:, tap : tap + n, 3 * tap : 3 * tap + 3] for tap in range(taps)) + self.out.bias.to(dtype)
+        return sum(per_tap[:, tap : tap + n, width * tap : width * (tap + 1)] for tap in range(taps)) + self.out.bias.to(dtype)
+
+    def widened(self, outputs: int) -> "RootAttention":
+        """The same network with ``outputs`` output channels: the first ones keep their
+        weights, the new ones start at zero (a contact logit of 0, probability one half)."""
+        other = type(self)(**{**self.config(), "outputs": outputs}).to(self.out.weight.device, self.out.weight.dtype)
+        other.load_state_dict({k: v for k, v in self.state_dict().items() if not k.startswith("out.")}, strict=False)
+        with torch.no_grad():
+            other.out.weight.zero_()
+            other.out.bias.zero_()
+            other.out.weight[: self.outputs] = self.out.weight
+            other.out.bias[: self.outputs] = self.out.bias
+        return other
 
 
 def literal_forward(model: RootAttention, features: Tensor, mask: Tensor | None = None) -> Tensor:

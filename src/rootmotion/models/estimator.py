@@ -40,6 +40,7 @@ class RootEstimator(nn.Module):
         parents: list[int] | None = None,
         bone_lengths: list[float] | None = None,
         offsets: list[list[float]] | None = None,
+        contact_points: list[int] | None = None,
     ):
         super().__init__()
         self.model_name = model_name
@@ -48,6 +49,8 @@ class RootEstimator(nn.Module):
         self.parents = None if parents is None else [int(p) for p in parents]
         self.bone_lengths = None if bone_lengths is None else [float(b) for b in bone_lengths]  # cm, the training skeleton's
         self.offsets = None if offsets is None else [[float(v) for v in o] for o in offsets]  # its rest pose, cm
+        # ours: the joints (features' indices) the network also gives a contact logit for, after the root
+        self.contact_points = None if not contact_points else [int(j) for j in contact_points]
         self.representation = make_representation(representation, self.joint_names, self.parents)
         self.fps = float(fps)
         self.register_buffer("feature_mean", torch.as_tensor(feature_mean, dtype=torch.float32))
@@ -66,14 +69,31 @@ class RootEstimator(nn.Module):
     def window(self) -> int:
         return self.model.window
 
-    def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
+    def forward(self, features: Tensor, mask: Tensor | None = None, with_contacts: bool = False):
+        """Root positions (B, N, 3) in cm; ``with_contacts``: and, for a model with
+        ``contact_points``, the logit (B, N, P) that each of those joints is planted from
+        frame t to t+1 (None for a model without)."""
         inputs, context = self.representation.encode(features, mask)
         normalised = (inputs - self.feature_mean) / self.feature_std
         if mask is not None:
             normalised = normalised.masked_fill(~mask[..., None], 0.0)
         network_dtype = next(self.model.parameters()).dtype  # float32, or another: see with_network_in
-        outputs = self.model(normalised.to(network_dtype), mask).to(normalised.dtype) * self.target_std + self.target_mean
-        return self.representation.decode(outputs, context)
+        raw = self.model(normalised.to(network_dtype), mask).to(normalised.dtype)
+        roots = self.representation.decode(raw[..., :3] * self.target_std + self.target_mean, context)
+        if not with_contacts:
+            return roots
+        return roots, (raw[..., 3:] if self.contact_points else None)
+
+    def with_contacts(self, points: list[int]) -> "RootEstimator":
+        """A copy that also predicts contacts of the joints ``points``: its network widened
+        by one output per point (the model must take an ``outputs`` option, as the
+        attention model does), the root's outputs unchanged."""
+        if not hasattr(self.model, "widened"):
+            raise ValueError(f"the {self.model_name} model cannot predict contacts (it has no outputs option)")
+        other = copy.deepcopy(self)
+        other.model = self.model.widened(3 + len(points))
+        other.contact_points = [int(j) for j in points]
+        return other
 
     def with_network_in(self, dtype: torch.dtype) -> "RootEstimator":
         """A copy whose network holds its weights in ``dtype`` (inputs, normalisation and
@@ -94,6 +114,7 @@ class RootEstimator(nn.Module):
             "parents": self.parents,
             "bone_lengths": self.bone_lengths,
             "offsets": self.offsets,
+            **({"contact_points": self.contact_points} if self.contact_points else {}),
         }
 
     def checkpoint(self) -> dict[str, Any]:

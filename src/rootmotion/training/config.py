@@ -48,6 +48,7 @@ class TrainConfig:
     augment_tempo: float = 0.0  # play each window exp(U(-a, a)) times as fast (not the paper's)
     augment_proportions: float = 0.0  # scale legs, hip width, spine and arms by exp(U(-a, a)) each (not the paper's)
     foot_sliding_weight: float = 0.0  # adds this times the feet's mean squared step (cm^2) in ground-truth contact (not the paper's)
+    contact_weight: float = 0.0  # ours: weight of a BCE loss on per-foot-point contact outputs (0: no contact outputs)
     init_from: str | None = None  # a checkpoint, run folder or "default" to fine-tune: its network, normalisation, window and fps
     seed: int = 0
     device: str = "auto"

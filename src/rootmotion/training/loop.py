@@ -38,7 +38,7 @@ import torch.distributed as dist
 from ..datasets import WindowDataset, has_splits, preprocess, resolve
 from ..errors import InputError
 from ..features import bone_lengths, foot_joints, scale_bones, split_features, turn_about_vertical, warp_time
-from ..features.contacts import foot_contacts, leg_chains, leg_length
+from ..features.contacts import contact_labels, foot_contacts, leg_chains, leg_length
 from ..features.skeletons import body_segments
 from ..features.representations import make_representation
 from ..formats import atomic_write, atomic_write_text
@@ -50,7 +50,7 @@ from .config import TrainConfig, learning_rate
 # settings a resumed run must keep: they shape the model, the data or the order of steps
 _FIXED_ON_RESUME = ("model", "model_options", "representation", "data", "train_split", "fps", "window", "stride",
                     "batch_size", "seed", "augment_yaw", "augment_proportions", "augment_tempo", "lr_schedule",
-                    "foot_sliding_weight", "init_from")
+                    "foot_sliding_weight", "contact_weight", "init_from")
 STEP_FIELDS = ["step", "epoch", "loss", "lr", "windows_per_s", "elapsed_s"]
 EPOCH_FIELDS = ["epoch", "step", "train_loss", "val_loss", "elapsed_s"]
 
@@ -59,6 +59,13 @@ def masked_mse(prediction: torch.Tensor, target: torch.Tensor, mask: torch.Tenso
     """Mean squared error (cm^2) over the valid frames and the 3 coordinates."""
     weight = mask[..., None].to(prediction.dtype)
     return ((prediction - target) ** 2 * weight).sum() / (weight.sum() * 3).clamp_min(1.0)
+
+
+def masked_contact_loss(logits: torch.Tensor, labels: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Binary cross-entropy of contact logits (B, N, F) against labels (B, N, F) on valid frames."""
+    weight = mask[..., None].to(logits.dtype).expand_as(logits)
+    loss = torch.nn.functional.binary_cross_entropy_with_logits(logits, labels.to(logits.dtype), weight=weight, reduction="sum")
+    return loss / weight.sum().clamp_min(1.0)
 
 
 def masked_sliding(prediction: torch.Tensor, target: torch.Tensor, relative_feet: torch.Tensor, mask: torch.Tensor,
@@ -304,6 +311,8 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
         ).to(device)
     joints, feet = len(parents), [j - 1 for j in foot_joints(train_set.clips.joint_names)]
     legs = leg_chains(train_set.clips.joint_names, parents)
+    if config.contact_weight and not estimator.contact_points:
+        estimator = estimator.with_contacts([j + 1 for j in feet]).to(device)
     optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
     step, elapsed, epoch_loss, windows_seen = 0, 0.0, [0.0, 0], 0
     best_val_loss = math.inf
@@ -396,13 +405,18 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
                 for group in optimizer.param_groups:
                     group["lr"] = lr
                 optimizer.zero_grad(set_to_none=True)
-                prediction = model(features, mask)
+                prediction, contact_logits = model(features, mask, with_contacts=True)
                 loss = masked_mse(prediction, target, mask)  # what is logged and validated: the paper's loss
                 objective = loss
-                if config.foot_sliding_weight:
+                if config.foot_sliding_weight or config.contact_weight:
                     relative = split_features(features, joints)[1]
-                    objective = loss + config.foot_sliding_weight * masked_sliding(prediction, target, relative[:, :, feet], mask, config.fps,
-                                                                                   leg_length(relative, legs, mask))
+                    leg = leg_length(relative, legs, mask)
+                if config.foot_sliding_weight:
+                    objective = objective + config.foot_sliding_weight * masked_sliding(prediction, target, relative[:, :, feet], mask,
+                                                                                        config.fps, leg)
+                if config.contact_weight:
+                    labels = contact_labels(target[:, :, None] + relative[:, :, feet], config.fps, leg, mask)
+                    objective = objective + config.contact_weight * masked_contact_loss(contact_logits, labels, mask)
                 objective.backward()
                 norm = torch.nn.utils.clip_grad_norm_(estimator.parameters(), config.grad_clip or float("inf"))
                 if ranks.any(not (torch.isfinite(norm) and torch.isfinite(objective))):
