@@ -38,7 +38,7 @@ def test_chains_need_feet_and_sides():
     names, parents, lengths = subtree(procedural.walk(seconds=0.2))
     assert set(body_chains(names, parents)) == {"spine", "leg_left", "leg_right", "arm_left", "arm_right"}
     no_feet = [n.replace("Foot", "Paw").replace("Toes", "Claw") for n in names]
-    with pytest.raises(ValueError, match="no leg left, leg right"):
+    with pytest.raises(ValueError, match="no left leg or right leg"):
         match_joints(names, parents, lengths, no_feet, parents, lengths)
 
 
@@ -74,3 +74,284 @@ def test_a_rotation_model_refuses_another_rest_pose(tiny_dataset, tmp_path):
     other = clip.replace(offsets=quat.rotate(np.broadcast_to(turn, clip.offsets.shape[:-1] + (4,)), clip.offsets))
     with pytest.raises(InputError, match="rest pose is not the model's"):
         estimate(other, paper)
+
+
+# -- naming conventions ------------------------------------------------------------------
+# Each builds a hierarchy as the convention has it (cm, Y up, facing +Z: the left is +X):
+# central rows (name, parent, offset), then limb rows with {s} / {c} for the side's long and
+# short spelling, given for the left and mirrored for the right.
+
+from rootmotion.features.skeletons import load_joint_map, read_body, rest_positions  # noqa: E402
+
+
+def humanoid(central, limbs, sides, prefix=""):
+    rows = [(prefix + n, p and prefix + p, o) for n, p, o in central]
+    for side, flip in zip(sides, (1.0, -1.0)):
+        rows += [(prefix + n.format(**side), prefix + p.format(**side), (flip * o[0], o[1], o[2])) for n, p, o in limbs]
+    names = [n for n, _, _ in rows]
+    parents = [names.index(p) if p else -1 for _, p, _ in rows]
+    return names, parents, np.array([o for _, _, o in rows], dtype=float)
+
+
+def check_body(rig, sides, hips, spine, leg, arm, parts, neck=None, prefix=""):
+    """The chains and parts read from ``rig``, with names alone and with the rest pose, are
+    the expected ones (templates as in :func:`humanoid`), and the Bandai-Namco skeleton of
+    the shipped model matches onto it joint for joint at the feet, knees, hips and hands."""
+    names, parents, offsets = rig
+    name = lambda template, side: prefix + template.format(**side)
+    for positions in (None, rest_positions(offsets, parents)):
+        body = read_body(names, parents, positions)
+        got = {key: [names[j] for j in chain] for key, chain in body.chains.items()}
+        expected = {"spine": [prefix + n for n in spine]}
+        for key, side in zip(("left", "right"), sides):
+            expected[f"leg_{key}"] = [name(n, side) for n in leg]
+            expected[f"arm_{key}"] = [name(n, side) for n in arm]
+            for part, template in parts.items():
+                assert names[body.parts[f"{key}_{part}"]] == name(template, side), (key, part)
+            assert f"{key}_toe" in body.parts or "toe" not in parts
+        assert got == expected
+        assert names[body.parts["hips"]] == prefix + hips
+        assert (names[body.parts["neck"]] if "neck" in body.parts else None) == (neck and prefix + neck)
+    model, model_parents, model_lengths = subtree(procedural.walk(seconds=0.2))
+    match = match_joints(model, model_parents, model_lengths, names, parents, np.linalg.norm(offsets, axis=-1),
+                         rest_positions(offsets, parents))
+    exact = {model[i]: names[match.first[i]] for i in range(len(model)) if match.weights[i] == 0}
+    assert exact["Hips"] == prefix + hips
+    for key, side in zip("LR", sides):
+        for model_joint, part in (("UpperLeg", "thigh"), ("LowerLeg", "shin"), ("Foot", "foot"), ("Toes", "toe"),
+                                  ("UpperArm", "upper_arm"), ("LowerArm", "forearm"), ("Hand", "hand")):
+            if part in parts:
+                assert exact[f"{model_joint}_{key}"] == name(parts[part], side), (model_joint, key)
+    return match
+
+
+def test_bandai_namco():
+    central = [("joint_Root", None, (0, 0, 0)), ("Hips", "joint_Root", (0, 95, 0)), ("Spine", "Hips", (0, 15, 0)),
+               ("Chest", "Spine", (0, 9, 0)), ("Neck", "Chest", (0, 16, 0)), ("Head", "Neck", (0, 6, 0))]
+    limbs = [("Shoulder_{c}", "Chest", (3, 12, 0)), ("UpperArm_{c}", "Shoulder_{c}", (11, 0, 0)),
+             ("LowerArm_{c}", "UpperArm_{c}", (26, 0, 0)), ("Hand_{c}", "LowerArm_{c}", (24, 0, 0)),
+             ("UpperLeg_{c}", "Hips", (9, -4, 0)), ("LowerLeg_{c}", "UpperLeg_{c}", (0, -40, 0)),
+             ("Foot_{c}", "LowerLeg_{c}", (0, -41, 0)), ("Toes_{c}", "Foot_{c}", (0, -8, 12))]
+    sides = [{"c": "L"}, {"c": "R"}]
+    check_body(humanoid(central, limbs, sides), sides, "Hips", ["Hips", "Spine", "Chest", "Neck", "Head"],
+               ["Hips", "UpperLeg_{c}", "LowerLeg_{c}", "Foot_{c}", "Toes_{c}"],
+               ["Chest", "Shoulder_{c}", "UpperArm_{c}", "LowerArm_{c}", "Hand_{c}"],
+               {"thigh": "UpperLeg_{c}", "shin": "LowerLeg_{c}", "foot": "Foot_{c}", "toe": "Toes_{c}",
+                "clavicle": "Shoulder_{c}", "upper_arm": "UpperArm_{c}", "forearm": "LowerArm_{c}", "hand": "Hand_{c}"}, neck="Neck")
+
+
+def test_bandai_namco_onto_itself_is_the_identity():
+    """The shipped model's own rig keeps every joint where it is: its clips' features do not change."""
+    from rootmotion.estimation import resolve_estimator
+
+    model = resolve_estimator()
+    lengths = np.asarray(model.bone_lengths)
+    match = match_joints(model.joint_names, model.parents, lengths, model.joint_names, model.parents, lengths)
+    assert match.first.tolist() == match.second.tolist() == list(range(len(model.joint_names)))
+    assert not match.weights.any()
+    clip = procedural.walk(seconds=0.5)
+    names, parents, lengths = subtree(clip)
+    assert names == model.joint_names
+    match = match_joints(names, parents, lengths, names, parents, lengths, rest_positions(clip.offsets[clip.descendants()], parents))
+    positions = clip.global_positions()[:, clip.descendants()]
+    np.testing.assert_array_equal(match.apply(positions), positions)
+
+
+def test_cmu_cgspeed():
+    central = [("Hips", None, (0, 95, 0)), ("LowerBack", "Hips", (0, 2, 0)), ("Spine", "LowerBack", (0, 12, 0)),
+               ("Spine1", "Spine", (0, 12, 0)), ("Neck", "Spine1", (0, 10, 0)), ("Neck1", "Neck", (0, 4, 0)), ("Head", "Neck1", (0, 5, 0))]
+    limbs = [("{c}HipJoint", "Hips", (0, 0, 0)), ("{s}UpLeg", "{c}HipJoint", (9, -5, 2)), ("{s}Leg", "{s}UpLeg", (0, -42, 0)),
+             ("{s}Foot", "{s}Leg", (0, -40, 0)), ("{s}ToeBase", "{s}Foot", (0, -5, 12)), ("{s}Shoulder", "Spine1", (2, 8, 0)),
+             ("{s}Arm", "{s}Shoulder", (14, 0, 0)), ("{s}ForeArm", "{s}Arm", (27, 0, 0)), ("{s}Hand", "{s}ForeArm", (24, 0, 0)),
+             ("{s}FingerBase", "{s}Hand", (4, 0, 0)), ("{s}HandIndex1", "{s}FingerBase", (3, 0, 0)), ("{c}Thumb", "{s}Hand", (2, 0, 3))]
+    sides = [{"s": "Left", "c": "L"}, {"s": "Right", "c": "R"}]
+    check_body(humanoid(central, limbs, sides), sides, "Hips", ["Hips", "LowerBack", "Spine", "Spine1", "Neck", "Neck1", "Head"],
+               ["Hips", "{c}HipJoint", "{s}UpLeg", "{s}Leg", "{s}Foot", "{s}ToeBase"],
+               ["Spine1", "{s}Shoulder", "{s}Arm", "{s}ForeArm", "{s}Hand"],
+               {"thigh": "{s}UpLeg", "shin": "{s}Leg", "foot": "{s}Foot", "toe": "{s}ToeBase",
+                "clavicle": "{s}Shoulder", "upper_arm": "{s}Arm", "forearm": "{s}ForeArm", "hand": "{s}Hand"}, neck="Neck")
+
+
+def test_cmu_asf():
+    central = [("root", None, (0, 95, 0)), ("lowerback", "root", (0, 2, 0)), ("upperback", "lowerback", (0, 12, 0)),
+               ("thorax", "upperback", (0, 12, 0)), ("lowerneck", "thorax", (0, 10, 0)), ("upperneck", "lowerneck", (0, 4, 0)),
+               ("head", "upperneck", (0, 5, 0))]
+    limbs = [("{c}hipjoint", "root", (0, 0, 0)), ("{c}femur", "{c}hipjoint", (9, -5, 2)), ("{c}tibia", "{c}femur", (0, -42, 0)),
+             ("{c}foot", "{c}tibia", (0, -40, 0)), ("{c}toes", "{c}foot", (0, -5, 12)), ("{c}clavicle", "thorax", (2, 8, 0)),
+             ("{c}humerus", "{c}clavicle", (14, 0, 0)), ("{c}radius", "{c}humerus", (27, 0, 0)), ("{c}wrist", "{c}radius", (24, 0, 0)),
+             ("{c}hand", "{c}wrist", (4, 0, 0)), ("{c}fingers", "{c}hand", (4, 0, 0)), ("{c}thumb", "{c}hand", (2, 0, 3))]
+    sides = [{"c": "l"}, {"c": "r"}]
+    check_body(humanoid(central, limbs, sides), sides, "root", ["root", "lowerback", "upperback", "thorax", "lowerneck", "upperneck", "head"],
+               ["root", "{c}hipjoint", "{c}femur", "{c}tibia", "{c}foot", "{c}toes"],
+               ["thorax", "{c}clavicle", "{c}humerus", "{c}radius", "{c}wrist"],
+               {"thigh": "{c}femur", "shin": "{c}tibia", "foot": "{c}foot", "toe": "{c}toes",
+                "clavicle": "{c}clavicle", "upper_arm": "{c}humerus", "forearm": "{c}radius", "hand": "{c}wrist"}, neck="lowerneck")
+
+
+def test_daz_poser():
+    central = [("hip", None, (0, 95, 0)), ("abdomen", "hip", (0, 20, -1)), ("chest", "abdomen", (0, 12, 0)),
+               ("neck", "chest", (0, 22, -2)), ("head", "neck", (0, 7, 1)), ("leftEye", "head", (4, 8, 8)), ("rightEye", "head", (-4, 8, 8))]
+    limbs = [("{c}Collar", "chest", (3, 19, -5)), ("{c}Shldr", "{c}Collar", (9, -2, 1)), ("{c}ForeArm", "{c}Shldr", (28, -2, 0)),
+             ("{c}Hand", "{c}ForeArm", (22, 1, 0)), ("{c}Thumb1", "{c}Hand", (1, 0, 3)), ("{c}Index1", "{c}Hand", (8, 1, 5)),
+             ("{c}Buttock", "hip", (9, 4, 1)), ("{c}Thigh", "{c}Buttock", (0, -2, -2)), ("{c}Shin", "{c}Thigh", (0, -37, 1)),
+             ("{c}Foot", "{c}Shin", (1, -45, -5)), ("{c}Toe", "{c}Foot", (0, -4, 12))]
+    sides = [{"c": "l"}, {"c": "r"}]
+    check_body(humanoid(central, limbs, sides), sides, "hip", ["hip", "abdomen", "chest", "neck", "head"],
+               ["hip", "{c}Buttock", "{c}Thigh", "{c}Shin", "{c}Foot", "{c}Toe"],
+               ["chest", "{c}Collar", "{c}Shldr", "{c}ForeArm", "{c}Hand"],
+               {"thigh": "{c}Thigh", "shin": "{c}Shin", "foot": "{c}Foot", "toe": "{c}Toe",
+                "clavicle": "{c}Collar", "upper_arm": "{c}Shldr", "forearm": "{c}ForeArm", "hand": "{c}Hand"}, neck="neck")
+
+
+@pytest.mark.parametrize("prefix", ["mixamorig:", "mixamorig1:", "Character1_", ""])
+def test_mixamo(prefix):
+    central = [("Hips", None, (0, 95, 0)), ("Spine", "Hips", (0, 10, 0)), ("Spine1", "Spine", (0, 12, 0)),
+               ("Spine2", "Spine1", (0, 12, 0)), ("Neck", "Spine2", (0, 15, 0)), ("Head", "Neck", (0, 8, 2)),
+               ("HeadTop_End", "Head", (0, 18, 0))]
+    limbs = [("{s}UpLeg", "Hips", (9, -6, 0)), ("{s}Leg", "{s}UpLeg", (0, -42, 0)), ("{s}Foot", "{s}Leg", (0, -40, 0)),
+             ("{s}ToeBase", "{s}Foot", (0, -6, 12)), ("{s}Toe_End", "{s}ToeBase", (0, 0, 8)), ("{s}Shoulder", "Spine2", (6, 10, 0)),
+             ("{s}Arm", "{s}Shoulder", (11, 0, 0)), ("{s}ForeArm", "{s}Arm", (27, 0, 0)), ("{s}Hand", "{s}ForeArm", (25, 0, 0)),
+             ("{s}HandIndex1", "{s}Hand", (9, 0, 2))]
+    sides = [{"s": "Left"}, {"s": "Right"}]
+    check_body(humanoid(central, limbs, sides, prefix), sides, "Hips", ["Hips", "Spine", "Spine1", "Spine2", "Neck", "Head"],
+               ["Hips", "{s}UpLeg", "{s}Leg", "{s}Foot", "{s}ToeBase", "{s}Toe_End"],
+               ["Spine2", "{s}Shoulder", "{s}Arm", "{s}ForeArm", "{s}Hand"],
+               {"thigh": "{s}UpLeg", "shin": "{s}Leg", "foot": "{s}Foot", "toe": "{s}ToeBase",
+                "clavicle": "{s}Shoulder", "upper_arm": "{s}Arm", "forearm": "{s}ForeArm", "hand": "{s}Hand"}, neck="Neck", prefix=prefix)
+
+
+@pytest.mark.parametrize("spelling", ["SMPL-X", "smpl"])
+def test_smpl(spelling):
+    """SMPL's ankle is the foot and its foot the toes; its collar the clavicle, its shoulder the upper arm."""
+    if spelling == "SMPL-X":
+        hips, spine, neck, head = "Pelvis", ["Spine1", "Spine2", "Spine3"], "Neck", "Head"
+        sides, part = [{"c": "L"}, {"c": "R"}], lambda n: "{c}_" + n.capitalize()
+    else:
+        hips, spine, neck, head = "pelvis", ["spine1", "spine2", "spine3"], "neck", "head"
+        sides, part = [{"c": "left"}, {"c": "right"}], lambda n: "{c}_" + n
+    central = [(hips, None, (0, 95, 0)), (spine[0], hips, (0, 11, -1)), (spine[1], spine[0], (0, 13, 0)),
+               (spine[2], spine[1], (0, 6, 0)), (neck, spine[2], (0, 21, -3)), (head, neck, (0, 7, 5))]
+    limbs = [(part("hip"), hips, (6, -9, 0)), (part("knee"), part("hip"), (4, -38, 0)), (part("ankle"), part("knee"), (-1, -40, -4)),
+             (part("foot"), part("ankle"), (1, -6, 12)), (part("collar"), spine[2], (7, 11, -3)),
+             (part("shoulder"), part("collar"), (11, 3, -1)), (part("elbow"), part("shoulder"), (26, -1, -2)),
+             (part("wrist"), part("elbow"), (25, 1, 0)), (part("hand"), part("wrist"), (8, -1, -1))]
+    check_body(humanoid(central, limbs, sides), sides, hips, [hips, *spine, neck, head],
+               [hips, part("hip"), part("knee"), part("ankle"), part("foot")],
+               [spine[2], part("collar"), part("shoulder"), part("elbow"), part("wrist")],
+               {"thigh": part("hip"), "shin": part("knee"), "foot": part("ankle"), "toe": part("foot"),
+                "clavicle": part("collar"), "upper_arm": part("shoulder"), "forearm": part("elbow"), "hand": part("wrist")}, neck=neck)
+
+
+def test_unreal_mannequin():
+    """Unreal's root stands on the floor above the pelvis; twist bones hang beside the limbs."""
+    spine = ["pelvis", "spine_01", "spine_02", "spine_03", "spine_04", "spine_05", "neck_01", "neck_02", "head"]
+    central = [("root", None, (0, 0, 0)), ("pelvis", "root", (0, 95, 0))] + [(n, p, (0, 8, 0)) for p, n in zip(spine, spine[1:])]
+    limbs = [("thigh_{c}", "pelvis", (9, -4, 0)), ("thigh_twist_01_{c}", "thigh_{c}", (0, -20, 0)), ("calf_{c}", "thigh_{c}", (0, -42, 0)),
+             ("calf_twist_01_{c}", "calf_{c}", (0, -20, 0)), ("foot_{c}", "calf_{c}", (0, -40, 0)), ("ball_{c}", "foot_{c}", (0, -5, 12)),
+             ("clavicle_{c}", "spine_05", (3, 5, 0)), ("upperarm_{c}", "clavicle_{c}", (14, 0, 0)),
+             ("upperarm_twist_01_{c}", "upperarm_{c}", (12, 0, 0)), ("lowerarm_{c}", "upperarm_{c}", (27, 0, 0)),
+             ("hand_{c}", "lowerarm_{c}", (24, 0, 0)), ("index_01_{c}", "hand_{c}", (5, 0, 2))]
+    sides = [{"c": "l"}, {"c": "r"}]
+    check_body(humanoid(central, limbs, sides), sides, "pelvis", spine,
+               ["pelvis", "thigh_{c}", "calf_{c}", "foot_{c}", "ball_{c}"],
+               ["spine_05", "clavicle_{c}", "upperarm_{c}", "lowerarm_{c}", "hand_{c}"],
+               {"thigh": "thigh_{c}", "shin": "calf_{c}", "foot": "foot_{c}", "toe": "ball_{c}",
+                "clavicle": "clavicle_{c}", "upper_arm": "upperarm_{c}", "forearm": "lowerarm_{c}", "hand": "hand_{c}"}, neck="neck_01")
+
+
+def test_unity_rokoko_humanoid():
+    central = [("Hips", None, (0, 95, 0)), ("Spine", "Hips", (0, 10, 0)), ("Chest", "Spine", (0, 12, 0)),
+               ("UpperChest", "Chest", (0, 12, 0)), ("Neck", "UpperChest", (0, 15, 0)), ("Head", "Neck", (0, 8, 0))]
+    limbs = [("{s}UpperLeg", "Hips", (9, -6, 0)), ("{s}LowerLeg", "{s}UpperLeg", (0, -42, 0)), ("{s}Foot", "{s}LowerLeg", (0, -40, 0)),
+             ("{s}Toes", "{s}Foot", (0, -6, 12)), ("{s}Shoulder", "UpperChest", (4, 10, 0)), ("{s}UpperArm", "{s}Shoulder", (12, 0, 0)),
+             ("{s}LowerArm", "{s}UpperArm", (27, 0, 0)), ("{s}Hand", "{s}LowerArm", (25, 0, 0))]
+    sides = [{"s": "Left"}, {"s": "Right"}]
+    check_body(humanoid(central, limbs, sides), sides, "Hips", ["Hips", "Spine", "Chest", "UpperChest", "Neck", "Head"],
+               ["Hips", "{s}UpperLeg", "{s}LowerLeg", "{s}Foot", "{s}Toes"],
+               ["UpperChest", "{s}Shoulder", "{s}UpperArm", "{s}LowerArm", "{s}Hand"],
+               {"thigh": "{s}UpperLeg", "shin": "{s}LowerLeg", "foot": "{s}Foot", "toe": "{s}Toes",
+                "clavicle": "{s}Shoulder", "upper_arm": "{s}UpperArm", "forearm": "{s}LowerArm", "hand": "{s}Hand"}, neck="Neck")
+
+
+def test_xsens_mvn():
+    """L5, L3, T12 and T8 are vertebrae, not left joints."""
+    central = [("Pelvis", None, (0, 95, 0)), ("L5", "Pelvis", (0, 10, 0)), ("L3", "L5", (0, 10, 0)), ("T12", "L3", (0, 10, 0)),
+               ("T8", "T12", (0, 10, 0)), ("Neck", "T8", (0, 20, 0)), ("Head", "Neck", (0, 9, 0))]
+    limbs = [("{s}UpperLeg", "Pelvis", (9, -3, 0)), ("{s}LowerLeg", "{s}UpperLeg", (0, -42, 0)), ("{s}Foot", "{s}LowerLeg", (0, -42, 0)),
+             ("{s}Toe", "{s}Foot", (0, -6, 15)), ("{s}Shoulder", "T8", (3, 15, 0)), ("{s}UpperArm", "{s}Shoulder", (14, 0, 0)),
+             ("{s}ForeArm", "{s}UpperArm", (28, 0, 0)), ("{s}Hand", "{s}ForeArm", (25, 0, 0))]
+    sides = [{"s": "Left"}, {"s": "Right"}]
+    check_body(humanoid(central, limbs, sides), sides, "Pelvis", ["Pelvis", "L5", "L3", "T12", "T8", "Neck", "Head"],
+               ["Pelvis", "{s}UpperLeg", "{s}LowerLeg", "{s}Foot", "{s}Toe"],
+               ["T8", "{s}Shoulder", "{s}UpperArm", "{s}ForeArm", "{s}Hand"],
+               {"thigh": "{s}UpperLeg", "shin": "{s}LowerLeg", "foot": "{s}Foot", "toe": "{s}Toe",
+                "clavicle": "{s}Shoulder", "upper_arm": "{s}UpperArm", "forearm": "{s}ForeArm", "hand": "{s}Hand"}, neck="Neck")
+
+
+def test_3ds_max_biped():
+    """Bip01 carries the motion above the pelvis; the thighs hang from the first spine link,
+    the clavicles from the neck."""
+    central = [("Bip01", None, (0, 95, 0)), ("Bip01 Pelvis", "Bip01", (0, 0, 0)), ("Bip01 Spine", "Bip01 Pelvis", (0, 8, 0)),
+               ("Bip01 Spine1", "Bip01 Spine", (0, 15, 0)), ("Bip01 Neck", "Bip01 Spine1", (0, 22, 0)), ("Bip01 Head", "Bip01 Neck", (0, 8, 0))]
+    limbs = [("Bip01 {c} Thigh", "Bip01 Spine", (9, -12, 0)), ("Bip01 {c} Calf", "Bip01 {c} Thigh", (0, -42, 0)),
+             ("Bip01 {c} Foot", "Bip01 {c} Calf", (0, -40, 0)), ("Bip01 {c} Toe0", "Bip01 {c} Foot", (0, -6, 12)),
+             ("Bip01 {c} Clavicle", "Bip01 Neck", (3, 0, 0)), ("Bip01 {c} UpperArm", "Bip01 {c} Clavicle", (14, 0, 0)),
+             ("Bip01 {c} Forearm", "Bip01 {c} UpperArm", (27, 0, 0)), ("Bip01 {c} Hand", "Bip01 {c} Forearm", (25, 0, 0)),
+             ("Bip01 {c} Finger0", "Bip01 {c} Hand", (3, 0, 3))]
+    sides = [{"c": "L"}, {"c": "R"}]
+    check_body(humanoid(central, limbs, sides), sides, "Bip01 Pelvis",
+               ["Bip01 Pelvis", "Bip01 Spine", "Bip01 Spine1", "Bip01 Neck", "Bip01 Head"],
+               ["Bip01 Pelvis", "Bip01 Spine", "Bip01 {c} Thigh", "Bip01 {c} Calf", "Bip01 {c} Foot", "Bip01 {c} Toe0"],
+               ["Bip01 Neck", "Bip01 {c} Clavicle", "Bip01 {c} UpperArm", "Bip01 {c} Forearm", "Bip01 {c} Hand"],
+               {"thigh": "Bip01 {c} Thigh", "shin": "Bip01 {c} Calf", "foot": "Bip01 {c} Foot", "toe": "Bip01 {c} Toe0",
+                "clavicle": "Bip01 {c} Clavicle", "upper_arm": "Bip01 {c} UpperArm", "forearm": "Bip01 {c} Forearm",
+                "hand": "Bip01 {c} Hand"}, neck="Bip01 Neck")
+
+
+@pytest.mark.parametrize("prefix", ["DEF-", "ORG-", "MCH-"])
+@pytest.mark.parametrize("suffix", [".{c}", "_{c}", " {c}"])
+def test_blender_rigify(prefix, suffix):
+    """Rigify names no neck or head (spine.004 to spine.006) and splits limbs into twist bones (thigh.L.001)."""
+    spine = ["spine"] + [f"spine.00{i}" for i in range(1, 7)]
+    central = [("spine", None, (0, 95, 0))] + [(n, p, (0, 10, 0)) for p, n in zip(spine, spine[1:])]
+    x = lambda n: n + suffix
+    limbs = [(x("pelvis"), "spine", (5, 0, 5)), (x("thigh"), "spine", (9, -3, 0)), (x("thigh") + ".001", x("thigh"), (0, -21, 0)),
+             (x("shin"), x("thigh") + ".001", (0, -21, 0)), (x("shin") + ".001", x("shin"), (0, -20, 0)),
+             (x("foot"), x("shin") + ".001", (0, -20, 0)), (x("toe"), x("foot"), (0, -5, 12)),
+             (x("shoulder"), "spine.003", (2, 8, 2)), (x("upper_arm"), x("shoulder"), (14, 0, 0)),
+             (x("upper_arm") + ".001", x("upper_arm"), (14, 0, 0)), (x("forearm"), x("upper_arm") + ".001", (13, 0, 0)),
+             (x("forearm") + ".001", x("forearm"), (12, 0, 0)), (x("hand"), x("forearm") + ".001", (0, 0, 0))]
+    sides = [{"c": "L"}, {"c": "R"}]
+    rig = humanoid(central, limbs, sides, prefix)
+    match = check_body(
+        rig, sides, "spine", spine,
+        ["spine", x("thigh"), x("thigh") + ".001", x("shin"), x("shin") + ".001", x("foot"), x("toe")],
+        ["spine.003", x("shoulder"), x("upper_arm"), x("upper_arm") + ".001", x("forearm"), x("forearm") + ".001", x("hand")],
+        {"thigh": x("thigh"), "shin": x("shin"), "foot": x("foot"), "toe": x("toe"),
+         "clavicle": x("shoulder"), "upper_arm": x("upper_arm"), "forearm": x("forearm"), "hand": x("hand")}, prefix=prefix)
+    assert rig[0][match.first[4]] == prefix + "spine.006" and match.weights[4] == 0  # the model's head
+
+
+@pytest.mark.parametrize("turn", [False, True])
+@pytest.mark.parametrize("left, right", [(1, 2), (2, 1)])
+def test_sides_from_the_rest_pose_where_names_tell_none(left, right, turn):
+    """Names with no side: of two legs (arms), the one with ((a - b) x up) . facing > 0 is the
+    left, facing being where the toes point; the same whichever way the rig faces."""
+    central = [("Hips", None, (0, 95, 0)), ("Spine", "Hips", (0, 15, 0)), ("Chest", "Spine", (0, 10, 0)),
+               ("Neck", "Chest", (0, 15, 0)), ("Head", "Neck", (0, 8, 0))]
+    limbs = [("thigh_{k}", "Hips", (9, -4, 0)), ("shin_{k}", "thigh_{k}", (0, -42, 0)), ("foot_{k}", "shin_{k}", (0, -40, 0)),
+             ("toe_{k}", "foot_{k}", (0, -5, 12)), ("clavicle_{k}", "Chest", (3, 12, 0)), ("upperarm_{k}", "clavicle_{k}", (12, 0, 0)),
+             ("forearm_{k}", "upperarm_{k}", (27, 0, 0)), ("hand_{k}", "forearm_{k}", (25, 0, 0))]
+    names, parents, offsets = humanoid(central, limbs, [{"k": left}, {"k": right}])  # the first at +X: facing +Z, the left
+    if turn:  # the whole rig turned to face -Z
+        offsets = offsets * [-1.0, 1.0, -1.0]
+    assert set(body_chains(names, parents)) == {"spine"}  # names alone: no sides
+    chains = body_chains(names, parents, rest_positions(offsets, parents))
+    assert [names[chains[key][-1]] for key in ("leg_left", "leg_right", "arm_left", "arm_right")] == \
+        [f"toe_{left}", f"toe_{right}", f"hand_{left}", f"hand_{right}"]
+    model, model_parents, model_lengths = subtree(procedural.walk(seconds=0.2))
+    with pytest.raises(ValueError, match="no left leg or right leg"):
+        match_joints(model, model_parents, model_lengths, names, parents, np.linalg.norm(offsets, axis=-1))
+    match = match_joints(model, model_parents, model_lengths, names, parents, np.linalg.norm(offsets, axis=-1),
+                         rest_positions(offsets, parents))
+    assert names[match.first[model.index("Foot_L")]] == f"foot_{left}"

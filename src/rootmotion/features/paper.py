@@ -20,6 +20,7 @@ import numpy as np
 
 from ..kinematics import quaternions as quat
 from ..kinematics.quaternions import Array, _xp
+from .bodyparts import FOOT_WORDS, has_words
 
 HORIZONTAL = [0, 2]  # X and Z: the ground plane (Y up)
 
@@ -79,13 +80,11 @@ def bone_lengths(features: np.ndarray, parents: list[int]) -> np.ndarray:
     return np.where(np.asarray(parents) < 0, 0.0, lengths)
 
 
-FOOT_WORDS = ("foot", "ankle", "toe")
-
-
 def foot_joints(joint_names: list[str]) -> list[int]:
     """Indices (into ``joint_names``, root first) of the joints that touch the ground: names
-    with foot, ankle or toe in them (Foot_L, LeftToeBase, left_ankle, ...)."""
-    feet = [i for i, name in enumerate(joint_names) if any(w in name.lower() for w in FOOT_WORDS)]
+    read as a foot or toe (:data:`.bodyparts.FOOT_WORDS`: Foot_L, LeftToeBase, left_ankle,
+    ltoes, Bip01 L Toe0, ball_l, ...)."""
+    feet = [i for i, name in enumerate(joint_names) if has_words(name, FOOT_WORDS)]
     if not feet:
         raise ValueError(f"no foot joints (names with {', '.join(FOOT_WORDS)}) in {', '.join(joint_names)}")
     return feet

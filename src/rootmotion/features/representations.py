@@ -18,23 +18,14 @@ decides the network's inputs and outputs:
 
 from __future__ import annotations
 
-import re
 from typing import Any
 
 import torch
 from torch import Tensor
 
+from .bodyparts import side_of  # noqa: F401  (where it was first defined)
 from .paper import foot_joints, num_features, split_features
-
-_LEFT = re.compile(r"(^|[^a-z])l($|[^a-z])|left")
-_RIGHT = re.compile(r"(^|[^a-z])r($|[^a-z])|right")
-
-
-def side_of(name: str) -> str | None:
-    """'left', 'right' or None from a joint name (Foot_L, LeftUpLeg, left_hip, l_knee, ...)."""
-    lowered = name.lower()
-    left, right = bool(_LEFT.search(lowered)), bool(_RIGHT.search(lowered))
-    return "left" if left and not right else "right" if right and not left else None
+from .skeletons import read_body
 
 
 class PaperRepresentation:
@@ -69,19 +60,16 @@ class HeadingRepresentation(PaperRepresentation):
         if parents is None:
             raise ValueError("the heading representation needs the skeleton's parents")
         feet = set(foot_joints(joint_names))
-        children_of_root = [j for j, p in enumerate(parents) if p == 0]
+        body = read_body(joint_names, parents)
         legs: dict[str, list[int]] = {}
-        for top in children_of_root:
-            chain, joint = [0, top], top
-            while joint not in feet:
-                below = [j for j, p in enumerate(parents) if p == joint]
-                if not below:
-                    break
-                joint = below[0]
-                chain.append(joint)
-            side = side_of(joint_names[top])
-            if joint in feet and side and side not in legs:
-                legs[side] = chain
+        for side in ("left", "right"):
+            chain = body.chains.get(f"leg_{side}")
+            if chain is None:
+                continue
+            # from the top of the thigh to the ankle (the first foot joint where no ankle is named)
+            foot = body.parts.get(f"{side}_foot", next((j for j in chain[1:] if j in feet), chain[-1]))
+            top = body.parts.get(f"{side}_thigh", chain[1])
+            legs[side] = [body.parts["hips"], *chain[chain.index(top): chain.index(foot) + 1]]
         if set(legs) != {"left", "right"}:
             raise ValueError(f"cannot find a left and a right leg (root child down to a foot) in {', '.join(joint_names)}")
         self.legs = legs  # root, hip, ..., foot, in subtree indices
