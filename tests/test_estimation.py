@@ -206,3 +206,35 @@ def test_whole_clip_evaluation_scores_windows_of_the_stitched_estimate(kinematic
     assert whole["overall"]["mse_cm2"] < 1e-6 and alone["overall"]["mse_cm2"] < 1e-6
     shifted = evaluate(kinematic, dataset, whole_clips=True, hop=100)
     assert shifted["overall"]["mse_cm2"] < 1e-6
+
+
+def test_a_root_on_the_floor_under_the_hips_gets_the_hips_estimate(tmp_path):
+    """Unreal's ``root`` stands on the floor and turns; the pelvis (here Hips) moves under it.
+    The model estimates the hips, and the root goes where it was from them: the hips' path is
+    the one estimated on the rig with the hips as the root, in memory and streamed."""
+    from rootmotion.estimation import estimate_file
+    from rootmotion.estimation.estimate import estimated_joint, resolve_estimator
+    from rootmotion.kinematics import quaternions as quat
+
+    clip = procedural.walk(seconds=2.0, fps=30.0, turn_deg_per_s=20.0)
+    rotations, positions = clip.forward_kinematics()
+    hips = clip.index("Hips")
+    floor = positions[:, hips] * [1.0, 0.0, 1.0]
+    turn = quat.about_axis("Y", np.linspace(0.0, 0.5, clip.num_frames))  # the root's own yaw
+    local = clip.rotations.copy()
+    local[:, 0], local[:, hips] = turn, quat.multiply(quat.conjugate(turn), rotations[:, hips])
+    offsets = np.broadcast_to(clip.offsets, (clip.num_frames, *clip.offsets.shape)).copy()
+    offsets[:, hips] = quat.rotate(quat.conjugate(turn), positions[:, hips] - floor)
+    unreal = clip.replace(root=0, root_positions=floor, rotations=local, offsets=offsets)
+    np.testing.assert_allclose(unreal.global_positions()[:, 1:], positions[:, 1:], atol=1e-6)  # all but the root
+    model = resolve_estimator()
+    assert estimated_joint(unreal, model) == hips and estimated_joint(clip, model) == clip.root
+    expected = estimate(clip, model, precision="float32").global_positions()[:, hips]
+    got = estimate(unreal, model, precision="float32")
+    np.testing.assert_allclose(got.global_positions()[:, hips], expected, atol=1e-2)  # float32 features from other sums
+    assert np.abs(got.root_positions[:, 1]).max() < 10  # near the floor (off by the estimate's error), not at hip height
+    unreal.save(tmp_path / "unreal.bvh")
+    streamed = estimate_file(tmp_path / "unreal.bvh", tmp_path / "unreal-root.bvh", model, block_bytes=1 << 14, precision="float32")
+    assert streamed.root == "joint_Root"
+    written = rootmotion.load(tmp_path / "unreal-root.bvh")
+    np.testing.assert_allclose(written.global_positions()[:, hips], expected, atol=1e-2)

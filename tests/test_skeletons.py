@@ -1,6 +1,9 @@
+import pathlib
+
 import numpy as np
 import pytest
 
+import rootmotion
 from rootmotion import InputError, procedural
 from rootmotion.features.skeletons import body_chains, match_joints
 from rootmotion.formats import smpl
@@ -355,3 +358,109 @@ def test_sides_from_the_rest_pose_where_names_tell_none(left, right, turn):
     match = match_joints(model, model_parents, model_lengths, names, parents, np.linalg.norm(offsets, axis=-1),
                          rest_positions(offsets, parents))
     assert names[match.first[model.index("Foot_L")]] == f"foot_{left}"
+
+
+# -- joint maps and refusals -------------------------------------------------------------
+
+NAMELESS = (
+    [("Hips", None, (0, 95, 0)), ("Spine", "Hips", (0, 15, 0)), ("Chest", "Spine", (0, 10, 0)), ("Neck", "Chest", (0, 15, 0)),
+     ("Head", "Neck", (0, 8, 0))],
+    [("Leg1_{c}", "Hips", (9, -4, 0)), ("Leg2_{c}", "Leg1_{c}", (0, -42, 0)), ("Leg3_{c}", "Leg2_{c}", (0, -40, 0)),
+     ("Leg4_{c}", "Leg3_{c}", (0, -5, 12)), ("Arm1_{c}", "Chest", (3, 12, 0)), ("Arm2_{c}", "Arm1_{c}", (12, 0, 0)),
+     ("Arm3_{c}", "Arm2_{c}", (27, 0, 0)), ("Arm4_{c}", "Arm3_{c}", (25, 0, 0))],
+)
+NAMELESS_MAP = {f"{side}_{part}": f"{limb}{i}_{side[0].upper()}" for side in ("left", "right")
+                for limb, limb_parts in (("Leg", ("thigh", "shin", "foot", "toe")), ("Arm", ("clavicle", "upper_arm", "forearm", "hand")))
+                for i, part in enumerate(limb_parts, 1)}
+
+
+@pytest.mark.parametrize("suffix", [".json", ".toml"])
+def test_a_joint_map_file_names_what_names_do_not_tell(tmp_path, suffix):
+    import json
+
+    names, parents, offsets = humanoid(*NAMELESS, [{"c": "L"}, {"c": "R"}])
+    assert set(body_chains(names, parents)) == {"spine"}  # no foot, no hand: no limbs
+    path = tmp_path / f"map{suffix}"
+    path.write_text(json.dumps(NAMELESS_MAP) if suffix == ".json" else "".join(f'{k} = "{v}"\n' for k, v in NAMELESS_MAP.items()))
+    joint_map = load_joint_map(path)
+    assert joint_map == NAMELESS_MAP
+    body = read_body(names, parents, joint_map=joint_map)
+    assert [names[j] for j in body.chains["leg_left"]] == ["Hips", "Leg1_L", "Leg2_L", "Leg3_L", "Leg4_L"]
+    assert [names[j] for j in body.chains["arm_right"]] == ["Chest", "Arm1_R", "Arm2_R", "Arm3_R", "Arm4_R"]
+    assert all(names[body.parts[key]] == value for key, value in joint_map.items())
+    model, model_parents, model_lengths = subtree(procedural.walk(seconds=0.2))
+    match = match_joints(model, model_parents, model_lengths, names, parents, np.linalg.norm(offsets, axis=-1), joint_map=joint_map)
+    assert names[match.first[model.index("Foot_L")]] == "Leg3_L" and names[match.first[model.index("Hand_R")]] == "Arm4_R"
+
+
+def test_a_joint_map_that_does_not_fit_is_refused(tmp_path):
+    from rootmotion.features.skeletons import JointMapError
+
+    names, parents, _ = humanoid(*NAMELESS, [{"c": "L"}, {"c": "R"}])
+    (tmp_path / "bad.json").write_text('{"left_knee": "Leg2_L"}')
+    with pytest.raises(InputError, match="unknown joint map key 'left_knee'.*left_shin"):
+        load_joint_map(tmp_path / "bad.json")
+    with pytest.raises(JointMapError, match="no joint named left_foot \\('Foot_L'\\)"):
+        read_body(names, parents, joint_map={"left_foot": "Foot_L"})
+    with pytest.raises(JointMapError, match="not in this order"):
+        read_body(names, parents, joint_map={"left_thigh": "Leg3_L", "left_foot": "Leg2_L"})
+    with pytest.raises(JointMapError, match="left_thigh \\(Leg1_R\\) not on the left leg"):
+        read_body(names, parents, joint_map={"left_thigh": "Leg1_R", "left_foot": "Leg3_L"})
+
+
+def test_an_unmatched_skeleton_is_refused_in_one_line_naming_the_joint_map(tmp_path):
+    """Feet named Paw and Claw: no legs. The refusal says what is missing and how to name it;
+    a map naming only the feet is enough (the thighs and shins are found by name)."""
+    from rootmotion.estimation import estimate
+
+    clip = procedural.walk(seconds=1.0, fps=30.0)
+    clip = clip.replace(joint_names=[n.replace("Foot", "Paw").replace("Toes", "Claw") for n in clip.joint_names], name="paws.bvh")
+    with pytest.raises(InputError) as refused:
+        estimate(clip)
+    message = str(refused.value)
+    assert "\n" not in message and message.startswith("paws.bvh: ")
+    assert "no left leg or right leg" in message and "--joint-map FILE" in message
+    feet = {"left_foot": "Paw_L", "left_toe": "Claw_L", "right_foot": "Paw_R", "right_toe": "Claw_R"}
+    (tmp_path / "paws.json").write_text(__import__("json").dumps(feet))
+    original = procedural.walk(seconds=1.0, fps=30.0)
+    np.testing.assert_allclose(estimate(clip, joint_map=tmp_path / "paws.json").root_positions,
+                               estimate(original).root_positions, atol=1e-3)
+
+
+# -- CMU clips on the Daz/Poser rig ------------------------------------------------------
+
+SHARED = pathlib.Path(__file__).resolve().parents[2] / "shared" / "data"
+CMU_FOLDERS = [SHARED / "cmu" / "cmu-daz", SHARED / "cmu-train" / "cmu-daz"]
+needs_cmu = pytest.mark.skipif(not (SHARED / "cmu").is_dir(), reason=f"CMU data not found at {SHARED / 'cmu'}")
+
+
+def first_block(path):
+    """The clip's skeleton and first frames, without reading the whole file."""
+    from rootmotion.formats.bvh import BVHFrames
+
+    with BVHFrames(path, 1 << 16) as frames:
+        return next(frames.motions())
+
+
+@needs_cmu
+def test_every_cmu_clip_on_the_daz_rig_is_matched():
+    from rootmotion.estimation import estimate, resolve_estimator
+
+    model = resolve_estimator()
+    files = sorted(f for folder in CMU_FOLDERS for f in folder.glob("*.bvh.gz"))
+    assert len(files) >= 45
+    for path in files:
+        clip = first_block(path)
+        names, parents, lengths = subtree(clip)
+        positions = rest_positions(clip.rest_offsets()[clip.descendants()], parents)
+        chains = {key: [names[j] for j in chain] for key, chain in body_chains(names, parents, positions).items()}
+        assert chains == {"leg_left": ["hip", "lButtock", "lThigh", "lShin", "lFoot"],
+                          "leg_right": ["hip", "rButtock", "rThigh", "rShin", "rFoot"],
+                          "spine": ["hip", "abdomen", "chest", "neck", "head"],
+                          "arm_left": ["chest", "lCollar", "lShldr", "lForeArm", "lHand"],
+                          "arm_right": ["chest", "rCollar", "rShldr", "rForeArm", "rHand"]}, path.name
+        match_joints(model.joint_names, model.parents, np.asarray(model.bone_lengths), names, parents, lengths, positions)
+    clip = rootmotion.load(files[1])
+    estimated = estimate(clip.frames(1, 361), model)
+    assert estimated.num_frames == 360 and np.isfinite(estimated.root_positions).all()
+    assert estimated.distance_travelled() > 100  # a walk: the root moves

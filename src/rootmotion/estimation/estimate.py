@@ -10,14 +10,14 @@ from __future__ import annotations
 import functools
 import os
 import weakref
-from typing import Any, Callable
+from typing import Any, Callable, Mapping, Union
 
 import numpy as np
 import torch
 
 from ..errors import InputError
 from ..features import HORIZONTAL, features_from_kinematics, foot_joints, motion_features, split_features
-from ..features.skeletons import match_joints
+from ..features.skeletons import JointMapError, load_joint_map, match_joints, rest_positions
 from ..kinematics import quaternions as quat
 from ..kinematics import forward_kinematics, resample, resample_arrays
 from ..models.estimator import RootEstimator, check_rest_pose, check_skeleton, load_estimator
@@ -26,6 +26,7 @@ from .contacts import plant_feet, stand_on_floor
 from .stitch import default_hop, smooth_trajectory, stitch_windows
 
 DEFAULT_MODEL = "default"
+JointMap = Union[Mapping[str, str], str, os.PathLike, None]  # a joint map, or a file holding one
 
 
 def resolve_estimator(model: Any = None, device: str = "cpu"):
@@ -40,30 +41,25 @@ def resolve_estimator(model: Any = None, device: str = "cpu"):
     return model
 
 
-def feature_function(motion: Motion, estimator) -> Callable[[Motion], np.ndarray]:
+def feature_function(motion: Motion, estimator, joint_map: JointMap = None) -> Callable[[Motion], np.ndarray]:
     """What turns frames of ``motion`` (at the estimator's frame rate) into the paper's
     features on the estimator's skeleton.
 
     A clip on another rig is matched joint by joint (:mod:`rootmotion.features.skeletons`)
     when the estimator sees positions only; otherwise its skeleton must be the model's.
+    ``joint_map`` (a mapping or a file, see :func:`~rootmotion.features.skeletons.load_joint_map`)
+    names clip joints for body parts where the automatic match gets them wrong or finds none.
     """
     subtree = motion.descendants()
     joints = [motion.joint_names[j] for j in subtree]
-    representation = getattr(estimator, "representation", None)
-    offsets = motion.rest_offsets()
-    if joints == estimator.joint_names:
+    if joints == estimator.joint_names and not (joint_map and _positions_only(estimator)):
+        representation = getattr(estimator, "representation", None)
         if representation is not None and representation.uses_rotations:
-            check_rest_pose(getattr(estimator, "offsets", None), offsets[subtree], joints, motion.name or "clip")
+            check_rest_pose(getattr(estimator, "offsets", None), motion.rest_offsets()[subtree], joints, motion.name or "clip")
         return lambda frames: motion_features(frames)[0]
-    if representation is None or representation.uses_rotations or not getattr(estimator, "bone_lengths", None):
+    if not _positions_only(estimator):
         check_skeleton(estimator.joint_names, joints, motion.name or "clip")
-    position = {int(j): i for i, j in enumerate(subtree)}
-    parents = [position.get(int(motion.parents[j]), -1) for j in subtree]
-    try:
-        match = match_joints(estimator.joint_names, estimator.parents, np.asarray(estimator.bone_lengths),
-                             joints, parents, np.linalg.norm(offsets[subtree], axis=-1))
-    except ValueError as error:
-        raise InputError(f"skeleton is not the model's and cannot be matched to it: {error}", motion.name or "clip") from None
+    match, _ = _match(motion, estimator, joint_map)
 
     def matched(frames: Motion) -> np.ndarray:
         positions = match.apply(frames.global_positions()[:, subtree])
@@ -73,18 +69,45 @@ def feature_function(motion: Motion, estimator) -> Callable[[Motion], np.ndarray
     return matched
 
 
-def clip_features(motion: Motion, estimator) -> np.ndarray:
+def _positions_only(estimator) -> bool:
+    """Whether the estimator reads joint positions only, so that another rig can be mapped in."""
+    representation = getattr(estimator, "representation", None)
+    return representation is not None and not representation.uses_rotations and bool(getattr(estimator, "bone_lengths", None))
+
+
+def _match(motion: Motion, estimator, joint_map: JointMap = None):
+    """The clip's :class:`~rootmotion.features.skeletons.JointMatch` onto the estimator's
+    skeleton, and the clip joint that the model's root (its hips) sits at."""
+    if isinstance(joint_map, (str, os.PathLike)):
+        joint_map = load_joint_map(joint_map)
+    subtree = motion.descendants()
+    joints = [motion.joint_names[j] for j in subtree]
+    position = {int(j): i for i, j in enumerate(subtree)}
+    parents = [position.get(int(motion.parents[j]), -1) for j in subtree]
+    offsets = motion.rest_offsets()[subtree]
+    try:
+        match = match_joints(estimator.joint_names, estimator.parents, np.asarray(estimator.bone_lengths),
+                             joints, parents, np.linalg.norm(offsets, axis=-1), rest_positions(offsets, parents), joint_map)
+    except JointMapError as error:
+        raise InputError(str(error), motion.name or "clip") from None
+    except ValueError as error:
+        raise InputError(f"skeleton is not the model's and cannot be matched to it: {error}; "
+                         "name its joints in a joint map (--joint-map FILE)", motion.name or "clip") from None
+    return match, int(subtree[match.first[0]])
+
+
+def clip_features(motion: Motion, estimator, joint_map: JointMap = None) -> np.ndarray:
     """The whole clip's features at the estimator's frame rate (see :func:`feature_function`)."""
-    return feature_function(motion, estimator)(resample(motion, estimator.fps))
+    return feature_function(motion, estimator, joint_map)(resample(motion, estimator.fps))
 
 
 class ClipFeatures:
     """A clip's features, computed for the frames asked for (``features[a:b]``) and no
     others, so that estimating a long clip never holds all of them at once."""
 
-    def __init__(self, motion: Motion, estimator):
+    def __init__(self, motion: Motion, estimator, joint_map: JointMap = None):
         self.motion = resample(motion, estimator.fps)
-        self.compute = feature_function(motion, estimator)
+        self.compute = feature_function(motion, estimator, joint_map)
 
     def __len__(self) -> int:
         return self.motion.num_frames
@@ -181,10 +204,13 @@ class _Recorded:
 
 
 def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_size: int = 64, smoothing: float | None = None,
-                    precision: str = "auto", plant: bool | None = None, floor: float | None = None) -> np.ndarray:
-    """The estimated world root positions (T, 3) in cm on the clip's own frames (see
-    :func:`stitched_trajectory` for the options)."""
-    roots = stitched_trajectory(ClipFeatures(motion, estimator), estimator, hop, batch_size, smoothing, precision, plant, floor)
+                    precision: str = "auto", plant: bool | None = None, floor: float | None = None,
+                    joint_map: JointMap = None) -> np.ndarray:
+    """The estimated world positions (T, 3) in cm, on the clip's own frames, of the clip's root,
+    or on another rig of the joint the model's root is matched to (:func:`estimated_joint`)
+    (see :func:`stitched_trajectory` for the options, :func:`feature_function` for ``joint_map``)."""
+    roots = stitched_trajectory(ClipFeatures(motion, estimator, joint_map), estimator, hop, batch_size, smoothing, precision,
+                                plant, floor)
     return on_clip_frames(roots, estimator.fps, motion.fps, motion.num_frames)
 
 
@@ -207,6 +233,7 @@ def estimate(
     precision: str = "auto",
     plant: bool | None = None,
     floor: float | None = None,
+    joint_map: JointMap = None,
 ) -> Motion:
     """The clip with an estimated root trajectory.
 
@@ -214,14 +241,15 @@ def estimate(
     plane); otherwise it starts above the origin. ``keep_height`` keeps the clip's own root
     height and estimates only the horizontal path. ``model`` is None (the shipped default),
     a checkpoint or run folder, or a loaded estimator. ``smoothing``, ``precision``,
-    ``plant`` and ``floor``: see :func:`stitched_trajectory`.
+    ``plant`` and ``floor``: see :func:`stitched_trajectory`; ``joint_map``: see
+    :func:`feature_function`.
     """
     if motion.num_frames == 0:
         raise InputError("the clip has no frames", motion.name or None)
     check_height_options(keep_height, floor)
     estimator = resolve_estimator(model)
-    roots = root_trajectory(motion, estimator, hop, batch_size, smoothing, precision, plant, floor)
-    _, local = place_root(roots, root_track(motion), keep_start, keep_height)
+    roots = root_trajectory(motion, estimator, hop, batch_size, smoothing, precision, plant, floor, joint_map)
+    _, local = place_root(roots, root_track(motion, estimated_joint(motion, estimator, joint_map)), keep_start, keep_height)
     return motion.replace(root_positions=local)
 
 
@@ -230,21 +258,36 @@ def check_height_options(keep_height: bool, floor: float | None) -> None:
         raise ValueError("floor sets the height that keep_height keeps: give one of them")
 
 
-def root_track(motion: Motion) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-    """The clip's own root in the world (T, 3), and its parent's global rotation (T, 4) and
-    position (T, 3) (None, None for a root without a parent): what :func:`place_root` needs."""
+def estimated_joint(motion: Motion, estimator, joint_map: JointMap = None) -> int:
+    """The joint of ``motion`` whose trajectory the estimator gives: the root on the model's own
+    rig; on another, the joint the model's root (its hips) is matched to, which need not be
+    the clip's root (Unreal's ``root`` stands on the floor under the ``pelvis``)."""
+    subtree = motion.descendants()
+    if [motion.joint_names[j] for j in subtree] == estimator.joint_names and not (joint_map and _positions_only(estimator)):
+        return motion.root
+    return _match(motion, estimator, joint_map)[1] if _positions_only(estimator) else motion.root
+
+
+def root_track(motion: Motion, joint: int | None = None) -> tuple:
+    """What :func:`place_root` needs: the clip's own root in the world (T, 3); its parent's
+    global rotation (T, 4) and position (T, 3) (None, None for a root without a parent); and
+    where the estimated ``joint`` is from the root in the world (T, 3; None for the root)."""
     parent_rotations, parent_positions = _parent_transform(motion)
+    from_root = None if joint is None or joint == motion.root else _from_root(motion, joint)
     if parent_rotations is None:
-        return motion.root_positions, None, None
-    return parent_positions + quat.rotate(parent_rotations, motion.root_positions), parent_rotations, parent_positions
+        return motion.root_positions, None, None, from_root
+    world = parent_positions + quat.rotate(parent_rotations, motion.root_positions)
+    return world, parent_rotations, parent_positions, from_root
 
 
 def place_root(roots: np.ndarray, track, keep_start: bool, keep_height: bool) -> tuple[np.ndarray, np.ndarray]:
     """The estimated world trajectory ``roots`` (T, 3) started where the clip's root started
     (``keep_start``, on the ground plane) or above the origin, with the clip's own heights
-    if ``keep_height``: in the world, and as the root's translation in its parent's frame."""
-    original, parent_rotations, parent_positions = track
-    world = roots.copy()
+    if ``keep_height``: in the world, and as the root's translation in its parent's frame.
+    Where ``roots`` are of another joint than the root (:func:`root_track`), the root is put
+    where it was from that joint in the clip."""
+    original, parent_rotations, parent_positions, from_root = track
+    world = roots.copy() if from_root is None else roots - from_root
     world[:, HORIZONTAL] -= world[0, HORIZONTAL]
     if keep_start:
         world[:, HORIZONTAL] += original[0, HORIZONTAL]
@@ -253,6 +296,20 @@ def place_root(roots: np.ndarray, track, keep_start: bool, keep_height: bool) ->
     if parent_rotations is None:
         return world, world
     return world, quat.rotate(quat.conjugate(parent_rotations), world - parent_positions)
+
+
+def _from_root(motion: Motion, joint: int) -> np.ndarray:
+    """(T, 3) the world vector from the clip's root to ``joint`` below it, by forward
+    kinematics over the joint's ancestors only."""
+    chain = []
+    while joint >= 0:
+        chain.insert(0, joint)
+        joint = int(motion.parents[joint])
+    translations = np.broadcast_to(motion.offsets, (motion.num_frames, motion.num_joints, 3))[:, chain]
+    at = chain.index(motion.root)
+    translations[:, at] = motion.root_positions
+    _, positions = forward_kinematics(motion.rotations[:, chain], translations, list(range(-1, len(chain) - 1)))
+    return positions[:, -1] - positions[:, at]
 
 
 def _parent_transform(motion: Motion) -> tuple[np.ndarray | None, np.ndarray | None]:

@@ -24,8 +24,8 @@ from ..formats import load
 from ..formats.bvh import BVHFrames
 from ..kinematics.resample import resample_at, sample_times
 from ..motion import Motion
-from .estimate import (check_height_options, estimate, feature_function, on_clip_frames, place_root, resolve_estimator, root_track,
-                       stitched_trajectory)
+from .estimate import (check_height_options, estimate, estimated_joint, feature_function, on_clip_frames, place_root,
+                       resolve_estimator, root_track, stitched_trajectory)
 
 BLOCK_BYTES = 1 << 23  # frame text parsed at a time: 8 MB, about 7,000 frames of a 22-joint rig
 
@@ -47,7 +47,8 @@ def estimate_file(source: str | os.PathLike, target: str | os.PathLike, model: A
                   keep_height: bool = False, block_bytes: int = BLOCK_BYTES, **options) -> Estimated:
     """Estimate the root of the motion file ``source`` and write the result to ``target``
     (atomically); BVH to BVH streams. ``options``: hop, batch_size, smoothing, precision,
-    plant, floor (see :func:`.estimate.stitched_trajectory`)."""
+    plant, floor (see :func:`.estimate.stitched_trajectory`), joint_map (see
+    :func:`.estimate.feature_function`)."""
     check_height_options(keep_height, options.get("floor"))
     estimator = resolve_estimator(model)
     source, target = os.fspath(source), os.fspath(target)
@@ -64,8 +65,10 @@ def estimate_file(source: str | os.PathLike, target: str | os.PathLike, model: A
 
 def _estimate_bvh(source: str, target: str, estimator, keep_start: bool, keep_height: bool, block_bytes: int,
                   options: dict) -> Estimated:
+    options = dict(options)
+    joint_map = options.pop("joint_map", None)
     with BVHFrames(source, block_bytes) as frames:
-        features = _StreamedFeatures(frames, estimator)
+        features = _StreamedFeatures(frames, estimator, joint_map)
         if not frames.root_has_position_channels():
             raise _NotStreamable  # the root gets position channels: the header changes
         roots = stitched_trajectory(features, estimator, **options)
@@ -84,26 +87,27 @@ class _StreamedFeatures:
     forward as the windows ask for them (``features[a:b]``, never going back before an
     earlier request's start); blocks no window needs again are dropped."""
 
-    def __init__(self, frames: BVHFrames, estimator):
+    def __init__(self, frames: BVHFrames, estimator, joint_map=None):
         self.frames, self.fps = frames, estimator.fps
         self.motions = frames.motions()
         self.buffer: list[Motion] = []  # the blocks read and still needed, from frame self.start on
         self.start = 0
         self.tracks: list[tuple] = []
-        self._read()
-        self.template = self.buffer[0]
-        self.compute = feature_function(self.template, estimator)
+        self.template = next(self.motions)
+        self.compute = feature_function(self.template, estimator, joint_map)
+        self.joint = estimated_joint(self.template, estimator, joint_map)
+        self._read(self.template)
         self.times = sample_times(frames.frames, frames.fps, estimator.fps)  # clip frame of every model frame
 
     def __len__(self) -> int:
         return len(self.times)
 
-    def _read(self) -> bool:
-        motion = next(self.motions, None)
+    def _read(self, motion: Motion | None = None) -> bool:
+        motion = next(self.motions, None) if motion is None else motion
         if motion is None:
             return False
         self.buffer.append(motion)
-        self.tracks.append(root_track(motion))
+        self.tracks.append(root_track(motion, self.joint))
         return True
 
     def read_to_end(self) -> None:
@@ -112,8 +116,8 @@ class _StreamedFeatures:
 
     def track(self) -> tuple:
         """:func:`.estimate.root_track` of the whole file."""
-        original, rotations, positions = zip(*self.tracks)
-        return np.concatenate(original), *(None if r[0] is None else np.concatenate(r) for r in (rotations, positions))
+        original, *others = zip(*self.tracks)
+        return np.concatenate(original), *(None if r[0] is None else np.concatenate(r) for r in others)
 
     def __getitem__(self, frames: slice) -> np.ndarray:
         first, stop, _ = frames.indices(len(self))
