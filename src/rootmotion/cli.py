@@ -189,6 +189,7 @@ def _estimate(args: argparse.Namespace) -> int:
     from .datasets.sources import is_motion_file
     from .errors import InputError
     from .estimation import estimate_file, resolve_estimator
+    from .features.skeletons import load_joint_map
     from .formats import atomic_write, strip_motion_suffix
 
     inputs = [p for p in collect_files(args.inputs) if not strip_motion_suffix(str(p)).endswith("-root") or p.name in args.inputs]
@@ -204,12 +205,13 @@ def _estimate(args: argparse.Namespace) -> int:
     if args.keep_height and args.floor is not None:
         raise InputError("--floor sets the height that --keep-height keeps: give one of them", "command line")
     estimator = resolve_estimator(args.model)
+    joint_map = load_joint_map(args.joint_map) if args.joint_map else None
     failed = 0
     for path, target in zip(inputs, targets):
         try:
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
             estimated = estimate_file(path, target, estimator, keep_start=not args.origin, keep_height=args.keep_height,
-                                      **_estimate_options(args))
+                                      joint_map=joint_map, **_estimate_options(args))
             roots = estimated.root_positions
             stem = strip_motion_suffix(target)
             if args.npz:
@@ -358,6 +360,8 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("--origin", action="store_true", help="start the path above the origin instead of where the clip starts")
     estimate.add_argument("--npz", action="store_true", help="also write the root positions (.root.npz beside each output)")
     estimate.add_argument("--csv", action="store_true", help="also write the root positions (.root.csv beside each output)")
+    estimate.add_argument("--joint-map", metavar="FILE", help="JSON or TOML map of body parts to the clip's joint names, for a rig "
+                          "not matched by itself (keys: hips, neck, head, left_thigh, left_shin, left_foot, left_toe, left_clavicle, ...)")
     estimate.set_defaults(run=_estimate)
 
     train = commands.add_parser("train", help="train a model (paper defaults; resumable; torchrun for DDP)")
