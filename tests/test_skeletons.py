@@ -464,3 +464,19 @@ def test_every_cmu_clip_on_the_daz_rig_is_matched():
     estimated = estimate(clip.frames(1, 361), model)
     assert estimated.num_frames == 360 and np.isfinite(estimated.root_positions).all()
     assert estimated.distance_travelled() > 100  # a walk: the root moves
+
+
+def test_the_estimate_command_takes_a_joint_map(tmp_path, capsys):
+    from rootmotion.cli import EXIT_BAD_INPUT, main
+
+    clip = procedural.walk(seconds=1.0, fps=30.0)
+    clip.replace(joint_names=[n.replace("Foot", "Paw").replace("Toes", "Claw") for n in clip.joint_names]).save(tmp_path / "paws.bvh")
+    assert main(["estimate", str(tmp_path / "paws.bvh"), "-o", str(tmp_path / "out.bvh")]) == EXIT_BAD_INPUT
+    refusal = capsys.readouterr().err.strip()
+    assert "\n" not in refusal and "no left leg or right leg" in refusal and "--joint-map FILE" in refusal
+    (tmp_path / "paws.toml").write_text('left_foot = "Paw_L"\nleft_toe = "Claw_L"\nright_foot = "Paw_R"\nright_toe = "Claw_R"\n')
+    assert main(["estimate", str(tmp_path / "paws.bvh"), "--joint-map", str(tmp_path / "paws.toml"), "-o", str(tmp_path / "out.bvh")]) == 0
+    assert rootmotion.load(tmp_path / "out.bvh").distance_travelled() > 50
+    (tmp_path / "bad.toml").write_text('left_ankle = "Paw_L"\n')
+    assert main(["estimate", str(tmp_path / "paws.bvh"), "--joint-map", str(tmp_path / "bad.toml")]) == EXIT_BAD_INPUT
+    assert "unknown joint map key 'left_ankle'" in capsys.readouterr().err
