@@ -480,3 +480,18 @@ def test_the_estimate_command_takes_a_joint_map(tmp_path, capsys):
     (tmp_path / "bad.toml").write_text('left_ankle = "Paw_L"\n')
     assert main(["estimate", str(tmp_path / "paws.bvh"), "--joint-map", str(tmp_path / "bad.toml")]) == EXIT_BAD_INPUT
     assert "unknown joint map key 'left_ankle'" in capsys.readouterr().err
+
+
+def test_names_are_read_as_body_parts_and_sides():
+    from rootmotion.features import foot_joints
+    from rootmotion.features.bodyparts import read_name
+
+    names = ["Hips", "ltoes", "Bip01 L Toe0", "foot_l", "ball_r", "left_ankle", "mixamorig:LeftToeBase", "LeftFoot", "Spine",
+             "lowerback", "Hand_L", "L5"]
+    assert foot_joints(names) == [1, 2, 3, 4, 5, 6, 7]
+    sides = {"lThigh": "left", "lfemur": "left", "LHipJoint": "left", "thigh.L.001": "left", "DEF-shin.R": "right",
+             "Bip01 R Calf": "right", "calf_r": "right", "R_Knee": "right", "mixamorig1:RightForeArm": "right", "HandL": "left",
+             "rButtock": "right", "L5": None, "T12": None, "root": None, "radius": None, "lowerneck": None, "Hips": None}
+    assert {name: read_name(name)[0] for name in sides} == sides
+    assert [read_name(n)[1] for n in ("Character1_LeftUpLeg", "DEF-upper_arm.L", "Bip01 L Toe0", "CC_Base_L_Thigh")] == \
+        ["upleg", "upperarm", "toe", "thigh"]
