@@ -30,25 +30,22 @@ def _is_torch(array: Any) -> bool:
 
 
 def leg_chains(joint_names: list[str], parents: list[int] | np.ndarray) -> dict[str, list[int]]:
-    """Each leg as joint indices: the root, then from its child down to the first foot
-    joint (``features.foot_joints``), for the sides named ``left`` and ``right``."""
+    """Each leg as joint indices: the hips, then from the top of the thigh down to the ankle
+    (the first foot joint where no ankle is named), read by :func:`.skeletons.read_body`."""
     from .paper import foot_joints
-    from .representations import side_of
+    from .skeletons import read_body
 
     parents = [int(p) for p in parents]
     feet = set(foot_joints(joint_names))
+    body = read_body(joint_names, parents)
     legs: dict[str, list[int]] = {}
-    for top in (j for j, p in enumerate(parents) if p == 0):
-        chain, joint = [0, top], top
-        while joint not in feet:
-            below = [j for j, p in enumerate(parents) if p == joint]
-            if not below:
-                break
-            joint = below[0]
-            chain.append(joint)
-        side = side_of(joint_names[top])
-        if joint in feet and side and side not in legs:
-            legs[side] = chain
+    for side in ("left", "right"):
+        chain = body.chains.get(f"leg_{side}")
+        if chain is None:
+            continue
+        foot = body.parts.get(f"{side}_foot", next((j for j in chain[1:] if j in feet), chain[-1]))
+        top = body.parts.get(f"{side}_thigh", chain[1])
+        legs[side] = [body.parts["hips"], *chain[chain.index(top): chain.index(foot) + 1]]
     if set(legs) != {"left", "right"}:
         raise ValueError(f"cannot find a left and a right leg (root child down to a foot) in {', '.join(joint_names)}")
     return legs

@@ -18,24 +18,14 @@ decides the network's inputs and outputs:
 
 from __future__ import annotations
 
-import re
 from typing import Any
 
 import torch
 from torch import Tensor
 
+from .bodyparts import side_of  # noqa: F401  (where it was first defined)
 from .contacts import leg_chains, leg_length
 from .paper import num_features, split_features
-
-_LEFT = re.compile(r"(^|[^a-z])l($|[^a-z])|left")
-_RIGHT = re.compile(r"(^|[^a-z])r($|[^a-z])|right")
-
-
-def side_of(name: str) -> str | None:
-    """'left', 'right' or None from a joint name (Foot_L, LeftUpLeg, left_hip, l_knee, ...)."""
-    lowered = name.lower()
-    left, right = bool(_LEFT.search(lowered)), bool(_RIGHT.search(lowered))
-    return "left" if left and not right else "right" if right and not left else None
 
 
 class PaperRepresentation:
