@@ -147,8 +147,10 @@ def _evaluate(args: argparse.Namespace) -> int:
     from .datasets import WindowDataset, preprocess, resolve
     from .evaluation import evaluate, format_content_table, format_table, load_any
 
+    from .features.rigs import rig_of
+
     estimator = load_any(args.model, args.data, args.window, args.fps, args.device, progress=not args.quiet)
-    clips = preprocess(resolve(args.data, args.split), estimator.fps, progress=not args.quiet)
+    clips = preprocess(resolve(args.data, args.split), estimator.fps, progress=not args.quiet, rig=rig_of(estimator))
     options = _estimate_options(args) if args.whole_clips else {}
     result = evaluate(estimator, WindowDataset(clips, estimator.window, args.stride), args.batch_size, args.device, args.whole_clips, **options)
     result["split"] = args.split

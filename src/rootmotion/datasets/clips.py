@@ -87,6 +87,20 @@ def as_labelled(motion: Motion, row: dict[str, str]) -> Motion:
     return motion
 
 
+def first_rig(files: Sequence[pathlib.Path], fps: float) -> Rig | None:
+    """The rig of the first readable clip of ``files`` (None if there is none): what a new
+    positions-only model reads, the clips on other rigs put onto it."""
+    for file, row in zip(files, labels_of(files)):
+        try:
+            motion = as_labelled(load(file), row)
+        except RootmotionError:
+            continue
+        subtree, names, parents = motion.skeleton_below_root()
+        offsets = motion.rest_offsets()[subtree]
+        return Rig(names, [int(p) for p in parents], np.linalg.norm(offsets, axis=-1).tolist(), offsets.tolist())
+    return None
+
+
 def preprocess(
     files: Sequence[str | os.PathLike],
     fps: float = 60.0,

@@ -16,9 +16,9 @@ import numpy as np
 import torch
 
 from ..errors import InputError
-from ..features import HORIZONTAL, features_from_kinematics, foot_joints, motion_features, split_features
+from ..features import HORIZONTAL, foot_joints, motion_features, split_features
 from ..features.contacts import leg_chains, leg_length
-from ..features.skeletons import JointMapError, load_joint_map, match_joints, rest_positions
+from ..features.rigs import match_to_rig, matched_features, reads_positions_only
 from ..kinematics import quaternions as quat
 from ..kinematics import forward_kinematics, resample, resample_arrays
 from ..models.estimator import RootEstimator, check_rest_pose, check_skeleton, load_estimator
@@ -53,48 +53,15 @@ def feature_function(motion: Motion, estimator, joint_map: JointMap = None) -> C
     """
     subtree = motion.descendants()
     joints = [motion.joint_names[j] for j in subtree]
-    if joints == estimator.joint_names and not (joint_map and _positions_only(estimator)):
+    if joints == estimator.joint_names and not (joint_map and reads_positions_only(estimator)):
         representation = getattr(estimator, "representation", None)
         if representation is not None and representation.uses_rotations:
             check_rest_pose(getattr(estimator, "offsets", None), motion.rest_offsets()[subtree], joints, motion.name or "clip")
         return lambda frames: motion_features(frames)[0]
-    if not _positions_only(estimator):
+    if not reads_positions_only(estimator):
         check_skeleton(estimator.joint_names, joints, motion.name or "clip")
-    match, _ = _match(motion, estimator, joint_map)
-
-    def matched(frames: Motion) -> np.ndarray:
-        positions = match.apply(frames.global_positions()[:, subtree])
-        rotations = quat.identity((len(positions), len(estimator.joint_names)))  # unused by the model
-        return features_from_kinematics(rotations, positions)
-
-    return matched
-
-
-def _positions_only(estimator) -> bool:
-    """Whether the estimator reads joint positions only, so that another rig can be mapped in."""
-    representation = getattr(estimator, "representation", None)
-    return representation is not None and not representation.uses_rotations and bool(getattr(estimator, "bone_lengths", None))
-
-
-def _match(motion: Motion, estimator, joint_map: JointMap = None):
-    """The clip's :class:`~rootmotion.features.skeletons.JointMatch` onto the estimator's
-    skeleton, and the clip joint that the model's root (its hips) sits at."""
-    if isinstance(joint_map, (str, os.PathLike)):
-        joint_map = load_joint_map(joint_map)
-    subtree = motion.descendants()
-    joints = [motion.joint_names[j] for j in subtree]
-    position = {int(j): i for i, j in enumerate(subtree)}
-    parents = [position.get(int(motion.parents[j]), -1) for j in subtree]
-    offsets = motion.rest_offsets()[subtree]
-    try:
-        match = match_joints(estimator.joint_names, estimator.parents, np.asarray(estimator.bone_lengths),
-                             joints, parents, np.linalg.norm(offsets, axis=-1), rest_positions(offsets, parents), joint_map)
-    except JointMapError as error:
-        raise InputError(str(error), motion.name or "clip") from None
-    except ValueError as error:
-        raise InputError(f"skeleton is not the model's and cannot be matched to it: {error}; "
-                         "name its joints in a joint map (--joint-map FILE)", motion.name or "clip") from None
-    return match, int(subtree[match.first[0]])
+    match, _ = match_to_rig(motion, estimator, joint_map)
+    return lambda frames: matched_features(frames, match, len(estimator.joint_names))
 
 
 def clip_features(motion: Motion, estimator, joint_map: JointMap = None) -> np.ndarray:
@@ -274,9 +241,9 @@ def estimated_joint(motion: Motion, estimator, joint_map: JointMap = None) -> in
     rig; on another, the joint the model's root (its hips) is matched to, which need not be
     the clip's root (Unreal's ``root`` stands on the floor under the ``pelvis``)."""
     subtree = motion.descendants()
-    if [motion.joint_names[j] for j in subtree] == estimator.joint_names and not (joint_map and _positions_only(estimator)):
+    if [motion.joint_names[j] for j in subtree] == estimator.joint_names and not (joint_map and reads_positions_only(estimator)):
         return motion.root
-    return _match(motion, estimator, joint_map)[1] if _positions_only(estimator) else motion.root
+    return match_to_rig(motion, estimator, joint_map)[1] if reads_positions_only(estimator) else motion.root
 
 
 def root_track(motion: Motion, joint: int | None = None) -> tuple:

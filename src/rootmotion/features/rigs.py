@@ -10,7 +10,8 @@ rotations, which such a model does not read, are left at identity).
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+import os
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -18,7 +19,7 @@ from ..errors import InputError
 from ..kinematics import quaternions as quat
 from ..motion import Motion
 from .paper import features_from_kinematics
-from .skeletons import match_joints
+from .skeletons import JointMapError, JointMatch, load_joint_map, match_joints, rest_positions
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,16 +41,47 @@ class Rig:
         return dataclasses.asdict(self)
 
 
-def rig_features(motion: Motion, rig: Rig, joint_map: dict[str, str] | None = None) -> np.ndarray:
-    """The paper's features (T, C) of ``motion`` on ``rig``'s joints. An InputError when the
-    clip's skeleton cannot be matched says what is missing."""
+def reads_positions_only(estimator: Any) -> bool:
+    """Whether the estimator reads joint positions only (and knows its rig's bone lengths),
+    so that a clip on another rig can be put onto its skeleton."""
+    representation = getattr(estimator, "representation", None)
+    return representation is not None and not representation.uses_rotations and bool(getattr(estimator, "bone_lengths", None))
+
+
+def rig_of(estimator: Any) -> Rig | None:
+    """The rig clips are put onto for ``estimator``: its own for a positions-only model, None
+    (every clip on the model's own skeleton) for one that reads rotations, or a baseline."""
+    return Rig.of(estimator) if reads_positions_only(estimator) else None
+
+
+def match_to_rig(motion: Motion, rig: Any, joint_map: Mapping[str, str] | str | os.PathLike | None = None) -> tuple[JointMatch, int]:
+    """The clip's :class:`~.skeletons.JointMatch` onto ``rig`` (a :class:`Rig`, or anything
+    with its ``joint_names``, ``parents`` and ``bone_lengths``: a trained estimator), and the
+    clip joint the rig's root (its hips) sits at. ``joint_map``: a mapping or a file
+    (:func:`~.skeletons.load_joint_map`). An InputError says what cannot be matched."""
+    if isinstance(joint_map, (str, os.PathLike)):
+        joint_map = load_joint_map(joint_map)
     subtree, names, parents = motion.skeleton_below_root()
-    lengths = np.linalg.norm(motion.rest_offsets()[subtree], axis=-1)
-    options = {} if joint_map is None else {"joint_map": joint_map}
+    offsets = motion.rest_offsets()[subtree]
+    parents = [int(p) for p in parents]
     try:
-        match = match_joints(rig.joint_names, rig.parents, np.asarray(rig.bone_lengths), names, list(parents), lengths, **options)
+        match = match_joints(rig.joint_names, rig.parents, np.asarray(rig.bone_lengths),
+                             names, parents, np.linalg.norm(offsets, axis=-1), rest_positions(offsets, parents), joint_map)
+    except JointMapError as error:
+        raise InputError(str(error), motion.name or "clip") from None
     except ValueError as error:
-        raise InputError(f"skeleton is not the model's and cannot be matched to it: {error}", motion.name or "clip") from None
-    positions = match.apply(motion.global_positions()[:, subtree])
-    rotations = quat.identity((len(positions), len(rig.joint_names)))  # unread by a positions-only model
-    return features_from_kinematics(rotations, positions)
+        raise InputError(f"skeleton is not the model's and cannot be matched to it: {error}; "
+                         "name its joints in a joint map (--joint-map FILE)", motion.name or "clip") from None
+    return match, int(subtree[match.first[0]])
+
+
+def matched_features(motion: Motion, match: JointMatch, joints: int) -> np.ndarray:
+    """The paper's features (T, C) of ``motion``'s frames on the ``joints`` joints of the rig
+    ``match`` puts them on (local rotations left at identity: a positions-only model reads none)."""
+    positions = match.apply(motion.global_positions()[:, motion.descendants()])
+    return features_from_kinematics(quat.identity((len(positions), joints)), positions)
+
+
+def rig_features(motion: Motion, rig: Any, joint_map=None) -> np.ndarray:
+    """The paper's features (T, C) of ``motion`` on ``rig``'s joints (see :func:`match_to_rig`)."""
+    return matched_features(motion, match_to_rig(motion, rig, joint_map)[0], len(rig.joint_names))

@@ -36,8 +36,10 @@ import torch
 import torch.distributed as dist
 
 from ..datasets import WindowDataset, has_splits, preprocess, resolve
+from ..datasets.clips import first_rig
 from ..errors import InputError
 from ..features import bone_lengths, foot_joints, scale_bones, split_features, turn_about_vertical, warp_time
+from ..features.rigs import rig_of
 from ..features.contacts import contact_labels, foot_contacts, leg_chains, leg_length
 from ..features.skeletons import body_segments
 from ..features.representations import make_representation
@@ -264,6 +266,12 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
     np.random.seed(config.seed)
     random.seed(config.seed)
 
+    # clips on other rigs are put onto the model's skeleton when it reads positions only: the
+    # fine-tuned model's own, or for a new one the first clip's
+    rig = rig_of(initial) if initial is not None else None
+    if initial is None and config.representation != "paper":
+        rig = first_rig(resolve(config.data, config.train_split), config.fps)
+
     def load_split(split: str | None, required: bool):
         try:
             files = resolve(config.data, split)
@@ -278,7 +286,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
         # the main rank fills the cache first; the others then read it
         if not ranks.main:
             ranks.barrier()
-        clips = preprocess(files, config.fps, progress=progress and ranks.main)
+        clips = preprocess(files, config.fps, progress=progress and ranks.main, rig=rig)
         if ranks.main:
             ranks.barrier()
         return WindowDataset(clips, config.window, config.stride)
