@@ -240,3 +240,27 @@ def test_a_root_on_the_floor_under_the_hips_gets_the_hips_estimate(tmp_path):
     assert streamed.root == "joint_Root"
     written = rootmotion.load(tmp_path / "unreal-root.bvh")
     np.testing.assert_allclose(written.global_positions()[:, hips], expected, atol=1e-2)
+
+
+def test_planting_from_a_networks_contacts_holds_the_feet_it_says_are_down():
+    """Contacts read from the pose hold the planted points where the estimate's own speed
+    could not tell them (a root far off): with the true contacts, sliding on them is gone."""
+    from rootmotion.estimation.contacts import plant_feet
+    from rootmotion.evaluation.metrics import foot_sliding
+    from rootmotion.features import foot_joints, motion_features, split_features
+    from rootmotion.features.contacts import contact_labels, foot_contacts
+
+    clip = procedural.walk_clip(seconds=6.0).motion
+    features, truth = motion_features(clip)
+    joints = [clip.joint_names[j] for j in clip.descendants()]
+    feet = split_features(features, len(joints))[1][:, [j - 1 for j in foot_joints(joints)]]
+    t = np.arange(len(truth))[:, None] / clip.fps
+    far_off = truth + t * [60.0, 0.0, -40.0]  # 72 cm/s too fast: a rule on the estimate sees no foot at rest
+    leg = 80.0
+    labels = contact_labels((truth[:, None] + feet)[None], clip.fps, leg)[0]
+    planted = plant_feet(far_off, feet, clip.fps, leg, contacts=labels)
+    by_rule = plant_feet(far_off, feet, clip.fps, leg)
+    in_contact = foot_contacts((truth[:, None] + feet)[None], clip.fps, leg)
+    sliding = lambda roots: foot_sliding((roots[:, None] + feet)[None], in_contact)[0]
+    assert sliding(planted) < 0.05 * sliding(far_off) and sliding(by_rule) > 0.5 * sliding(far_off)
+    np.testing.assert_allclose(plant_feet(far_off, feet, clip.fps, leg, contacts=labels * 0.5), far_off, atol=1e-9)  # unsure: untouched

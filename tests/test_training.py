@@ -241,3 +241,17 @@ def test_contact_outputs_are_learnt_beside_the_root(tiny_dataset, tmp_path):
     assert estimator.contact_points == foot_joints(estimator.joint_names)
     _, logits = estimator(features, mask, with_contacts=True)
     assert float(logits.abs().max()) > 0.0  # learnt
+
+
+def test_generalisation_report_has_every_row_per_set(tiny_dataset, tmp_path):
+    from rootmotion.evaluation.generalisation import format_report, generalisation
+
+    run = train(tiny_config(tiny_dataset, tmp_path / "run", epochs=1, representation="heading", contact_weight=1.0), progress=False)
+    results = generalisation(str(run), {"again": str(run)}, sets=[("tiny val", str(tiny_dataset), "val"),
+                                                                   ("nowhere", str(tmp_path / "none"), "val")], progress=False)
+    rows = results["tiny val"]["rows"]
+    assert list(rows) == ["network only", "fused (estimate)", "stance-foot solver", "again"]
+    assert rows["again"]["overall"]["mse_cm2"] == rows["fused (estimate)"]["overall"]["mse_cm2"]
+    assert "missing" in results["nowhere"]
+    text = format_report(results, "rootmotion generalisation x")
+    assert "## tiny val" in text and "| stance-foot solver |" in text and "Not on this machine" in text

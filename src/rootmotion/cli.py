@@ -174,6 +174,23 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _generalisation(args: argparse.Namespace) -> int:
+    from .errors import InputError
+    from .evaluation.generalisation import write_report
+    from .pretrained import default_model_path
+
+    others = {}
+    for item in args.compare or []:
+        label, _, path = item.rpartition("=")
+        if not label:
+            raise InputError("--compare takes LABEL=CHECKPOINT", item)
+        others[label] = path
+    model = str(default_model_path()) if args.model == "default" else args.model
+    command = " ".join(["rootmotion generalisation", args.model, *(["--compare", *args.compare] if args.compare else []), "--out", args.out])
+    print(write_report(model, args.out, others, command, progress=not args.quiet))
+    return 0
+
+
 def _generate(args: argparse.Namespace) -> int:
     from . import procedural
 
@@ -416,6 +433,13 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--threads", type=int, help="CPU threads for torch")
     reproduce.add_argument("--quiet", action="store_true", help="no progress bars")
     reproduce.set_defaults(run=_reproduce)
+
+    report = commands.add_parser("generalisation", help="a model on every validation set (Bandai-Namco, HDM05, CMU) against the stance-foot solver")
+    report.add_argument("model", nargs="?", default="default", metavar="RUN_OR_CHECKPOINT", help="default: the shipped model")
+    report.add_argument("--compare", nargs="+", metavar="LABEL=CHECKPOINT", help="other models in the same tables")
+    report.add_argument("--out", default="reports/generalisation.md", help="the report (default reports/generalisation.md)")
+    report.add_argument("--quiet", action="store_true", help="no progress bars")
+    report.set_defaults(run=_generalisation)
 
     plot = commands.add_parser("plot", help="picture of the root path and height of a clip against others (where they drift, where feet slide)")
     plot.add_argument("clip", metavar="CLIP", help="the reference (ground truth or the input): .bvh, .bvh.gz, .amc, .amc.gz or .npz")

@@ -41,14 +41,24 @@ def stand_on_floor(roots: np.ndarray, feet: np.ndarray, fps: float, floor: float
     return roots + [0.0, floor - standing, 0.0]
 
 
-def plant_feet(roots: np.ndarray, feet: np.ndarray, fps: float, leg: float) -> np.ndarray:
+def contact_confidence(probabilities: np.ndarray) -> np.ndarray:
+    """A network's contact probabilities as planting weights: none up to 0.5, full from 0.9,
+    linear between (TransPose clamps its contact blend to 0.5-0.9 the same way)."""
+    return np.clip((probabilities - 0.5) / 0.4, 0.0, 1.0)
+
+
+def plant_feet(roots: np.ndarray, feet: np.ndarray, fps: float, leg: float, contacts: np.ndarray | None = None) -> np.ndarray:
     """Root positions (T, 3) with planted feet held, from the estimate ``roots`` (T, 3), the
-    foot points relative to the root ``feet`` (T, F, 3) and the leg length. Heights are kept."""
+    foot points relative to the root ``feet`` (T, F, 3) and the leg length. Heights are kept.
+
+    ``contacts`` (T, F): a network's probability that each point is planted from frame t to
+    t+1, read from the pose (:func:`contact_confidence`); without it, the points the
+    estimate itself shows low and slow are held (:func:`~rootmotion.features.contacts.contact_weights`)."""
     if len(roots) < 2:
         return roots
     world = roots[:, None, :] + feet
     steps = np.diff(world, axis=0)  # (T-1, F, 3)
-    weights = contact_weights(world[None], fps, leg)[0]  # (T-1, F)
+    weights = contact_weights(world[None], fps, leg)[0] if contacts is None else contact_confidence(contacts[:-1])  # (T-1, F)
     correction = -(weights[..., None] * steps[..., [0, 2]]).sum(axis=1) / np.maximum(weights.sum(axis=1), 1.0)[:, None]
     planted = roots.copy()
     planted[1:, [0, 2]] = roots[0, [0, 2]] + np.cumsum(np.diff(roots[:, [0, 2]], axis=0) + correction, axis=0)

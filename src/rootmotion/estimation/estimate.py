@@ -136,13 +136,19 @@ def stitched_trajectory(features, estimator, hop: int | None = None, batch_size:
         raise InputError(f"the hop between windows must be between 1 and {length - 1} frames, got {hop}")
     network = network_for(estimator, precision)
 
+    contacts = bool(getattr(estimator, "contact_points", None))
+
     @torch.inference_mode()
     def predict(windows: np.ndarray, masks: np.ndarray) -> np.ndarray:
-        return network(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks)).double().numpy()
+        inputs = torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks)
+        if not contacts:
+            return network(*inputs).double().numpy()
+        roots, logits = network(*inputs, with_contacts=True)
+        return torch.cat([roots, torch.sigmoid(logits)], dim=-1).double().numpy()  # contact probabilities after the root
 
     if not plant and floor is None:
-        return smooth_trajectory(stitch_windows(predict, features, length, hop, batch_size), smoothing)
-    joints, feet = len(estimator.joint_names), [j - 1 for j in foot_joints(estimator.joint_names)]
+        return smooth_trajectory(stitch_windows(predict, features, length, hop, batch_size)[:, :3], smoothing)
+    joints, feet = len(estimator.joint_names), [j - 1 for j in (getattr(estimator, "contact_points", None) or foot_joints(estimator.joint_names))]
     if getattr(estimator, "parents", None) is None:
         raise InputError("foot planting and --floor need the model's skeleton (its parents); this model keeps none")
     legs = leg_chains(estimator.joint_names, estimator.parents)
@@ -153,10 +159,11 @@ def stitched_trajectory(features, estimator, hop: int | None = None, batch_size:
         return np.concatenate([relative[:, feet], np.repeat(leg[:, None, None], 3, axis=2)], axis=1)
 
     features = _Recorded(features, feet_and_leg)
-    roots = stitch_windows(predict, features, length, hop, batch_size)
+    stitched = stitch_windows(predict, features, length, hop, batch_size)
+    roots, probabilities = stitched[:, :3], (stitched[:, 3:] if contacts else None)
     foot_points, leg = features.recorded[:, :-1], float(np.median(features.recorded[:, -1, 0]))
     if plant:
-        roots = plant_feet(roots, foot_points, estimator.fps, leg)
+        roots = plant_feet(roots, foot_points, estimator.fps, leg, probabilities)
     roots = smooth_trajectory(roots, smoothing)
     return roots if floor is None else stand_on_floor(roots, foot_points, estimator.fps, floor)
 

@@ -51,14 +51,17 @@ def stitch_windows(
     batch_size: int = 64,
 ) -> np.ndarray:
     """Root positions (T, 3) for a whole clip from a per-window ``predict(windows, masks)``
-    that returns (B, length, 3) with X and Z relative to each window's first frame."""
+    that returns (B, length, 3) with X and Z relative to each window's first frame; any
+    further channels (contact probabilities) are cross-faded like the heights."""
     if not 0 < hop < length:
         raise ValueError(f"the hop between windows must be positive and shorter than the window ({length}), got {hop}")
     frames = len(features)
-    roots = np.zeros((frames, 3))
+    roots = None
     covered = 0  # frames [0, covered) hold the trajectory so far
     for starts, windows, masks in batches_of_windows(features, length, hop, batch_size):
         estimates = predict(windows, masks)
+        if roots is None:
+            roots = np.zeros((frames, estimates.shape[-1]))
         for start, estimate in zip(starts.tolist(), estimates):
             end = min(start + length, frames)
             estimate = np.asarray(estimate[: end - start], dtype=np.float64)

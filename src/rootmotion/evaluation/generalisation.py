@@ -1,0 +1,99 @@
+"""How a model carries over to capture it did not learn from: one report over every
+validation set, against the stance-foot solver, written by one command
+(``rootmotion generalisation``).
+
+Sets: Bandai-Namco's val and test splits (the styles seen in training), HDM05's val split
+(actor mm, another studio and rig, mostly not locomotion) and the CMU walks and runs of
+subjects 35-39 (another studio, rig and frame rate; validation only). Every clip is put
+onto the model's skeleton (:mod:`rootmotion.features.rigs`), at its true frame rate and in
+centimetres (its ``labels.csv``), estimated whole as ``rootmotion estimate`` does, and
+scored on the paper's windows (256 frames at 60 fps, every 16).
+
+Rows: the network alone (no foot planting), the fused estimate (``estimate``'s default:
+planted feet from the network's contacts where it predicts them, else from the estimate's
+own low and slow feet), the stance-foot solver (the kinematic baseline, told each set's
+floor: the median height of its lowest foot point) and any other model given.
+"""
+
+from __future__ import annotations
+
+import datetime
+import os
+import pathlib
+from typing import Any
+
+from ..datasets import WindowDataset, preprocess, resolve
+from ..features.rigs import rig_of
+from ..formats import atomic_write_text
+from ..models.baselines import KinematicBaseline
+from .evaluate import evaluate, load_any
+
+SETS = (
+    ("Bandai-Namco val", "bandai-namco", "val"),
+    ("Bandai-Namco test", "bandai-namco", "test"),
+    ("HDM05 val (actor mm)", "hdm05", "val"),
+    ("CMU 35-39 walks and runs", "cmu", "val"),
+)
+COLUMNS = (("mse_cm2", "MSE (cm²)", ",.2f"), ("horizontal_error_cm", "horizontal (cm)", ".2f"),
+           ("vertical_error_cm", "vertical (cm)", ".2f"), ("jitter_m_s3", "jitter (m/s³)", ",.0f"),
+           ("jitter_true_m_s3", "ground truth's", ",.0f"), ("foot_sliding_cm", "foot sliding (cm/frame)", ".3f"),
+           ("foot_sliding_true_cm", "ground truth's", ".3f"))
+
+
+def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, progress: bool = True) -> dict[str, Any]:
+    """Results per set and row (see the module docstring): ``model`` and ``others``
+    ({label: checkpoint}) are checkpoints or run folders."""
+    estimator = load_any(model)
+    compared = {label: load_any(path) for label, path in (others or {}).items()}
+    results: dict[str, Any] = {}
+    for name, data, split in sets:
+        try:
+            files = resolve(data, split)
+        except (OSError, ValueError) as error:
+            results[name] = {"missing": str(error)}
+            continue
+        clips = preprocess(files, estimator.fps, progress=progress, rig=rig_of(estimator))
+        windows = WindowDataset(clips, estimator.window, 16)
+        solver = KinematicBaseline.fit(clips, estimator.window)
+        rows = {
+            "network only": evaluate(estimator, windows, whole_clips=True, plant=False),
+            "fused (estimate)": evaluate(estimator, windows, whole_clips=True),
+            "stance-foot solver": evaluate(solver, windows, whole_clips=True),
+            **{label: evaluate(other, windows, whole_clips=True) for label, other in compared.items()},
+        }
+        results[name] = {"clips": len(clips), "windows": len(windows), "rows": rows}
+    return results
+
+
+def format_report(results: dict[str, Any], command: str) -> str:
+    lines = ["# Generalisation: every validation set, against the stance-foot solver", "",
+             f"Made by `{command}` on {datetime.date.today().isoformat()}; see "
+             "`src/rootmotion/evaluation/generalisation.py` for what each set and row is.", ""]
+    for name, result in results.items():
+        lines += [f"## {name}", ""]
+        if "missing" in result:
+            lines += [f"Not on this machine: {result['missing']}", ""]
+            continue
+        rows = result["rows"]
+        lines.append(f"{result['clips']} clips, {result['windows']} windows.")
+        lines += ["", "| estimate | " + " | ".join(title for _, title, _ in COLUMNS) + " |",
+                  "|---|" + "---:|" * len(COLUMNS)]
+        for label, row in rows.items():
+            cells = [format(row["overall"][key], spec) for key, _, spec in COLUMNS]
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        contents = sorted({c for row in rows.values() for c in row["per_content"]})
+        lines += ["", "MSE (cm²) per content:", "", "| content | windows | " + " | ".join(rows) + " |",
+                  "|---|---:|" + "---:|" * len(rows)]
+        for content in contents:
+            windows = next(row["per_content"][content]["windows"] for row in rows.values() if content in row["per_content"])
+            cells = [format(row["per_content"].get(content, {}).get("mse_cm2", float("nan")), ",.1f") for row in rows.values()]
+            lines.append(f"| {content} | {windows} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_report(model: str, out: str | os.PathLike, others: dict[str, str] | None = None, command: str = "",
+                 progress: bool = True) -> pathlib.Path:
+    out = pathlib.Path(out)
+    atomic_write_text(out, format_report(generalisation(model, others, progress=progress), command) + "\n")
+    return out
