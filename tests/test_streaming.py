@@ -120,3 +120,17 @@ def test_interrupted_streaming_leaves_nothing(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         estimate_file(source, target, "default", block_bytes=4000)
     assert list(tmp_path.iterdir()) == [source]
+
+
+def test_fps_overrides_a_header_that_lies(tmp_path):
+    """A 30 fps clip whose header says 60: with fps=30 the estimate is the honest file's, and
+    the file written keeps its own header."""
+    honest, lying = tmp_path / "honest.bvh", tmp_path / "lying.bvh"
+    _long_walk(honest, seconds=4.0, fps=30.0)
+    lying.write_bytes(honest.read_bytes().replace(b"Frame Time: 0.03333333", b"Frame Time: 0.01666667"))
+    assert read_bvh(lying).fps == 60.0
+    estimate_file(honest, tmp_path / "honest-root.bvh", "default", block_bytes=4000)
+    estimate_file(lying, tmp_path / "lying-root.bvh", "default", block_bytes=4000, fps=30.0)
+    np.testing.assert_allclose(read_bvh(tmp_path / "lying-root.bvh").root_positions, read_bvh(tmp_path / "honest-root.bvh").root_positions,
+                               atol=1e-5)
+    assert read_bvh(tmp_path / "lying-root.bvh").fps == 60.0

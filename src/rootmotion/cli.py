@@ -234,11 +234,13 @@ def _estimate(args: argparse.Namespace) -> int:
         raise InputError("--floor sets the height that --keep-height keeps: give one of them", "command line")
     estimator = resolve_estimator(args.model)
     joint_map = load_joint_map(args.joint_map) if args.joint_map else None
+    licence = getattr(estimator, "licence", None)
+    print(f"model {args.model}: {licence or 'its terms are those of the data it was trained on'}")
     failed = 0
     for path, target in zip(inputs, targets):
         try:
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
-            estimated = estimate_file(path, target, estimator, keep_start=not args.origin, keep_height=args.keep_height,
+            estimated = estimate_file(path, target, estimator, keep_start=not args.origin, keep_height=args.keep_height, fps=args.fps,
                                       joint_map=joint_map, **_estimate_options(args))
             roots = estimated.root_positions
             stem = strip_motion_suffix(target)
@@ -387,6 +389,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_estimate_options(estimate)
     estimate.add_argument("--keep-height", action="store_true", help="keep the clip's own root height; estimate the path only")
     estimate.add_argument("--origin", action="store_true", help="start the path above the origin instead of where the clip starts")
+    estimate.add_argument("--fps", type=_positive, help="the clips' true frame rate, where a header lies (the files keep their own)")
     estimate.add_argument("--overwrite", action="store_true", help="allow an output to replace its input (the original root is lost)")
     estimate.add_argument("--npz", action="store_true", help="also write the root positions (.root.npz beside each output)")
     estimate.add_argument("--csv", action="store_true", help="also write the root positions (.root.csv beside each output)")

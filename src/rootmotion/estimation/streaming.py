@@ -45,30 +45,33 @@ class _NotStreamable(Exception):
 
 
 def estimate_file(source: str | os.PathLike, target: str | os.PathLike, model: Any = None, keep_start: bool = True,
-                  keep_height: bool = False, block_bytes: int = BLOCK_BYTES, **options) -> Estimated:
+                  keep_height: bool = False, block_bytes: int = BLOCK_BYTES, fps: float | None = None, **options) -> Estimated:
     """Estimate the root of the motion file ``source`` and write the result to ``target``
-    (atomically); BVH to BVH streams. ``options``: hop, batch_size, smoothing, precision,
-    plant, floor (see :func:`.estimate.stitched_trajectory`), joint_map (see
-    :func:`.estimate.feature_function`)."""
+    (atomically); BVH to BVH streams. ``fps``: the clip's true frame rate, over a header
+    that lies (the file written keeps its own header). ``options``: hop, batch_size,
+    smoothing, precision, plant, floor (see :func:`.estimate.stitched_trajectory`),
+    joint_map (see :func:`.estimate.feature_function`)."""
     check_height_options(keep_height, options.get("floor"))
     estimator = resolve_estimator(model)
     source, target = os.fspath(source), os.fspath(target)
     bvh = lambda path: path.lower().endswith((".bvh", ".bvh.gz"))
     if bvh(source) and bvh(target):
         try:
-            return _estimate_bvh(source, target, estimator, keep_start, keep_height, block_bytes, options)
+            return _estimate_bvh(source, target, estimator, keep_start, keep_height, block_bytes, fps, options)
         except _NotStreamable:
             pass
-    estimated = estimate(load(source), estimator, keep_start, keep_height, **options)
-    estimated.save(target)
+    motion = load(source)
+    estimated = estimate(motion if fps is None else motion.replace(fps=fps), estimator, keep_start, keep_height, **options)
+    estimated.replace(fps=motion.fps).save(target)
     return Estimated(estimated.global_positions()[:, estimated.root], estimated.fps, estimated.joint_names[estimated.root])
 
 
 def _estimate_bvh(source: str, target: str, estimator, keep_start: bool, keep_height: bool, block_bytes: int,
-                  options: dict) -> Estimated:
+                  fps: float | None, options: dict) -> Estimated:
     options = dict(options)
     joint_map = options.pop("joint_map", None)
     with BVHFrames(source, block_bytes) as frames:
+        frames.fps = frames.fps if fps is None else float(fps)
         if frames.frames > frames.most_frames():
             raise _NotStreamable  # a header that lies: no room made for its count
         features = _StreamedFeatures(frames, estimator, joint_map)

@@ -41,8 +41,10 @@ class RootEstimator(nn.Module):
         bone_lengths: list[float] | None = None,
         offsets: list[list[float]] | None = None,
         contact_points: list[int] | None = None,
+        licence: str | None = None,
     ):
         super().__init__()
+        self.licence = licence  # one line: the training data's terms, which the weights inherit
         self.model_name = model_name
         self.model = build(model_name, **model_config)
         self.joint_names = list(joint_names)
@@ -115,6 +117,7 @@ class RootEstimator(nn.Module):
             "bone_lengths": self.bone_lengths,
             "offsets": self.offsets,
             **({"contact_points": self.contact_points} if self.contact_points else {}),
+            **({"licence": self.licence} if self.licence else {}),
         }
 
     def checkpoint(self) -> dict[str, Any]:
