@@ -173,7 +173,7 @@ def test_floor_puts_another_rigs_feet_on_its_ground():
     vertical_error = lambda motion: np.abs(motion.root_positions[:, 1] - clip.root_positions[:, 1]).mean()
     assert vertical_error(grounded) < 0.8 * vertical_error(own)  # measured 4.8 -> 3.4 cm
     np.testing.assert_allclose(raised.root_positions - grounded.root_positions, np.broadcast_to([0, 5.0, 0], clip.root_positions.shape), atol=1e-6)
-    with pytest.raises(ValueError, match="keep_height"):
+    with pytest.raises(ValueError, match="keep-height"):
         estimate(clip, None, keep_height=True, floor=0.0)
 
 
@@ -264,3 +264,24 @@ def test_planting_from_a_networks_contacts_holds_the_feet_it_says_are_down():
     sliding = lambda roots: foot_sliding((roots[:, None] + feet)[None], in_contact)[0]
     assert sliding(planted) < 0.05 * sliding(far_off) and sliding(by_rule) > 0.5 * sliding(far_off)
     np.testing.assert_allclose(plant_feet(far_off, feet, clip.fps, leg, contacts=labels * 0.5), far_off, atol=1e-9)  # unsure: untouched
+
+
+def test_height_from_planted_feet_and_gravity_in_flight():
+    """A run's flight phases: with the true contacts, a height estimate that is off by noise
+    comes back to the clip's own, standing on the planted feet and falling freely between."""
+    from rootmotion.estimation.contacts import fuse_height
+    from rootmotion.features import foot_joints, motion_features, split_features
+    from rootmotion.features.contacts import contact_labels
+
+    clip = procedural.run_clip(seconds=4.0).motion
+    features, truth = motion_features(clip)
+    joints = [clip.joint_names[j] for j in clip.descendants()]
+    feet = split_features(features, len(joints))[1][:, [j - 1 for j in foot_joints(joints)]]
+    labels = contact_labels((truth[:, None] + feet)[None], clip.fps, 80.0)[0]
+    noisy = truth + np.random.default_rng(0).normal(scale=[0.0, 2.0, 0.0], size=truth.shape)
+    fused = fuse_height(noisy, feet, clip.fps, labels)
+    flight = labels.sum(axis=1) == 0
+    assert flight.mean() > 0.1  # a run: both feet off the ground part of the time
+    error = lambda roots: np.abs(roots[:, 1] - truth[:, 1])
+    assert error(fused).mean() < 0.5 * error(noisy).mean()
+    np.testing.assert_array_equal(fused[:, [0, 2]], noisy[:, [0, 2]])

@@ -151,8 +151,8 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     estimator = load_any(args.model, args.data, args.window, args.fps, args.device, progress=not args.quiet)
     clips = preprocess(resolve(args.data, args.split), estimator.fps, progress=not args.quiet, rig=rig_of(estimator))
-    options = _estimate_options(args) if args.whole_clips else {}
-    result = evaluate(estimator, WindowDataset(clips, estimator.window, args.stride), args.batch_size, args.device, args.whole_clips, **options)
+    options = _estimate_options(args) if args.whole_clips else None
+    result = evaluate(estimator, WindowDataset(clips, estimator.window, args.stride), args.batch_size, args.device, args.whole_clips, options)
     result["split"] = args.split
     result["whole_clips"] = args.whole_clips
     if args.json:
@@ -230,18 +230,16 @@ def _estimate(args: argparse.Namespace) -> int:
     if replaced and not args.overwrite:
         raise InputError("the output would replace this input, and its original root with it: "
                          "name another output with -o, or give --overwrite", replaced[0])
-    if args.keep_height and args.floor is not None:
-        raise InputError("--floor sets the height that --keep-height keeps: give one of them", "command line")
+    options = _estimate_options(args).replace(keep_start=not args.origin, keep_height=args.keep_height, fps=args.fps,
+                                              joint_map=load_joint_map(args.joint_map) if args.joint_map else None)
     estimator = resolve_estimator(args.model)
-    joint_map = load_joint_map(args.joint_map) if args.joint_map else None
     licence = getattr(estimator, "licence", None)
     print(f"model {args.model}: {licence or 'its terms are those of the data it was trained on'}")
     failed = 0
     for path, target in zip(inputs, targets):
         try:
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
-            estimated = estimate_file(path, target, estimator, keep_start=not args.origin, keep_height=args.keep_height, fps=args.fps,
-                                      joint_map=joint_map, **_estimate_options(args))
+            estimated = estimate_file(path, target, estimator, options)
             roots = estimated.root_positions
             stem = strip_motion_suffix(target)
             if args.npz:
@@ -475,8 +473,10 @@ def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> 
                         "(default: the model's own rig's, ankles about 12 cm and toes 4 cm up)")
 
 
-def _estimate_options(args: argparse.Namespace) -> dict:
-    return {"hop": args.hop, "smoothing": args.smoothing, "precision": args.precision, "plant": args.plant_feet, "floor": args.floor}
+def _estimate_options(args: argparse.Namespace):
+    from .estimation.options import EstimateOptions
+
+    return EstimateOptions(hop=args.hop, smoothing=args.smoothing, precision=args.precision, plant=args.plant_feet, floor=args.floor)
 
 
 def _terminate(signum, frame) -> None:

@@ -63,3 +63,46 @@ def plant_feet(roots: np.ndarray, feet: np.ndarray, fps: float, leg: float, cont
     planted = roots.copy()
     planted[1:, [0, 2]] = roots[0, [0, 2]] + np.cumsum(np.diff(roots[:, [0, 2]], axis=0) + correction, axis=0)
     return planted
+
+
+GRAVITY_CM_S2 = 981.0  # 9.81 m/s² in the motion's centimetres
+LONGEST_FLIGHT_S = 1.0  # a gap without contact longer than this is not a flight (lying, crawling, hanging)
+
+
+def fuse_height(roots: np.ndarray, feet: np.ndarray, fps: float, contacts: np.ndarray) -> np.ndarray:
+    """Root heights from the feet the network says are down, and from gravity between them.
+
+    Where points are planted (``contacts`` (T, F), the network's probabilities) the root
+    stands on them: the height at which each point stands (its median under the estimate
+    while confidently planted) minus its height below the root, blended with the estimate's
+    own height by the contact confidence. Between a take-off and a landing at most
+    ``LONGEST_FLIGHT_S`` apart, the root follows the parabola of free fall through both.
+    """
+    weights = contact_confidence(contacts)  # (T, F)
+    heights = roots[:, 1].copy()
+    standing = roots[:, None, 1] + feet[..., 1]  # (T, F)
+    confident = weights > 0.5
+    stands_at = np.array([np.median(standing[confident[:, f], f]) if confident[:, f].any() else np.nan for f in range(feet.shape[1])])
+    usable = np.isfinite(stands_at)
+    if not usable.any():
+        return roots
+    w = weights[:, usable]
+    total = w.sum(axis=1)
+    on_feet = (w * (stands_at[usable] - feet[:, usable, 1])).sum(axis=1) / np.maximum(total, 1e-9)
+    blend = np.clip(total, 0.0, 1.0)
+    heights = blend * on_feet + (1.0 - blend) * heights
+    down = total > 0
+    edges = np.flatnonzero(np.diff(down.astype(np.int8)))  # last frame before a change
+    take_offs, landings = edges[down[edges]], edges[~down[edges]] + 1
+    for take_off in take_offs:
+        after = landings[landings > take_off]
+        if not len(after) or after[0] > take_off + LONGEST_FLIGHT_S * fps:
+            continue
+        landing = int(after[0])
+        span = (landing - take_off) / fps
+        t = np.arange(landing - take_off + 1) / fps
+        rise = (heights[landing] - heights[take_off] + 0.5 * GRAVITY_CM_S2 * span**2) / span
+        heights[take_off : landing + 1] = heights[take_off] + rise * t - 0.5 * GRAVITY_CM_S2 * t**2
+    fused = roots.copy()
+    fused[:, 1] = heights
+    return fused

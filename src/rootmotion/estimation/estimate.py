@@ -10,7 +10,7 @@ from __future__ import annotations
 import functools
 import os
 import weakref
-from typing import Any, Callable, Mapping, Union
+from typing import Any, Callable
 
 import numpy as np
 import torch
@@ -23,11 +23,12 @@ from ..kinematics import quaternions as quat
 from ..kinematics import forward_kinematics, resample, resample_arrays
 from ..models.estimator import RootEstimator, check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
-from .contacts import plant_feet, stand_on_floor
+from .contacts import fuse_height, plant_feet, stand_on_floor
+from .options import PRECISIONS, EstimateOptions, JointMap, options_from
 from .stitch import default_hop, smooth_trajectory, stitch_windows
 
 DEFAULT_MODEL = "default"
-JointMap = Union[Mapping[str, str], str, os.PathLike, None]  # a joint map, or a file holding one
+FUSE_HEIGHT = True  # with a model's contacts, heights from the planted feet and gravity (:func:`.contacts.fuse_height`)
 
 
 def resolve_estimator(model: Any = None, device: str = "cpu"):
@@ -85,9 +86,6 @@ class ClipFeatures:
         return self.compute(self.motion.frames(start, stop))
 
 
-PRECISIONS = ("auto", "float32", "bfloat16")
-
-
 @functools.cache
 def native_bfloat16() -> bool:
     """Whether this CPU multiplies bfloat16 in hardware (AMX or AVX-512 BF16): there the
@@ -104,7 +102,7 @@ def network_for(estimator, precision: str = "auto"):
     copy with its network's weights in bfloat16 (made once per estimator: its weights are
     not expected to change while it estimates). Baselines have no network and run as they are."""
     if precision not in PRECISIONS:
-        raise InputError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
+        raise InputError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")  # a caller without options
     bfloat16 = precision == "bfloat16" or (precision == "auto" and native_bfloat16())
     if not bfloat16 or not isinstance(estimator, RootEstimator):
         return estimator
@@ -113,28 +111,29 @@ def network_for(estimator, precision: str = "auto"):
     return _BFLOAT16_COPIES[estimator]
 
 
-def stitched_trajectory(features, estimator, hop: int | None = None, batch_size: int = 64,
-                        smoothing: float | None = None, precision: str = "auto",
-                        plant: bool | None = None, floor: float | None = None) -> np.ndarray:
+def stitched_trajectory(features, estimator, options: EstimateOptions | None = None, **changes) -> np.ndarray:
     """Root positions (T, 3) in cm at the estimator's frame rate from features (T, C) (an
     array or :class:`ClipFeatures`): windows, network, stitching, foot planting, smoothing.
 
-    ``plant`` holds the feet the estimate puts on the ground (:mod:`.contacts`);
-    ``smoothing`` is the Gaussian's sigma in frames (0: none). Both default to the
-    estimator's own ``plants_feet`` and ``smoothing`` (a trained model's; the baselines
-    have neither). ``floor`` (cm), if given, is the height at which the rig's lowest foot
-    joint stands (:func:`.contacts.stand_on_floor`); by default the model's rig's.
+    Of the :class:`~.options.EstimateOptions` (or keyword ``changes`` to the defaults): ``plant``
+    holds the feet that are down (:mod:`.contacts`: where the model predicts contacts, those;
+    else the feet the estimate itself shows low and slow) and ``smoothing`` is the Gaussian's
+    sigma in frames; both default to the estimator's own ``plants_feet`` and ``smoothing``
+    (a trained model's; the baselines have neither). ``floor`` (cm), if given, is the height
+    at which the rig's lowest foot joint stands (:func:`.contacts.stand_on_floor`).
     ``precision`` is the network's arithmetic (:func:`network_for`): "auto" is bfloat16 where
     the CPU has it natively (the default model's MSE on the validation split's whole-clip
     estimates: 5.05 cm² against 4.98 in float32), float32 elsewhere.
     """
-    smoothing = getattr(estimator, "smoothing", 0.0) if smoothing is None else smoothing
-    plant = getattr(estimator, "plants_feet", False) if plant is None else plant
+    options = options_from(options, changes)
+    hop, batch_size, floor = options.hop, options.batch_size, options.floor
+    smoothing = getattr(estimator, "smoothing", 0.0) if options.smoothing is None else options.smoothing
+    plant = getattr(estimator, "plants_feet", False) if options.plant is None else options.plant
     length = estimator.window
     hop = hop or default_hop(length)
     if length > 1 and not 0 < hop < length:
         raise InputError(f"the hop between windows must be between 1 and {length - 1} frames, got {hop}")
-    network = network_for(estimator, precision)
+    network = network_for(estimator, options.precision)
 
     contacts = bool(getattr(estimator, "contact_points", None))
 
@@ -164,6 +163,8 @@ def stitched_trajectory(features, estimator, hop: int | None = None, batch_size:
     foot_points, leg = features.recorded[:, :-1], float(np.median(features.recorded[:, -1, 0]))
     if plant:
         roots = plant_feet(roots, foot_points, estimator.fps, leg, probabilities)
+        if probabilities is not None and FUSE_HEIGHT:
+            roots = fuse_height(roots, foot_points, estimator.fps, probabilities)
     roots = smooth_trajectory(roots, smoothing)
     return roots if floor is None else stand_on_floor(roots, foot_points, estimator.fps, floor)
 
@@ -188,14 +189,12 @@ class _Recorded:
         return block
 
 
-def root_trajectory(motion: Motion, estimator, hop: int | None = None, batch_size: int = 64, smoothing: float | None = None,
-                    precision: str = "auto", plant: bool | None = None, floor: float | None = None,
-                    joint_map: JointMap = None) -> np.ndarray:
+def root_trajectory(motion: Motion, estimator, options: EstimateOptions | None = None, **changes) -> np.ndarray:
     """The estimated world positions (T, 3) in cm, on the clip's own frames, of the clip's root,
     or on another rig of the joint the model's root is matched to (:func:`estimated_joint`)
     (see :func:`stitched_trajectory` for the options, :func:`feature_function` for ``joint_map``)."""
-    roots = stitched_trajectory(ClipFeatures(motion, estimator, joint_map), estimator, hop, batch_size, smoothing, precision,
-                                plant, floor)
+    options = options_from(options, changes)
+    roots = stitched_trajectory(ClipFeatures(motion, estimator, options.joint_map), estimator, options)
     return on_clip_frames(roots, estimator.fps, motion.fps, motion.num_frames)
 
 
@@ -207,40 +206,22 @@ def on_clip_frames(roots: np.ndarray, fps: float, clip_fps: float, clip_frames: 
     return roots
 
 
-def estimate(
-    motion: Motion,
-    model: Any = None,
-    keep_start: bool = True,
-    keep_height: bool = False,
-    hop: int | None = None,
-    batch_size: int = 64,
-    smoothing: float | None = None,
-    precision: str = "auto",
-    plant: bool | None = None,
-    floor: float | None = None,
-    joint_map: JointMap = None,
-) -> Motion:
-    """The clip with an estimated root trajectory.
+def estimate(motion: Motion, model: Any = None, options: EstimateOptions | None = None, **changes) -> Motion:
+    """The clip with an estimated root trajectory; only the root's translation changes.
 
-    ``keep_start`` places the estimate where the clip's root started (on the ground
-    plane); otherwise it starts above the origin. ``keep_height`` keeps the clip's own root
-    height and estimates only the horizontal path. ``model`` is None (the shipped default),
-    a checkpoint or run folder, or a loaded estimator. ``smoothing``, ``precision``,
-    ``plant`` and ``floor``: see :func:`stitched_trajectory`; ``joint_map``: see
-    :func:`feature_function`.
+    ``model`` is None (the shipped default), a checkpoint or run folder, or a loaded
+    estimator; ``options`` an :class:`~.options.EstimateOptions`, or keyword ``changes`` to
+    its defaults (``keep_start``, ``keep_height``, ``floor``, ``fps``, ...).
     """
+    options = options_from(options, changes)
     if motion.num_frames == 0:
         raise InputError("the clip has no frames", motion.name or None)
-    check_height_options(keep_height, floor)
     estimator = resolve_estimator(model)
-    roots = root_trajectory(motion, estimator, hop, batch_size, smoothing, precision, plant, floor, joint_map)
-    _, local = place_root(roots, root_track(motion, estimated_joint(motion, estimator, joint_map)), keep_start, keep_height)
+    clip = motion if options.fps is None else motion.replace(fps=options.fps)
+    roots = root_trajectory(clip, estimator, options)
+    joint = estimated_joint(clip, estimator, options.joint_map)
+    _, local = place_root(roots, root_track(clip, joint), options.keep_start, options.keep_height)
     return motion.replace(root_positions=local)
-
-
-def check_height_options(keep_height: bool, floor: float | None) -> None:
-    if keep_height and floor is not None:
-        raise ValueError("floor sets the height that keep_height keeps: give one of them")
 
 
 def estimated_joint(motion: Motion, estimator, joint_map: JointMap = None) -> int:

@@ -24,8 +24,9 @@ from ..formats import load
 from ..formats.bvh import BVHFrames
 from ..kinematics.resample import resample_at, sample_times
 from ..motion import Motion
-from .estimate import (check_height_options, estimate, estimated_joint, feature_function, on_clip_frames, place_root,
-                       resolve_estimator, root_track, stitched_trajectory)
+from .estimate import (estimate, estimated_joint, feature_function, on_clip_frames, place_root, resolve_estimator, root_track,
+                       stitched_trajectory)
+from .options import EstimateOptions, options_from
 
 BLOCK_BYTES = 1 << 23  # frame text parsed at a time: 8 MB, about 7,000 frames of a 22-joint rig
 
@@ -44,46 +45,43 @@ class _NotStreamable(Exception):
     is not its number of frame lines (the in-memory reader reads the lines and warns)."""
 
 
-def estimate_file(source: str | os.PathLike, target: str | os.PathLike, model: Any = None, keep_start: bool = True,
-                  keep_height: bool = False, block_bytes: int = BLOCK_BYTES, fps: float | None = None, **options) -> Estimated:
+def estimate_file(source: str | os.PathLike, target: str | os.PathLike, model: Any = None, options: EstimateOptions | None = None,
+                  block_bytes: int = BLOCK_BYTES, **changes) -> Estimated:
     """Estimate the root of the motion file ``source`` and write the result to ``target``
-    (atomically); BVH to BVH streams. ``fps``: the clip's true frame rate, over a header
-    that lies (the file written keeps its own header). ``options``: hop, batch_size,
-    smoothing, precision, plant, floor (see :func:`.estimate.stitched_trajectory`),
-    joint_map (see :func:`.estimate.feature_function`)."""
-    check_height_options(keep_height, options.get("floor"))
+    (atomically); BVH to BVH streams. ``options``: an :class:`~.options.EstimateOptions`, or
+    keyword ``changes`` to its defaults; with ``fps`` (a header that lies) the file written
+    keeps its own header."""
+    options = options_from(options, changes)
     estimator = resolve_estimator(model)
     source, target = os.fspath(source), os.fspath(target)
     bvh = lambda path: path.lower().endswith((".bvh", ".bvh.gz"))
     if bvh(source) and bvh(target):
         try:
-            return _estimate_bvh(source, target, estimator, keep_start, keep_height, block_bytes, fps, options)
+            return _estimate_bvh(source, target, estimator, block_bytes, options)
         except _NotStreamable:
             pass
     motion = load(source)
-    estimated = estimate(motion if fps is None else motion.replace(fps=fps), estimator, keep_start, keep_height, **options)
-    estimated.replace(fps=motion.fps).save(target)
-    return Estimated(estimated.global_positions()[:, estimated.root], estimated.fps, estimated.joint_names[estimated.root])
+    estimated = estimate(motion, estimator, options)
+    estimated.save(target)
+    clip_fps = motion.fps if options.fps is None else options.fps
+    return Estimated(estimated.global_positions()[:, estimated.root], clip_fps, estimated.joint_names[estimated.root])
 
 
-def _estimate_bvh(source: str, target: str, estimator, keep_start: bool, keep_height: bool, block_bytes: int,
-                  fps: float | None, options: dict) -> Estimated:
-    options = dict(options)
-    joint_map = options.pop("joint_map", None)
+def _estimate_bvh(source: str, target: str, estimator, block_bytes: int, options: EstimateOptions) -> Estimated:
     with BVHFrames(source, block_bytes) as frames:
-        frames.fps = frames.fps if fps is None else float(fps)
+        frames.fps = frames.fps if options.fps is None else float(options.fps)
         if frames.frames > frames.most_frames():
             raise _NotStreamable  # a header that lies: no room made for its count
-        features = _StreamedFeatures(frames, estimator, joint_map)
+        features = _StreamedFeatures(frames, estimator, options.joint_map)
         if not frames.root_has_position_channels():
             raise _NotStreamable  # the root gets position channels: the header changes
-        roots = stitched_trajectory(features, estimator, **options)
+        roots = stitched_trajectory(features, estimator, options)
         features.read_to_end()
         if not frames.root_holds() or frames.frames_read != frames.frames:
             raise _NotStreamable
     track = features.track()
     roots = on_clip_frames(roots, estimator.fps, frames.fps, frames.frames)
-    world, local = place_root(roots, track, keep_start, keep_height)
+    world, local = place_root(roots, track, options.keep_start, options.keep_height)
     frames.write_with_root(target, local)
     return Estimated(world, frames.fps, features.template.joint_names[frames.root])
 

@@ -46,12 +46,12 @@ def load_any(spec: str, data: list[str] | None = None, window: int = 256, fps: f
 
 @torch.no_grad()
 def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: str | torch.device = "cpu",
-             whole_clips: bool = False, **estimate_options) -> dict[str, Any]:
+             whole_clips: bool = False, options=None, **changes) -> dict[str, Any]:
     """Metrics per window, averaged overall and per content (walk, run, ...).
 
     ``whole_clips``: score windows of each clip's whole estimate (see the module's
-    docstring); ``estimate_options`` (hop, smoothing, precision, plant) go to
-    :func:`rootmotion.estimation.stitched_trajectory`.
+    docstring), made with ``options`` (an :class:`~rootmotion.estimation.options.EstimateOptions`,
+    or keyword ``changes`` to its defaults: hop, smoothing, precision, plant, floor).
     """
     check_skeleton(estimator.joint_names, dataset.clips.joint_names, "evaluation data")
     joints = len(dataset.clips.joint_names)
@@ -64,7 +64,10 @@ def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: st
         from ..estimation import stitched_trajectory
 
         started = time.perf_counter()
-        trajectories = [stitched_trajectory(dataset.clips.clip(c)[0], estimator, batch_size=batch_size, **estimate_options)
+        from ..estimation.options import options_from
+
+        options = options_from(options, {"batch_size": batch_size, **changes})
+        trajectories = [stitched_trajectory(dataset.clips.clip(c)[0], estimator, options)
                         for c in range(len(dataset.clips))]
         model_seconds = time.perf_counter() - started
         frames = int(dataset.clips.lengths().sum())

@@ -1,0 +1,51 @@
+"""What a user can ask of an estimate, as one small type that travels from the command line
+(or ``rootmotion.estimate(motion, **options)``) to where each option is used."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from typing import Mapping, Union
+
+from ..errors import InputError
+
+JointMap = Union[Mapping[str, str], str, os.PathLike, None]  # a joint map, or a file holding one
+PRECISIONS = ("auto", "float32", "bfloat16")
+
+
+@dataclasses.dataclass(frozen=True)
+class EstimateOptions:
+    """``hop``: frames between window starts (default half a window). ``batch_size``: windows
+    per network call. ``smoothing``: the Gaussian's sigma in frames at the model's rate (None:
+    the estimator's own; 0: none). ``precision``: the network's arithmetic, "auto" (bfloat16
+    where the CPU has it natively), "float32" or "bfloat16". ``plant``: hold the feet that are
+    down (None: the estimator's own choice). ``floor``: the height at which the rig's lowest
+    foot joint stands (None: the model's rig's). ``joint_map``: names the clip's joints for
+    body parts (:func:`rootmotion.features.skeletons.load_joint_map`). ``keep_start``: start
+    where the clip's root started (else above the origin). ``keep_height``: keep the clip's
+    own root height. ``fps``: the clip's true frame rate, over a header that lies."""
+
+    hop: int | None = None
+    batch_size: int = 64
+    smoothing: float | None = None
+    precision: str = "auto"
+    plant: bool | None = None
+    floor: float | None = None
+    joint_map: JointMap = None
+    keep_start: bool = True
+    keep_height: bool = False
+    fps: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.precision not in PRECISIONS:
+            raise InputError(f"precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
+        if self.keep_height and self.floor is not None:
+            raise InputError("--floor sets the height that --keep-height keeps: give one of them")
+
+    def replace(self, **changes) -> "EstimateOptions":
+        return dataclasses.replace(self, **changes) if changes else self
+
+
+def options_from(options: EstimateOptions | None, changes: dict) -> EstimateOptions:
+    """``options`` (default: the defaults) with the keyword ``changes`` a caller passed."""
+    return (options or EstimateOptions()).replace(**{k: v for k, v in changes.items()})
