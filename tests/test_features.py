@@ -211,3 +211,31 @@ def test_one_contact_rule_for_numpy_and_torch_at_any_rate_and_size():
     np.testing.assert_allclose(planted(clip, 2.0)[0], fraction)  # a giant walks the same walk
     for fps in (30.0, 60.0):
         np.testing.assert_allclose(planted(resample(clip, fps))[0], fraction, atol=0.06)
+
+
+def test_mirroring_matches_the_mirror_image_of_a_clip():
+    """Features of a walk mirrored in the YZ plane (X negated, left and right exchanged)
+    are the features of the mirror-image clip, and mirroring twice is nothing."""
+    import torch
+
+    from rootmotion import procedural
+    from rootmotion.features.paper import mirror_joints, mirror_left_right, split_features
+
+    clip = procedural.walk_clip(seconds=2.0).motion
+    below, names, _ = clip.skeleton_below_root()
+    mirror = mirror_joints(names)
+    assert names[mirror[names.index("Foot_L")]] == "Foot_R" and mirror[names.index("Spine")] == names.index("Spine")
+    features, roots = motion_features(clip)
+    flip = np.array([True])
+    mirrored, mirrored_roots = mirror_left_right(features[None], roots[None], mirror, flip)
+    _, relative = split_features(features, len(names))
+    _, flipped = split_features(mirrored[0], len(names))
+    positions = np.concatenate([np.zeros_like(relative[:, :1]), relative], axis=1)
+    expected = positions[:, mirror] * [-1, 1, 1]
+    np.testing.assert_allclose(flipped, expected[:, 1:], atol=1e-9)
+    np.testing.assert_allclose(mirrored_roots[0], roots * [-1, 1, 1])
+    twice = mirror_left_right(*mirror_left_right(torch.from_numpy(features[None]), torch.from_numpy(roots[None]), mirror,
+                                                 torch.tensor([True])), mirror, torch.tensor([True]))
+    np.testing.assert_allclose(twice[0][0].numpy(), features, atol=1e-12)
+    unflipped = mirror_left_right(features[None], roots[None], mirror, np.array([False]))
+    np.testing.assert_array_equal(unflipped[0][0], features)

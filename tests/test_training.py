@@ -255,3 +255,8 @@ def test_generalisation_report_has_every_row_per_set(tiny_dataset, tmp_path):
     assert "missing" in results["nowhere"]
     text = format_report(results, "rootmotion generalisation x")
     assert "## tiny val" in text and "| stance-foot solver |" in text and "Not on this machine" in text
+
+
+def test_mirror_augmentation_trains(tiny_dataset, tmp_path):
+    run = train(tiny_config(tiny_dataset, tmp_path / "run", epochs=1, representation="heading", augment_mirror=True), progress=False)
+    assert json.loads((run / "config.json").read_text())["augment_mirror"] is True

@@ -100,6 +100,7 @@ def _train_config(args: argparse.Namespace):
     overrides = {field: getattr(args, field) for field, _, _ in _TRAIN_FLAGS.values()}
     overrides["data"] = args.data
     overrides["augment_yaw"] = args.augment_yaw
+    overrides["augment_mirror"] = args.augment_mirror
     if args.model_option:
         overrides["model_options"] = dict(_parse_option(o) for o in args.model_option)
     config_file = args.config
@@ -404,6 +405,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--model-option", action="append", metavar="KEY=VALUE", help="a model constructor option, e.g. heads=4")
     train.add_argument("--augment-yaw", dest="augment_yaw", action="store_true", default=None,
                        help="turn each window by a random angle about the vertical (not in the paper)")
+    train.add_argument("--augment-mirror", dest="augment_mirror", action="store_true", default=None,
+                       help="mirror half the windows left for right (not in the paper)")
     train.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.set_defaults(run=_train)

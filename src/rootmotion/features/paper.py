@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..kinematics import quaternions as quat
-from ..kinematics.quaternions import Array, _xp
+from ..kinematics.quaternions import Array, _like, _xp
 from .bodyparts import FOOT_WORDS, has_words
 
 HORIZONTAL = [0, 2]  # X and Z: the ground plane (Y up)
@@ -68,6 +68,34 @@ def split_features(features: Array, num_joints: int) -> tuple[Array, Array]:
     rotations = features[..., : 4 * num_joints].reshape(*features.shape[:-1], num_joints, 4)
     relative = features[..., 4 * num_joints :].reshape(*features.shape[:-1], num_joints - 1, 3)
     return rotations, relative
+
+
+def mirror_joints(joint_names: list[str]) -> list[int]:
+    """Each joint's mirror image: the joint of the same body part on the other side (itself
+    for a joint on the midline, or one whose other side the skeleton lacks)."""
+    from .bodyparts import read_name
+
+    read = [read_name(name) for name in joint_names]
+    other = {"left": "right", "right": "left"}
+    index = {(side, core): j for j, (side, core) in enumerate(read)}
+    return [index.get((other.get(side), core), j) if side else j for j, (side, core) in enumerate(read)]
+
+
+def mirror_left_right(features: Array, targets: Array, mirror: list[int], flip: Array) -> tuple[Array, Array]:
+    """Features and targets of windows (B, N, ...) mirrored left for right where ``flip``
+    (B,) is true: what the same motion performed by its mirror image gives (X negated, the
+    sides' joints exchanged; a rotation mirrored in the YZ plane is (w, x, -y, -z)). Used
+    to augment training data, in which one foot may lead more often than the other."""
+    xp = _xp(features)
+    joints = len(mirror)
+    rotations, relative = split_features(features, joints)
+    mirrored_rotations = rotations[..., mirror, :] * _like([1.0, 1.0, -1.0, -1.0], features)
+    positions = relative[..., [j - 1 for j in mirror[1:]], :] * _like([-1.0, 1.0, 1.0], features)
+    mirrored = features_from_kinematics(mirrored_rotations, xp.concatenate([positions[..., :1, :] * 0, positions], axis=-2))
+    choose = flip[:, None, None]
+    features = xp.where(choose, mirrored, features)
+    targets = xp.where(choose, targets * _like([-1.0, 1.0, 1.0], targets), targets)
+    return features, targets
 
 
 def bone_lengths(features: np.ndarray, parents: list[int]) -> np.ndarray:

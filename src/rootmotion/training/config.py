@@ -45,6 +45,7 @@ class TrainConfig:
     grad_clip: float | None = None  # the paper clips the GRU at 5.0 (the default for "gru")
     representation: str = "paper"  # or "heading" (ours): see rootmotion.features.representations
     augment_yaw: bool = False  # turn each window by a random angle about the vertical (not the paper's)
+    augment_mirror: bool = False  # mirror half the windows left for right (not the paper's)
     augment_tempo: float = 0.0  # play each window exp(U(-a, a)) times as fast (not the paper's)
     augment_proportions: float = 0.0  # scale legs, hip width, spine and arms by exp(U(-a, a)) each (not the paper's)
     foot_sliding_weight: float = 0.0  # adds this times the feet's mean squared step (cm^2) in ground-truth contact (not the paper's)

@@ -39,6 +39,7 @@ from ..datasets import WindowDataset, has_splits, preprocess, resolve
 from ..datasets.clips import first_rig
 from ..errors import InputError
 from ..features import bone_lengths, foot_joints, scale_bones, split_features, turn_about_vertical, warp_time
+from ..features.paper import mirror_joints, mirror_left_right
 from ..features.rigs import rig_of
 from ..features.contacts import contact_labels, foot_contacts, leg_chains, leg_length
 from ..features.skeletons import body_segments
@@ -51,7 +52,7 @@ from .config import TrainConfig, learning_rate
 
 # settings a resumed run must keep: they shape the model, the data or the order of steps
 _FIXED_ON_RESUME = ("model", "model_options", "representation", "data", "train_split", "fps", "window", "stride",
-                    "batch_size", "seed", "augment_yaw", "augment_proportions", "augment_tempo", "lr_schedule",
+                    "batch_size", "seed", "augment_yaw", "augment_mirror", "augment_proportions", "augment_tempo", "lr_schedule",
                     "foot_sliding_weight", "contact_weight", "init_from")
 STEP_FIELDS = ["step", "epoch", "loss", "lr", "windows_per_s", "elapsed_s"]
 EPOCH_FIELDS = ["epoch", "step", "train_loss", "val_loss", "elapsed_s"]
@@ -127,12 +128,17 @@ def epoch_batches(windows: int, epoch: int, seed: int, batch_size: int, ranks: _
 
 
 def augment(features: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor, config: TrainConfig, parents: list[int],
-            segments: np.ndarray | None, generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Windows as if performed at another tempo, captured facing another way, and/or by a
-    body of other proportions, as the config asks (none of them is the paper's)."""
+            segments: np.ndarray | None, generator: torch.Generator | None = None,
+            mirror: list[int] | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Windows as if performed at another tempo, by the mirror image, captured facing another
+    way, and/or by a body of other proportions, as the config asks (none of them is the
+    paper's). ``mirror``: each joint's mirror (:func:`~rootmotion.features.paper.mirror_joints`)."""
     if config.augment_tempo:
         rates = torch.exp((torch.rand(len(features), generator=generator) * 2 - 1) * config.augment_tempo)
         features, targets, mask = warp_time(features, targets, mask, rates.to(features.dtype), len(parents))
+    if config.augment_mirror:
+        flip = torch.rand(len(features), generator=generator) < 0.5
+        features, targets = mirror_left_right(features, targets, mirror, flip)
     if config.augment_yaw:
         angles = (torch.rand(len(features), generator=generator) * 2 - 1) * math.pi
         features, targets = turn_about_vertical(features, targets, angles, len(parents))
@@ -150,7 +156,8 @@ def normalisation(dataset: WindowDataset, representation, config: TrainConfig, s
     picks = rng.choice(len(dataset), size=min(samples, len(dataset)), replace=False)
     features, targets, masks = (torch.from_numpy(np.stack(parts)) for parts in zip(*map(dataset.window, picks)))
     parents = dataset.clips.parents.tolist()
-    features, targets, masks = augment(features, targets, masks, config, parents, segments, torch.Generator().manual_seed(config.seed))
+    features, targets, masks = augment(features, targets, masks, config, parents, segments, torch.Generator().manual_seed(config.seed),
+                                       mirror_joints(dataset.clips.joint_names))
     inputs, context = representation.encode(features, masks)
     outputs = representation.encode_targets(features, targets, context)
     valid_features, valid_targets = inputs[masks].double().numpy(), outputs[masks].double().numpy()
@@ -319,6 +326,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
         ).to(device)
     joints, feet = len(parents), [j - 1 for j in foot_joints(train_set.clips.joint_names)]
     legs = leg_chains(train_set.clips.joint_names, parents)
+    mirror = mirror_joints(train_set.clips.joint_names)
     if config.contact_weight and not estimator.contact_points:
         estimator = estimator.with_contacts([j + 1 for j in feet]).to(device)
     optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
@@ -407,7 +415,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
             loader = torch.utils.data.DataLoader(train_set, batch_sampler=batches, num_workers=config.workers)
             last = time.monotonic()
             for features, target, mask in loader:
-                features, target, mask = augment(features, target, mask, config, parents, segments)
+                features, target, mask = augment(features, target, mask, config, parents, segments, mirror=mirror)
                 features, target, mask = features.to(device), target.to(device), mask.to(device)
                 lr = learning_rate(config, max(step / total_steps, elapsed / budget_s if budget_s else 0.0))
                 for group in optimizer.param_groups:
