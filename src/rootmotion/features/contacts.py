@@ -84,37 +84,34 @@ def floor_under(heights, fps: float, mask=None):
     return minimum_filter1d(raised, size=2 * reach + 1, axis=1, mode="nearest")
 
 
-def foot_contacts(feet, fps: float, leg: Any, mask=None):
-    """(W, N-1, F) True where foot point f is planted from frame t to t+1. ``feet`` (W, N, F, 3)
-    are world positions; ``leg`` the leg length (W,) or a number, in the same units."""
+def _speed_and_low(feet, fps: float, leg: Any, mask):
+    """Each point's speed from t to t+1 in leg lengths per second, and whether it sits in
+    the height band above its floor at t: (W, N-1, F) each."""
     torch_arrays = _is_torch(feet)
     leg = leg if not isinstance(leg, (int, float)) else (feet[..., 0, 0, 0] * 0 + leg)
     leg = leg[:, None, None]
     step = feet[:, 1:] - feet[:, :-1]
-    speed = (step.norm(dim=-1) if torch_arrays else np.linalg.norm(step, axis=-1)) * fps
+    speed = (step.norm(dim=-1) if torch_arrays else np.linalg.norm(step, axis=-1)) * fps / leg
     floor = floor_under(feet[..., 1], fps, mask)
-    planted = (speed < CONTACT_SPEED * leg) & (feet[:, :-1, :, 1] <= floor[:, :-1] + CONTACT_HEIGHT * leg)
+    low = feet[:, :-1, :, 1] <= floor[:, :-1] + CONTACT_HEIGHT * leg
     if mask is not None:
-        planted = planted & (mask[:, 1:] & mask[:, :-1])[..., None]
-    return planted
+        low = low & (mask[:, 1:] & mask[:, :-1])[..., None]
+    return speed, low
+
+
+def foot_contacts(feet, fps: float, leg: Any, mask=None):
+    """(W, N-1, F) True where foot point f is planted from frame t to t+1. ``feet`` (W, N, F, 3)
+    are world positions; ``leg`` the leg length (W,) or a number, in the same units."""
+    speed, low = _speed_and_low(feet, fps, leg, mask)
+    return (speed < CONTACT_SPEED) & low
 
 
 def contact_weights(feet, fps: float, leg: Any, mask=None):
     """(W, N-1, F) in [0, 1]: the soft form of :func:`foot_contacts` foot planting uses, 1 for a
     point at rest falling linearly to 0 at ``CONTACT_SPEED``, 0 above the height band."""
-    torch_arrays = _is_torch(feet)
-    leg = leg if not isinstance(leg, (int, float)) else (feet[..., 0, 0, 0] * 0 + leg)
-    leg = leg[:, None, None]
-    step = feet[:, 1:] - feet[:, :-1]
-    speed = (step.norm(dim=-1) if torch_arrays else np.linalg.norm(step, axis=-1)) * fps
-    floor = floor_under(feet[..., 1], fps, mask)
-    low = feet[:, :-1, :, 1] <= floor[:, :-1] + CONTACT_HEIGHT * leg
-    ramp = 1.0 - speed / (CONTACT_SPEED * leg)
-    ramp = ramp.clamp(0.0, 1.0) if torch_arrays else np.clip(ramp, 0.0, 1.0)
-    weights = ramp * low
-    if mask is not None:
-        weights = weights * (mask[:, 1:] & mask[:, :-1])[..., None]
-    return weights
+    speed, low = _speed_and_low(feet, fps, leg, mask)
+    ramp = 1.0 - speed / CONTACT_SPEED
+    return (ramp.clamp(0.0, 1.0) if _is_torch(ramp) else np.clip(ramp, 0.0, 1.0)) * low
 
 
 def contact_labels(feet, fps: float, leg: Any, mask=None):

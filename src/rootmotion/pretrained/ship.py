@@ -1,10 +1,11 @@
 """Ship a trained run as the package's default model: its estimator alone (no optimiser
 state, so the file stays small), at the epoch chosen on the validation split (``best.pt``)
-when the run has one, and a model card with what it was trained on, under which licence,
-with which settings, and how it measured on the test split and on the demo clip beside the
+when the run has one, and a model card with what it was trained on, under which licences,
+with which settings, and how it measured on the test split, on every validation set (the
+report of ``rootmotion generalisation``, if given) and on the demo clips beside the
 kinematic baseline.
 
-    python -m rootmotion.pretrained.ship RUN [--data bandai-namco]
+    python -m rootmotion.pretrained.ship RUN [--data bandai-namco ...] [--generalisation reports/generalisation.md]
 """
 
 from __future__ import annotations
@@ -17,8 +18,9 @@ from typing import Any
 
 import torch
 
-from ..demo import demo_metrics, kinematic_for
-from ..procedural import demo_clip
+from .. import procedural
+from ..demo import demo_clip, demo_metrics, kinematic_for
+from ..features.rigs import rig_of
 from ..datasets import WindowDataset, preprocess, resolve
 from ..evaluation import evaluate, format_content_table, format_table
 from ..formats import atomic_write, atomic_write_text
@@ -26,28 +28,50 @@ from ..models.baselines import KinematicBaseline
 from ..models.estimator import load_estimator
 from . import DEFAULT_CHECKPOINT
 
-LICENCE = (
-    "The weights were trained on the Bandai-Namco Research Motion datasets (Kobayashi et al. 2023), "
-    "licensed CC BY-NC 4.0. They inherit its non-commercial condition: **the default model is for "
-    "non-commercial use only**, with attribution to the dataset. The code of rootmotion is MIT-licensed; "
-    "models you train on your own data are yours."
-)
+# what each training set's terms are, as its README in shared/data states them
+DATA_LICENCES = {
+    "bandai-namco": "the Bandai-Namco Research Motion datasets (Kobayashi et al. 2023), CC BY-NC 4.0",
+    "hdm05": "HDM05 (Müller et al. 2007, Universität Bonn), reported as CC BY-SA 3.0",
+    "cmu-train": "the CMU Graphics Lab Motion Capture Database (mocap.cs.cmu.edu), free for research, "
+                 "includable in commercial products but not for resale",
+    "cmu": "the CMU Graphics Lab Motion Capture Database (validation only)",
+}
 
 
-SETTINGS = ("init_from", "epochs", "minutes", "batch_size", "lr", "lr_schedule", "foot_sliding_weight", "betas", "stride", "augment_yaw", "augment_tempo", "augment_proportions", "seed")
+def licence_line(data: list[str]) -> str:
+    """One line naming the terms the weights inherit from ``data``."""
+    sets = [name for name in data if name in DATA_LICENCES and name != "cmu"]
+    condition = "non-commercial use only" if "bandai-namco" in sets or not sets else "see the training data's terms"
+    return f"{condition}: trained on " + "; ".join(DATA_LICENCES[name] for name in sets) if sets else f"{condition}: trained on your data"
+
+
+def licence_text(data: list[str]) -> str:
+    trained = [f"- {DATA_LICENCES[name]}" for name in data if name in DATA_LICENCES]
+    return "\n".join([
+        "The weights were trained on:", "", *trained, "",
+        "They inherit the strictest of these conditions: **the default model is for non-commercial use only** (Bandai-Namco's "
+        "CC BY-NC 4.0), with attribution to every dataset. HDM05's authors ask that work using it cite Müller et al., "
+        "*Documentation Mocap Database HDM05*, Technical Report CG-2007-2, Universität Bonn, 2007; CMU asks for: *The data "
+        "used in this project was obtained from mocap.cs.cmu.edu. The database was created with funding from NSF "
+        "EIA-0196217.* The code of rootmotion is MIT-licensed; models you train on your own data are yours.",
+    ])
+
+
+SETTINGS = ("init_from", "epochs", "minutes", "batch_size", "lr", "lr_schedule", "foot_sliding_weight", "contact_weight", "betas", "stride",
+            "augment_yaw", "augment_mirror", "augment_tempo", "augment_proportions", "seed")
 
 
 def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str, Any]], whole: list[dict[str, Any]],
-               demo: dict[str, dict], data: list[str]) -> str:
+               demo: dict[str, dict], data: list[str], generalisation: str = "") -> str:
     config = json.loads((run / "config.json").read_text())
     summary = json.loads((run / "summary.json").read_text())
     description = estimator.description()
-    demo_rows = [f"| {name} | {m['mse_cm2']:,.1f} | {m['horizontal_error_cm']:.1f} | {m['vertical_error_cm']:.1f} | {m['jitter_m_s3']:,.0f} | {m['foot_sliding_cm']:.3f} |"
-                 for name, m in demo.items()]
+    demo_rows = [f"| {clip} | {name} | {m['mse_cm2']:,.1f} | {m['horizontal_error_cm']:.1f} | {m['vertical_error_cm']:.1f} | "
+                 f"{m['jitter_m_s3']:,.0f} | {m['foot_sliding_cm']:.3f} |" for clip, rows in demo.items() for name, m in rows.items()]
     return "\n".join([
         "# rootmotion default model",
         "",
-        LICENCE,
+        licence_text(data),
         "",
         "## What it is",
         "",
@@ -65,7 +89,7 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
         f"({summary['windows_per_s']} windows/s); status: {summary['status']}.",
         f"- Shipped weights: {chosen}.",
         "",
-        "## How it measures on the test split",
+        "## How it measures on the Bandai-Namco test split",
         "",
         "What `rootmotion estimate` gives (`rootmotion evaluate ... --whole-clips`): each clip estimated whole "
         "(overlapping windows stitched, feet planted, a Gaussian of one frame), then scored on the same windows:",
@@ -80,16 +104,18 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
         "",
         format_content_table(results),
         "",
-        "## On the demo clip (`rootmotion demo`: procedural walk then run, not captured, our own proportions)",
+        *([generalisation.replace("# Generalisation", "## Generalisation", 1).replace("\n## ", "\n### "), ""] if generalisation else []),
+        "## On the demo clips (`rootmotion demo`: a CMU walk; `--procedural`: our own walk then run, not captured)",
         "",
-        "| estimate | MSE cm² | horizontal cm | vertical cm | jitter m/s³ | foot sliding cm/frame |",
-        "|---|---|---|---|---|---|",
+        "| clip | estimate | MSE cm² | horizontal cm | vertical cm | jitter m/s³ | foot sliding cm/frame |",
+        "|---|---|---|---|---|---|---|",
         *demo_rows,
         "",
     ])
 
 
-def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Path = DEFAULT_CHECKPOINT) -> pathlib.Path:
+def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Path = DEFAULT_CHECKPOINT,
+         generalisation: str | pathlib.Path | None = None) -> pathlib.Path:
     run = pathlib.Path(run)
     data = data or ["bandai-namco"]
     best = run / "best.pt"
@@ -98,18 +124,22 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Pa
         saved = torch.load(best, map_location="cpu", weights_only=True)
         chosen = f"epoch {saved['epoch']:g} (step {saved['step']}), lowest validation loss of the run: {saved['val_loss']:.1f} cm²"
     estimator = load_estimator(best if best.exists() else run)
-    test = WindowDataset(preprocess(resolve(data, "test"), estimator.fps), estimator.window, 16)
-    kinematic = KinematicBaseline.fit(preprocess(resolve(data, "train"), estimator.fps), estimator.window)
+    estimator.licence = licence_line(data)
+    rig = rig_of(estimator)
+    test = WindowDataset(preprocess(resolve(data, "test"), estimator.fps, rig=rig), estimator.window, 16)
+    kinematic = KinematicBaseline.fit(preprocess(resolve(data, "train"), estimator.fps, rig=rig), estimator.window)
     results, whole = [], []
     for name, candidate in (("default model", estimator), ("kinematic baseline", kinematic)):
         for scores, whole_clips in ((results, False), (whole, True)):
             scores.append({**evaluate(candidate, test, whole_clips=whole_clips), "model": name})
-    truth = demo_clip().motion
-    demo = {"default model": demo_metrics(truth, estimator), "kinematic baseline": demo_metrics(truth, kinematic_for(truth))}
+    demo = {}
+    for clip, truth in (("CMU 35_01", demo_clip()), ("procedural", procedural.demo_clip().motion)):
+        demo[clip] = {"default model": demo_metrics(truth, estimator), "kinematic baseline": demo_metrics(truth, kinematic_for(truth))}
+    report = pathlib.Path(generalisation).read_text() if generalisation else ""
     buffer = io.BytesIO()
     torch.save(estimator.checkpoint(), buffer)
     atomic_write(out, buffer.getvalue())
-    atomic_write_text(out.with_name("MODEL_CARD.md"), model_card(run, estimator, chosen, results, whole, demo, data))
+    atomic_write_text(out.with_name("MODEL_CARD.md"), model_card(run, estimator, chosen, results, whole, demo, data, report))
     return out
 
 
@@ -117,8 +147,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", help="a run folder from rootmotion train")
     parser.add_argument("--data", nargs="+", help="the data it was trained on (default bandai-namco)")
+    parser.add_argument("--generalisation", help="the report of rootmotion generalisation on this run, for the card")
     args = parser.parse_args()
-    print(ship(args.run, args.data))
+    print(ship(args.run, args.data, generalisation=args.generalisation))
 
 
 if __name__ == "__main__":
