@@ -10,6 +10,9 @@ The look follows :func:`rootmotion.visualisation.trajectories.plot_trajectories`
 reference in black, thicker; the others in matplotlib's colour cycle), with one change:
 the top-down view is drawn as seen from above (X increases to the left, so a clip that
 faces +Z walks up the page with its left side on the left, and a left turn bends left).
+A path that runs mostly along Z is turned a quarter (Z to the right, X up, still seen from
+above), and a long thin one takes the whole top row, so the picture is the path rather
+than the empty space beside it.
 """
 
 from __future__ import annotations
@@ -137,10 +140,22 @@ def plot_clips(
     feet_names = [reference.joint_names[j] for j in feet]
     plants = planted(reference, positions[0], feet)
 
-    grid = figure.add_gridspec(2, 2, width_ratios=(1.15, 1.0))
-    top = figure.add_subplot(grid[:, 0])
-    height = figure.add_subplot(grid[0, 1])
-    drift = figure.add_subplot(grid[1, 1], sharex=height)
+    # a path that runs along Z is drawn turned a quarter (Z to the right, X up: still seen
+    # from above), and a long thin path gets the whole top row instead of a tall thin panel
+    extent = np.ptp(np.concatenate([r[:, [0, 2]] for r in roots]), axis=0)
+    along_z = extent[1] > extent[0]
+    ground = (lambda p: (p[..., 2], p[..., 0])) if along_z else (lambda p: (p[..., 0], p[..., 2]))
+    wide = max(extent) > 2.5 * max(min(extent), 1e-9)
+    if wide:
+        grid = figure.add_gridspec(2, 2, height_ratios=(1.0, 1.0))
+        top = figure.add_subplot(grid[0, :])
+        height = figure.add_subplot(grid[1, 0])
+        drift = figure.add_subplot(grid[1, 1], sharex=height)
+    else:
+        grid = figure.add_gridspec(2, 2, width_ratios=(1.15, 1.0))
+        top = figure.add_subplot(grid[:, 0])
+        height = figure.add_subplot(grid[0, 1])
+        drift = figure.add_subplot(grid[1, 1], sharex=height)
 
     # feet first, underneath the paths: faint dots where the reference plants each foot
     for index, ((_, motion, _), p) in reversed(list(enumerate(zip(clips, positions)))):  # the reference's on top
@@ -149,22 +164,22 @@ def plot_clips(
             if joint < 0:
                 continue
             points = p[plants[:, column], joint]
-            top.scatter(points[:, 0], points[:, 2], s=5, color=colour(index), alpha=0.25 if index else 0.35,
+            top.scatter(*ground(points), s=5, color=colour(index), alpha=0.25 if index else 0.35,
                         linewidths=0, zorder=1)  # fmt: skip
 
     # correspondence ticks: every half second, a faint line from the reference's root to each clip's
     step = max(1, int(round(fps / 2)))
     for index, root in enumerate(roots[1:], start=1):
         for k in range(0, len(root), step):
-            top.plot([roots[0][k, 0], root[k, 0]], [roots[0][k, 2], root[k, 2]], color=colour(index), alpha=0.35,
+            top.plot(*ground(np.stack([roots[0][k], root[k]])), color=colour(index), alpha=0.35,
                      linewidth=0.7, zorder=2)  # fmt: skip
 
     for index, ((label, motion, note), root) in enumerate(zip(clips, roots)):
         width = 2.5 if index == 0 else 1.3
         legend = f"{label} ({note})" if note else label
-        top.plot(root[:, 0], root[:, 2], color=colour(index), linewidth=width, label=legend, zorder=3 + (index == 0))
-        top.plot(root[0, 0], root[0, 2], "o", color=colour(index), markersize=7, zorder=5)
-        top.plot(root[-1, 0], root[-1, 2], "s", color=colour(index), markersize=5, markerfacecolor="white", zorder=5)
+        top.plot(*ground(root), color=colour(index), linewidth=width, label=legend, zorder=3 + (index == 0))
+        top.plot(*ground(root[0]), "o", color=colour(index), markersize=7, zorder=5)
+        top.plot(*ground(root[-1]), "s", color=colour(index), markersize=5, markerfacecolor="white", zorder=5)
         height.plot(time, root[:, 1], color=colour(index), linewidth=width, label=legend)
         if index:
             distance = np.linalg.norm(root[:, [0, 2]] - roots[0][:, [0, 2]], axis=-1)
@@ -178,10 +193,11 @@ def plot_clips(
             drift.plot(time, distance, color=colour(index), linewidth=1.3, label=summary)
 
     top.set_aspect("equal", adjustable="datalim")
-    top.invert_xaxis()  # seen from above: with Y up and Z up the page, +X is on the left
+    if not along_z:
+        top.invert_xaxis()  # seen from above: with Y up and Z up the page, +X is on the left
     top.set_title("root path seen from above")
-    top.set_xlabel("X (cm)")
-    top.set_ylabel("Z (cm)")
+    top.set_xlabel("Z (cm)" if along_z else "X (cm)")
+    top.set_ylabel("X (cm)" if along_z else "Z (cm)")
     handles, labels = top.get_legend_handles_labels()
     handles += [
         Line2D([], [], marker="o", color="grey", linestyle="none", markersize=7),
@@ -194,7 +210,7 @@ def plot_clips(
     if len(roots) > 1:
         handles.append(Line2D([], [], color="grey", alpha=0.5, linewidth=0.7))
         labels.append("same instant, every 0.5 s")
-    top.legend(handles, labels, fontsize=8, loc="best")
+    top.legend(handles, labels, fontsize=8, loc="upper left" if wide else "best", ncol=2 if wide else 1)
 
     height.set_title("root height")
     height.set_ylabel("Y (cm)")
