@@ -469,6 +469,8 @@ def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> 
                         help=prefix + "sigma of the Gaussian over the trajectory, frames at the model's rate (default 1 for a trained model; 0: none)")
     parser.add_argument("--plant-feet", action=argparse.BooleanOptionalAction,
                         help=prefix + "hold the feet the estimate puts on the ground (default: on for a trained model)")
+    parser.add_argument("--contact-planting", dest="contacts", action=argparse.BooleanOptionalAction,
+                        help=prefix + "plant the feet the network's contact outputs say are down (a model with contact outputs; default off)")
     parser.add_argument("--precision", default="auto", metavar="auto|float32|bfloat16",
                         help=prefix + "the network's arithmetic (default auto: bfloat16 where the CPU has it natively, else float32)")
     parser.add_argument("--floor", type=float, metavar="CM",
@@ -479,7 +481,8 @@ def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> 
 def _estimate_options(args: argparse.Namespace):
     from .estimation.options import EstimateOptions
 
-    return EstimateOptions(hop=args.hop, smoothing=args.smoothing, precision=args.precision, plant=args.plant_feet, floor=args.floor)
+    return EstimateOptions(hop=args.hop, smoothing=args.smoothing, precision=args.precision, plant=args.plant_feet, contacts=args.contacts,
+                           floor=args.floor)
 
 
 def _terminate(signum, frame) -> None:

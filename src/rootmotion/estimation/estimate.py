@@ -28,7 +28,6 @@ from .options import PRECISIONS, EstimateOptions, JointMap, options_from
 from .stitch import default_hop, smooth_trajectory, stitch_windows
 
 DEFAULT_MODEL = "default"
-FUSE_HEIGHT = True  # with a model's contacts, heights from the planted feet and gravity (:func:`.contacts.fuse_height`)
 
 
 def resolve_estimator(model: Any = None, device: str = "cpu"):
@@ -102,7 +101,7 @@ def network_for(estimator, precision: str = "auto"):
     copy with its network's weights in bfloat16 (made once per estimator: its weights are
     not expected to change while it estimates). Baselines have no network and run as they are."""
     if precision not in PRECISIONS:
-        raise InputError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")  # a caller without options
+        raise InputError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
     bfloat16 = precision == "bfloat16" or (precision == "auto" and native_bfloat16())
     if not bfloat16 or not isinstance(estimator, RootEstimator):
         return estimator
@@ -116,10 +115,11 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
     array or :class:`ClipFeatures`): windows, network, stitching, foot planting, smoothing.
 
     Of the :class:`~.options.EstimateOptions` (or keyword ``changes`` to the defaults): ``plant``
-    holds the feet that are down (:mod:`.contacts`: where the model predicts contacts, those;
-    else the feet the estimate itself shows low and slow) and ``smoothing`` is the Gaussian's
-    sigma in frames; both default to the estimator's own ``plants_feet`` and ``smoothing``
-    (a trained model's; the baselines have neither). ``floor`` (cm), if given, is the height
+    holds the feet that are down (:mod:`.contacts`: the feet the estimate itself shows low
+    and slow, or with ``contacts`` those the network's contact outputs say are down, with
+    heights from them and free fall between) and ``smoothing`` is the Gaussian's sigma in
+    frames; they default to the estimator's own ``plants_feet``, ``plants_from_contacts``
+    and ``smoothing`` (a trained model's; the baselines have none). ``floor`` (cm), if given, is the height
     at which the rig's lowest foot joint stands (:func:`.contacts.stand_on_floor`).
     ``precision`` is the network's arithmetic (:func:`network_for`): "auto" is bfloat16 where
     the CPU has it natively (the default model's MSE on the validation split's whole-clip
@@ -134,8 +134,8 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
     if length > 1 and not 0 < hop < length:
         raise InputError(f"the hop between windows must be between 1 and {length - 1} frames, got {hop}")
     network = network_for(estimator, options.precision)
-
-    contacts = bool(getattr(estimator, "contact_points", None))
+    contacts = bool(getattr(estimator, "contact_points", None))  # the network predicts them: stitched with the root
+    from_contacts = contacts and (getattr(estimator, "plants_from_contacts", False) if options.contacts is None else options.contacts)
 
     @torch.inference_mode()
     def predict(windows: np.ndarray, masks: np.ndarray) -> np.ndarray:
@@ -147,7 +147,8 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
 
     if not plant and floor is None:
         return smooth_trajectory(stitch_windows(predict, features, length, hop, batch_size)[:, :3], smoothing)
-    joints, feet = len(estimator.joint_names), [j - 1 for j in (getattr(estimator, "contact_points", None) or foot_joints(estimator.joint_names))]
+    points = getattr(estimator, "contact_points", None) or foot_joints(estimator.joint_names)  # the contacts' joints, if any
+    joints, feet = len(estimator.joint_names), [j - 1 for j in points]
     if getattr(estimator, "parents", None) is None:
         raise InputError("foot planting and --floor need the model's skeleton (its parents); this model keeps none")
     legs = leg_chains(estimator.joint_names, estimator.parents)
@@ -159,11 +160,11 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
 
     features = _Recorded(features, feet_and_leg)
     stitched = stitch_windows(predict, features, length, hop, batch_size)
-    roots, probabilities = stitched[:, :3], (stitched[:, 3:] if contacts else None)
+    roots, probabilities = stitched[:, :3], (stitched[:, 3:] if from_contacts else None)
     foot_points, leg = features.recorded[:, :-1], float(np.median(features.recorded[:, -1, 0]))
     if plant:
         roots = plant_feet(roots, foot_points, estimator.fps, leg, probabilities)
-        if probabilities is not None and FUSE_HEIGHT:
+        if probabilities is not None:
             roots = fuse_height(roots, foot_points, estimator.fps, probabilities)
     roots = smooth_trajectory(roots, smoothing)
     return roots if floor is None else stand_on_floor(roots, foot_points, estimator.fps, floor)

@@ -19,7 +19,9 @@ class EstimateOptions:
     per network call. ``smoothing``: the Gaussian's sigma in frames at the model's rate (None:
     the estimator's own; 0: none). ``precision``: the network's arithmetic, "auto" (bfloat16
     where the CPU has it natively), "float32" or "bfloat16". ``plant``: hold the feet that are
-    down (None: the estimator's own choice). ``floor``: the height at which the rig's lowest
+    down (None: the estimator's own choice). ``contacts``: plant the feet the network's contact
+outputs say are down, instead of those the estimate shows low and slow (None: the
+estimator's own choice; only for a model with contact outputs). ``floor``: the height at which the rig's lowest
     foot joint stands (None: the model's rig's). ``joint_map``: names the clip's joints for
     body parts (:func:`rootmotion.features.skeletons.load_joint_map`). ``keep_start``: start
     where the clip's root started (else above the origin). ``keep_height``: keep the clip's
@@ -30,6 +32,7 @@ class EstimateOptions:
     smoothing: float | None = None
     precision: str = "auto"
     plant: bool | None = None
+    contacts: bool | None = None
     floor: float | None = None
     joint_map: JointMap = None
     keep_start: bool = True

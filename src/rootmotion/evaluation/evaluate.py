@@ -18,7 +18,7 @@ import torch
 
 from ..datasets import WindowDataset, preprocess, resolve
 from ..features import foot_joints, split_features
-from ..features.contacts import leg_chains, leg_length
+from ..features.contacts import contact_labels, leg_chains, leg_length
 from ..models import count_parameters
 from ..models.baselines import BASELINES
 from ..models.estimator import check_skeleton, load_estimator
@@ -62,10 +62,9 @@ def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: st
     model_seconds, frames = 0.0, 0
     if whole_clips:
         from ..estimation import stitched_trajectory
-
-        started = time.perf_counter()
         from ..estimation.options import options_from
 
+        started = time.perf_counter()
         options = options_from(options, {"batch_size": batch_size, **changes})
         trajectories = [stitched_trajectory(dataset.clips.clip(c)[0], estimator, options)
                         for c in range(len(dataset.clips))]
@@ -105,6 +104,27 @@ def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: st
         "overall": summarise(np.ones(len(dataset), dtype=bool)),
         "per_content": {c: summarise(contents == c) for c in sorted(set(contents))},
     }
+
+
+@torch.no_grad()
+def contact_scores(estimator, dataset: WindowDataset, batch_size: int = 64) -> dict[str, float] | None:
+    """Precision and recall of a model's contact outputs (probability over 0.5) against the
+    one contact rule on the ground truth, over every valid frame and foot point of the
+    windows; None for a model without contact outputs."""
+    points = getattr(estimator, "contact_points", None)
+    if not points:
+        return None
+    joints = len(dataset.clips.joint_names)
+    legs = leg_chains(dataset.clips.joint_names, dataset.clips.parents)
+    counts = np.zeros(3)  # true positives, predicted, actual
+    for features, target, mask in torch.utils.data.DataLoader(dataset, batch_size=batch_size):
+        _, logits = estimator(features, mask, with_contacts=True)
+        relative = split_features(features, joints)[1]
+        labels = contact_labels(target[:, :, None] + relative[:, :, [j - 1 for j in points]], dataset.clips.fps,
+                                leg_length(relative, legs, mask), mask) > 0.5
+        predicted = (logits > 0) & mask[..., None]
+        counts += [float((predicted & labels).sum()), float(predicted.sum()), float(labels.sum())]
+    return {"contact_precision": counts[0] / max(counts[1], 1.0), "contact_recall": counts[0] / max(counts[2], 1.0)}
 
 
 _COLUMNS = [

@@ -9,10 +9,12 @@ onto the model's skeleton (:mod:`rootmotion.features.rigs`), at its true frame r
 centimetres (its ``labels.csv``), estimated whole as ``rootmotion estimate`` does, and
 scored on the paper's windows (256 frames at 60 fps, every 16).
 
-Rows: the network alone (no foot planting), the fused estimate (``estimate``'s default:
-planted feet from the network's contacts where it predicts them, else from the estimate's
-own low and slow feet), the stance-foot solver (the kinematic baseline, told each set's
-floor: the median height of its lowest foot point) and any other model given.
+Rows: the network alone (no foot planting); the estimate with the feet its own path shows
+low and slow planted (``estimate``'s default); the fusion with the network's contact
+outputs (planted where they say a foot is down, heights from the planted feet, free fall
+between; the same as the row before for a model without them); the stance-foot solver (the
+kinematic baseline, told each set's floor: the median height of its lowest foot point);
+and any other model given.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from ..datasets import WindowDataset, preprocess, resolve
 from ..features.rigs import rig_of
 from ..formats import atomic_write_text
 from ..models.baselines import KinematicBaseline
-from .evaluate import evaluate, load_any
+from .evaluate import contact_scores, evaluate, load_any
 
 SETS = (
     ("Bandai-Namco val", "bandai-namco", "val"),
@@ -57,11 +59,12 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
         solver = KinematicBaseline.fit(clips, estimator.window)
         rows = {
             "network only": evaluate(estimator, windows, whole_clips=True, plant=False),
-            "fused (estimate)": evaluate(estimator, windows, whole_clips=True),
+            "estimate (feet planted by the rule)": evaluate(estimator, windows, whole_clips=True, contacts=False),
+            "fused with the network's contacts": evaluate(estimator, windows, whole_clips=True, contacts=True),
             "stance-foot solver": evaluate(solver, windows, whole_clips=True),
             **{label: evaluate(other, windows, whole_clips=True) for label, other in compared.items()},
         }
-        results[name] = {"clips": len(clips), "windows": len(windows), "rows": rows}
+        results[name] = {"clips": len(clips), "windows": len(windows), "rows": rows, "contacts": contact_scores(estimator, windows)}
     return results
 
 
@@ -75,7 +78,10 @@ def format_report(results: dict[str, Any], command: str) -> str:
             lines += [f"Not on this machine: {result['missing']}", ""]
             continue
         rows = result["rows"]
-        lines.append(f"{result['clips']} clips, {result['windows']} windows.")
+        contacts = result.get("contacts")
+        lines.append(f"{result['clips']} clips, {result['windows']} windows." + (
+            f" The model's contacts against the ground truth's: precision {contacts['contact_precision']:.3f}, "
+            f"recall {contacts['contact_recall']:.3f}." if contacts else ""))
         lines += ["", "| estimate | " + " | ".join(title for _, title, _ in COLUMNS) + " |",
                   "|---|" + "---:|" * len(COLUMNS)]
         for label, row in rows.items():

@@ -66,6 +66,10 @@ class RootEstimator(nn.Module):
     # whether ``estimate`` holds the feet this estimator puts on the ground:
     # see rootmotion.estimation.contacts
     plants_feet = True
+    # whether it plants the feet its contact outputs say are down rather than those its
+    # estimate shows low and slow: measured worse on every validation set but CMU's walks
+    # (reports/generalisation.md), so not by default
+    plants_from_contacts = False
 
     @property
     def window(self) -> int:
