@@ -48,7 +48,7 @@ def licence_line(data: list[str]) -> str:
 def licence_text(data: list[str]) -> str:
     trained = [f"- {DATA_LICENCES[name]}" for name in data if name in DATA_LICENCES]
     return "\n".join([
-        "The weights were trained on:", "", *trained, "",
+        "The weights were trained and chosen on:", "", *trained, "",
         "They inherit the strictest of these conditions: **the default model is for non-commercial use only** (Bandai-Namco's "
         "CC BY-NC 4.0), with attribution to every dataset. HDM05's authors ask that work using it cite Müller et al., "
         "*Documentation Mocap Database HDM05*, Technical Report CG-2007-2, Universität Bonn, 2007; CMU asks for: *The data "
