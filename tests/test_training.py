@@ -213,8 +213,9 @@ def test_ship_writes_weights_and_a_model_card(tiny_dataset, tmp_path):
     run = train(tiny_config(tiny_dataset, tmp_path / "run", epochs=1, representation="heading"), progress=False)
     shipped = ship(run, [str(tiny_dataset)], tmp_path / "default.pt")
     card = (tmp_path / "MODEL_CARD.md").read_text()
-    assert "non-commercial use only" in card and "kinematic baseline" in card and "heading" in card
-    assert "--whole-clips" in card and card.count("| kinematic baseline |") == 4  # whole clips, per window, per content, demo
+    assert f"- {tiny_dataset} (under its own terms)" in card and "kinematic baseline" in card and "heading" in card
+    assert "--whole-clips" in card and card.count("| kinematic baseline |") == 5  # whole clips, per window, per content, two demo clips
+    assert load_estimator(shipped).licence.startswith("see the training data's terms")
     assert shipped.stat().st_size < (run / "checkpoint.pt").stat().st_size  # no optimiser state
     estimator = load_estimator(shipped)
     assert estimator.representation.name == "heading" and estimator.bone_lengths

@@ -40,20 +40,22 @@ DATA_LICENCES = {
 
 def licence_line(data: list[str]) -> str:
     """One line naming the terms the weights inherit from ``data``."""
-    sets = [name for name in data if name in DATA_LICENCES and name != "cmu"]
-    condition = "non-commercial use only" if "bandai-namco" in sets or not sets else "see the training data's terms"
-    return f"{condition}: trained on " + "; ".join(DATA_LICENCES[name] for name in sets) if sets else f"{condition}: trained on your data"
+    condition = "non-commercial use only" if "bandai-namco" in data else "see the training data's terms"
+    named = [DATA_LICENCES[name] for name in data if name in DATA_LICENCES and name != "cmu"]
+    return f"{condition}: trained on " + ("; ".join(named) if named else "your data")
 
 
 def licence_text(data: list[str]) -> str:
-    trained = [f"- {DATA_LICENCES[name]}" for name in data if name in DATA_LICENCES]
+    trained = [f"- {DATA_LICENCES.get(name, f'{name} (under its own terms)')}" for name in data]
+    condition = ("They inherit the strictest of these conditions: **the default model is for non-commercial use only** "
+                 "(Bandai-Namco's CC BY-NC 4.0), with attribution to every dataset." if "bandai-namco" in data
+                 else "They carry the terms of that data.")
     return "\n".join([
         "The weights were trained and chosen on:", "", *trained, "",
-        "They inherit the strictest of these conditions: **the default model is for non-commercial use only** (Bandai-Namco's "
-        "CC BY-NC 4.0), with attribution to every dataset. HDM05's authors ask that work using it cite Müller et al., "
-        "*Documentation Mocap Database HDM05*, Technical Report CG-2007-2, Universität Bonn, 2007; CMU asks for: *The data "
-        "used in this project was obtained from mocap.cs.cmu.edu. The database was created with funding from NSF "
-        "EIA-0196217.* The code of rootmotion is MIT-licensed; models you train on your own data are yours.",
+        f"{condition} HDM05's authors ask that work using it cite Müller et al., *Documentation Mocap Database "
+        "HDM05*, Technical Report CG-2007-2, Universität Bonn, 2007; CMU asks for: *The data used in this project was "
+        "obtained from mocap.cs.cmu.edu. The database was created with funding from NSF EIA-0196217.* The code of "
+        "rootmotion is MIT-licensed; models you train on your own data are yours.",
     ])
 
 
