@@ -29,7 +29,7 @@ from ..motion import Motion
 from .sources import contents_of, labels_of
 
 # Bump when anything that shapes cached clips changes (readers, resampling, features).
-CACHE_VERSION = 5
+CACHE_VERSION = 6
 
 
 @dataclasses.dataclass
@@ -139,7 +139,7 @@ def preprocess(
             motion = resample(as_labelled(load(file), row), fps)
             subtree, names, clip_parents = motion.skeleton_below_root()
             if rig is not None and names != rig.joint_names:
-                clip_features, clip_roots = rig_features(motion, rig), motion_features(motion)[1]
+                clip_features, clip_roots = rig_features(motion, rig)
             else:
                 clip_features, clip_roots = motion_features(motion)
         except RootmotionError as error:

@@ -42,40 +42,49 @@ def resolve_estimator(model: Any = None, device: str = "cpu"):
     return model
 
 
-def feature_function(motion: Motion, estimator, joint_map: JointMap = None) -> Callable[[Motion], np.ndarray]:
+def feature_function(motion: Motion, estimator, joint_map: JointMap = None) -> tuple[Callable[[Motion], np.ndarray], int]:
     """What turns frames of ``motion`` (at the estimator's frame rate) into the paper's
-    features on the estimator's skeleton.
+    features on the estimator's skeleton, and the joint of ``motion`` whose trajectory the
+    estimator then gives: the root on the model's own rig; on another, the joint the model's
+    root (its hips) is matched to, which need not be the clip's root (Unreal's ``root``
+    stands on the floor under the ``pelvis``).
 
     A clip on another rig is matched joint by joint (:mod:`rootmotion.features.skeletons`)
     when the estimator sees positions only; otherwise its skeleton must be the model's.
     ``joint_map`` (a mapping or a file, see :func:`~rootmotion.features.skeletons.load_joint_map`)
     names clip joints for body parts where the automatic match gets them wrong or finds none.
     """
-    subtree = motion.descendants()
-    joints = [motion.joint_names[j] for j in subtree]
-    if joints == estimator.joint_names and not (joint_map and reads_positions_only(estimator)):
+    subtree, joints, _ = motion.skeleton_below_root()
+    positions_only = reads_positions_only(estimator)
+    if joints == estimator.joint_names and not (joint_map and positions_only):
         representation = getattr(estimator, "representation", None)
         if representation is not None and representation.uses_rotations:
             check_rest_pose(getattr(estimator, "offsets", None), motion.rest_offsets()[subtree], joints, motion.name or "clip")
-        return lambda frames: motion_features(frames)[0]
-    if not reads_positions_only(estimator):
+        return (lambda frames: motion_features(frames)[0]), motion.root
+    if not positions_only:
         check_skeleton(estimator.joint_names, joints, motion.name or "clip")
-    match, _ = match_to_rig(motion, estimator, joint_map)
-    return lambda frames: matched_features(frames, match, len(estimator.joint_names))
+    match, hips = match_to_rig(motion, estimator, joint_map)
+    return (lambda frames: matched_features(frames, match, len(estimator.joint_names))), (hips if positions_only else motion.root)
+
+
+def estimated_joint(motion: Motion, estimator, joint_map: JointMap = None) -> int:
+    """The joint of ``motion`` whose trajectory the estimator gives (see :func:`feature_function`)."""
+    return feature_function(motion, estimator, joint_map)[1]
 
 
 def clip_features(motion: Motion, estimator, joint_map: JointMap = None) -> np.ndarray:
     """The whole clip's features at the estimator's frame rate (see :func:`feature_function`)."""
-    return feature_function(motion, estimator, joint_map)(resample(motion, estimator.fps))
+    return feature_function(motion, estimator, joint_map)[0](resample(motion, estimator.fps))
 
 
 class ClipFeatures:
     """A clip's features, computed for the frames asked for (``features[a:b]``) and no
-    others, so that estimating a long clip never holds all of them at once."""
+    others, so that estimating a long clip never holds all of them at once; ``joint`` is the
+    clip joint they estimate (:func:`feature_function`)."""
 
     def __init__(self, motion: Motion, estimator, joint_map: JointMap = None):
         self.motion = resample(motion, estimator.fps)
-        self.compute = feature_function(motion, estimator, joint_map)
+        self.compute, self.joint = feature_function(motion, estimator, joint_map)
 
     def __len__(self) -> int:
         return self.motion.num_frames
@@ -153,15 +162,13 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
         raise InputError("foot planting and --floor need the model's skeleton (its parents); this model keeps none")
     legs = leg_chains(estimator.joint_names, estimator.parents)
 
-    def feet_and_leg(block: np.ndarray) -> np.ndarray:
-        relative = split_features(block, joints)[1]
-        leg = leg_length(relative[:, None], legs)  # per frame
-        return np.concatenate([relative[:, feet], np.repeat(leg[:, None, None], 3, axis=2)], axis=1)
-
-    features = _Recorded(features, feet_and_leg)
+    features = _Recorded(features, {
+        "feet": lambda block: split_features(block, joints)[1][:, feet],
+        "leg": lambda block: leg_length(split_features(block, joints)[1][:, None], legs),  # per frame
+    })
     stitched = stitch_windows(predict, features, length, hop, batch_size)
     roots, probabilities = stitched[:, :3], (stitched[:, 3:] if from_contacts else None)
-    foot_points, leg = features.recorded[:, :-1], float(np.median(features.recorded[:, -1, 0]))
+    foot_points, leg = features.recorded["feet"], float(np.median(features.recorded["leg"]))
     if plant:
         roots = plant_feet(roots, foot_points, estimator.fps, leg, probabilities)
         if probabilities is not None:
@@ -171,28 +178,30 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
 
 
 class _Recorded:
-    """Features that keep ``part(block)`` of every block sliced from them (the foot points
-    and the leg length, seen anyway by the windows, so the clip's features are computed once)."""
+    """Features that keep ``parts[name](block)`` of every block sliced from them (the foot
+    points and the leg length, seen anyway by the windows, so the clip's features are
+    computed once); ``recorded[name]`` holds them for the whole clip."""
 
-    def __init__(self, features, part: Callable[[np.ndarray], np.ndarray]):
-        self.features, self.part = features, part
-        self.recorded: np.ndarray | None = None
+    def __init__(self, features, parts: dict[str, Callable[[np.ndarray], np.ndarray]]):
+        self.features, self.parts = features, parts
+        self.recorded: dict[str, np.ndarray] = {}
 
     def __len__(self) -> int:
         return len(self.features)
 
     def __getitem__(self, frames: slice) -> np.ndarray:
         block = np.asarray(self.features[frames])
-        part = self.part(block)
-        if self.recorded is None:
-            self.recorded = np.zeros((len(self), *part.shape[1:]))
-        self.recorded[frames] = part
+        for name, part in self.parts.items():
+            values = part(block)
+            if name not in self.recorded:
+                self.recorded[name] = np.zeros((len(self), *values.shape[1:]))
+            self.recorded[name][frames] = values
         return block
 
 
 def root_trajectory(motion: Motion, estimator, options: EstimateOptions | None = None, **changes) -> np.ndarray:
     """The estimated world positions (T, 3) in cm, on the clip's own frames, of the clip's root,
-    or on another rig of the joint the model's root is matched to (:func:`estimated_joint`)
+    or on another rig of the joint the model's root is matched to (:func:`feature_function`)
     (see :func:`stitched_trajectory` for the options, :func:`feature_function` for ``joint_map``)."""
     options = options_from(options, changes)
     roots = stitched_trajectory(ClipFeatures(motion, estimator, options.joint_map), estimator, options)
@@ -219,20 +228,10 @@ def estimate(motion: Motion, model: Any = None, options: EstimateOptions | None 
         raise InputError("the clip has no frames", motion.name or None)
     estimator = resolve_estimator(model)
     clip = motion if options.fps is None else motion.replace(fps=options.fps)
-    roots = root_trajectory(clip, estimator, options)
-    joint = estimated_joint(clip, estimator, options.joint_map)
-    _, local = place_root(roots, root_track(clip, joint), options.keep_start, options.keep_height)
+    features = ClipFeatures(clip, estimator, options.joint_map)
+    roots = on_clip_frames(stitched_trajectory(features, estimator, options), estimator.fps, clip.fps, clip.num_frames)
+    _, local = place_root(roots, root_track(clip, features.joint), options.keep_start, options.keep_height)
     return motion.replace(root_positions=local)
-
-
-def estimated_joint(motion: Motion, estimator, joint_map: JointMap = None) -> int:
-    """The joint of ``motion`` whose trajectory the estimator gives: the root on the model's own
-    rig; on another, the joint the model's root (its hips) is matched to, which need not be
-    the clip's root (Unreal's ``root`` stands on the floor under the ``pelvis``)."""
-    subtree = motion.descendants()
-    if [motion.joint_names[j] for j in subtree] == estimator.joint_names and not (joint_map and reads_positions_only(estimator)):
-        return motion.root
-    return match_to_rig(motion, estimator, joint_map)[1] if reads_positions_only(estimator) else motion.root
 
 
 def root_track(motion: Motion, joint: int | None = None) -> tuple:

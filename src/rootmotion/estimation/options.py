@@ -51,4 +51,4 @@ estimator's own choice; only for a model with contact outputs). ``floor``: the h
 
 def options_from(options: EstimateOptions | None, changes: dict) -> EstimateOptions:
     """``options`` (default: the defaults) with the keyword ``changes`` a caller passed."""
-    return (options or EstimateOptions()).replace(**{k: v for k, v in changes.items()})
+    return (options or EstimateOptions()).replace(**changes)

@@ -24,7 +24,7 @@ from ..formats import load
 from ..formats.bvh import BVHFrames
 from ..kinematics.resample import resample_at, sample_times
 from ..motion import Motion
-from .estimate import (estimate, estimated_joint, feature_function, on_clip_frames, place_root, resolve_estimator, root_track,
+from .estimate import (estimate, feature_function, on_clip_frames, place_root, resolve_estimator, root_track,
                        stitched_trajectory)
 from .options import EstimateOptions, options_from
 
@@ -100,8 +100,7 @@ class _StreamedFeatures:
         self.template = next(self.motions, None)
         if self.template is None:
             raise _NotStreamable  # no frame lines: the whole-file reader says so
-        self.compute = feature_function(self.template, estimator, joint_map)
-        self.joint = estimated_joint(self.template, estimator, joint_map)
+        self.compute, self.joint = feature_function(self.template, estimator, joint_map)
         self._read(self.template)
         self.times = sample_times(frames.frames, frames.fps, estimator.fps)  # clip frame of every model frame
 

@@ -20,13 +20,15 @@ from typing import Any
 
 import numpy as np
 
+from ..kinematics.quaternions import _xp
+
 CONTACT_SPEED = 0.25  # leg lengths per second
 CONTACT_HEIGHT = 0.125  # leg lengths above the point's floor
 FLOOR_REACH_S = 1.0  # the floor under a frame: the lowest within this many seconds either side
 
 
 def _is_torch(array: Any) -> bool:
-    return type(array).__module__.startswith("torch")
+    return _xp(array) is not np
 
 
 def leg_chains(joint_names: list[str], parents: list[int] | np.ndarray) -> dict[str, list[int]]:

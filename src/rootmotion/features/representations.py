@@ -74,7 +74,7 @@ class HeadingRepresentation(PaperRepresentation):
         facing_x, facing_z = across[..., 2], -across[..., 0]
         heading = torch.atan2(facing_x, facing_z)  # (B, N) about +Y, 0 when facing +Z
         cos, sin = torch.cos(heading)[..., None], torch.sin(heading)[..., None]
-        scale = self._leg_length(relative, mask)  # (B, 1, 1)
+        scale = leg_length(relative, self.legs, mask)[:, None, None]  # (B, 1, 1)
         local = _turn(relative, cos[..., None], -sin[..., None]) / scale[..., None]
         step = torch.diff(relative, dim=1, prepend=relative[:, :1])
         velocity = _turn(step, cos[..., None], -sin[..., None]) / scale[..., None]
@@ -96,10 +96,6 @@ class HeadingRepresentation(PaperRepresentation):
         world = torch.cat([torch.zeros_like(world[:, :1]), world[:, 1:]], dim=1)  # the window starts at 0
         horizontal = torch.cumsum(world, dim=1)
         return torch.stack([horizontal[..., 0], outputs[..., 1], horizontal[..., 2]], dim=-1)
-
-    def _leg_length(self, relative: Tensor, mask: Tensor | None) -> Tensor:
-        return leg_length(relative, self.legs, mask)[:, None, None]
-
 
 def _turn(vectors: Tensor, cos: Tensor, sin: Tensor) -> Tensor:
     """Rotate (..., 3) vectors about +Y by the angle whose cosine and sine are given."""

@@ -78,10 +78,16 @@ def match_to_rig(motion: Motion, rig: Any, joint_map: Mapping[str, str] | str | 
 def matched_features(motion: Motion, match: JointMatch, joints: int) -> np.ndarray:
     """The paper's features (T, C) of ``motion``'s frames on the ``joints`` joints of the rig
     ``match`` puts them on (local rotations left at identity: a positions-only model reads none)."""
+    return _matched(motion, match, joints)[0]
+
+
+def rig_features(motion: Motion, rig: Any, joint_map=None) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's features (T, C) of ``motion`` on ``rig``'s joints (see :func:`match_to_rig`),
+    and the world positions (T, 3) of the clip point the rig's root sits at: the trajectory
+    those features are the body around."""
+    return _matched(motion, match_to_rig(motion, rig, joint_map)[0], len(rig.joint_names))
+
+
+def _matched(motion: Motion, match: JointMatch, joints: int) -> tuple[np.ndarray, np.ndarray]:
     positions = match.apply(motion.global_positions()[:, motion.descendants()])
-    return features_from_kinematics(quat.identity((len(positions), joints)), positions)
-
-
-def rig_features(motion: Motion, rig: Any, joint_map=None) -> np.ndarray:
-    """The paper's features (T, C) of ``motion`` on ``rig``'s joints (see :func:`match_to_rig`)."""
-    return matched_features(motion, match_to_rig(motion, rig, joint_map)[0], len(rig.joint_names))
+    return features_from_kinematics(quat.identity((len(positions), joints)), positions), positions[:, 0]

@@ -28,6 +28,18 @@ def strip_motion_suffix(path: str) -> str:
     return path
 
 
+def text_bytes(data: bytes | str, kind: str) -> bytes:
+    """``data`` as bytes, refused in one line when it cannot be a ``kind`` text file (empty,
+    or binary)."""
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    if not data.strip():
+        raise InputError("empty file")
+    if b"\x00" in data:
+        raise InputError(f"binary data, not {kind} text file")
+    return data
+
+
 def _format_of(path: str) -> str:
     lowered = path.lower()
     if lowered.endswith((".bvh", ".bvh.gz")):

@@ -68,7 +68,7 @@ import numpy as np
 from ..errors import InputError
 from ..kinematics import quaternions as quat
 from ..motion import Motion
-from . import strip_motion_suffix
+from . import strip_motion_suffix, text_bytes
 from .bvh import MAX_VALUE, _WHITESPACE, _decode
 
 DEFAULT_FPS = 120.0
@@ -302,12 +302,7 @@ def _order(token: str, what: str, line: int) -> str:
 
 def parse_asf(data: bytes | str) -> ASFSkeleton:
     """Parse ASF text (bytes or str). Errors are :class:`InputError` naming the line."""
-    if isinstance(data, str):
-        data = data.encode("utf-8")
-    if not data.strip():
-        raise InputError("empty file")
-    if b"\x00" in data:
-        raise InputError("binary data, not an ASF text file")
+    data = text_bytes(data, "an ASF")
     try:
         text, encoding = data.decode("utf-8"), "utf-8"
     except UnicodeDecodeError:
@@ -561,15 +556,10 @@ def _axis_of(skeleton: ASFSkeleton, name: str) -> np.ndarray:
 
 def parse_amc(data: bytes | str, skeleton: ASFSkeleton, fps: float | None = None) -> Motion:
     """Parse AMC text (bytes or str) on ``skeleton``. Errors are :class:`InputError` naming the line."""
-    if isinstance(data, str):
-        data = data.encode("utf-8")
     fps = DEFAULT_FPS if fps is None else float(fps)
     if not (math.isfinite(fps) and 0 < fps <= 1e5):
         raise InputError(f"fps must be positive, got {fps}")
-    if not data.strip():
-        raise InputError("empty file")
-    if b"\x00" in data:
-        raise InputError("binary data, not an AMC text file")
+    data = text_bytes(data, "an AMC")
     match = re.search(rb"^[ \t]*[0-9]+[ \t\r\f\v]*$", data, flags=re.MULTILINE)
     end = match.start() if match else len(data)
     degrees = skeleton.angle == "deg"

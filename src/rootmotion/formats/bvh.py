@@ -41,7 +41,7 @@ import numpy as np
 from ..errors import InputError, InputWarning
 from ..kinematics import quaternions as quat
 from ..motion import Motion
-from . import strip_motion_suffix
+from . import strip_motion_suffix, text_bytes
 
 _POSITION = {"xposition": 0, "yposition": 1, "zposition": 2}
 _ROTATION = {"xrotation": "X", "yrotation": "Y", "zrotation": "Z"}
@@ -103,12 +103,7 @@ def read_bvh(path: str | os.PathLike) -> Motion:
 def parse_bvh(data: bytes | str, path: str | None = None) -> Motion:
     """Parse BVH text (bytes or str). Errors are :class:`InputError` naming the line;
     ``path`` names the file in warnings."""
-    if isinstance(data, str):
-        data = data.encode("utf-8")
-    if not data.strip():
-        raise InputError("empty file")
-    if b"\x00" in data:
-        raise InputError("binary data, not a BVH text file")
+    data = text_bytes(data, "a BVH")
     match = re.search(rb"^[ \t]*MOTION[ \t]*\r?$", data, flags=re.MULTILINE | re.IGNORECASE)
     if match is None:
         if not data.lstrip().upper().startswith(b"HIERARCHY"):
