@@ -140,16 +140,24 @@ def test_smoothing_removes_vibration_and_keeps_the_path():
     assert smooth_trajectory(noisy, 0) is noisy
 
 
-def test_planting_holds_feet_that_a_drifting_estimate_lets_slide():
-    from rootmotion.estimation.contacts import plant_feet
-    from rootmotion.evaluation.metrics import foot_sliding
+def _walk_and_its_feet(seconds: float = 6.0):
     from rootmotion.features import foot_joints, motion_features, split_features
-    from rootmotion.features.contacts import foot_contacts
+    from rootmotion.features.contacts import contact_labels
 
-    clip = procedural.walk_clip(seconds=6.0).motion
+    clip = procedural.walk_clip(seconds=seconds).motion
     features, truth = motion_features(clip)
     joints = [clip.joint_names[j] for j in clip.descendants()]
     feet = split_features(features, len(joints))[1][:, [j - 1 for j in foot_joints(joints)]]
+    labels = contact_labels((truth[:, None] + feet)[None], clip.fps, 80.0)[0]
+    return clip, truth, feet, labels
+
+
+def test_planting_holds_feet_that_a_drifting_estimate_lets_slide():
+    from rootmotion.estimation.contacts import plant_feet
+    from rootmotion.evaluation.metrics import foot_sliding
+    from rootmotion.features.contacts import foot_contacts
+
+    clip, truth, feet, _ = _walk_and_its_feet()
     t = np.arange(len(truth))[:, None] / clip.fps
     drifting = truth + t * [6.0, 0.0, -4.0] + np.sin(3 * t) * [5.0, 0.0, 0.0]  # feet creep at 3 to 16 cm/s
     leg = 80.0  # cm: the contact speed is 20 cm/s
@@ -242,46 +250,49 @@ def test_a_root_on_the_floor_under_the_hips_gets_the_hips_estimate(tmp_path):
     np.testing.assert_allclose(written.global_positions()[:, hips], expected, atol=1e-2)
 
 
-def test_planting_from_a_networks_contacts_holds_the_feet_it_says_are_down():
-    """Contacts read from the pose hold the planted points where the estimate's own speed
-    could not tell them (a root far off): with the true contacts, sliding on them is gone."""
-    from rootmotion.estimation.contacts import plant_feet
+def test_fusing_with_a_networks_contacts_holds_the_feet_it_says_are_down():
+    """Contacts read from the pose hold the stance foot where the estimate's own speed could
+    not tell it (a root far off): with the true contacts, sliding on them is all but gone,
+    and the rule on the estimate does not see them."""
+    from rootmotion.estimation.contacts import plant_feet, plant_on_contacts
     from rootmotion.evaluation.metrics import foot_sliding
-    from rootmotion.features import foot_joints, motion_features, split_features
-    from rootmotion.features.contacts import contact_labels, foot_contacts
+    from rootmotion.features.contacts import foot_contacts
 
-    clip = procedural.walk_clip(seconds=6.0).motion
-    features, truth = motion_features(clip)
-    joints = [clip.joint_names[j] for j in clip.descendants()]
-    feet = split_features(features, len(joints))[1][:, [j - 1 for j in foot_joints(joints)]]
+    clip, truth, feet, labels = _walk_and_its_feet()
     t = np.arange(len(truth))[:, None] / clip.fps
     far_off = truth + t * [60.0, 0.0, -40.0]  # 72 cm/s too fast: a rule on the estimate sees no foot at rest
-    leg = 80.0
-    labels = contact_labels((truth[:, None] + feet)[None], clip.fps, leg)[0]
-    planted = plant_feet(far_off, feet, clip.fps, leg, contacts=labels)
-    by_rule = plant_feet(far_off, feet, clip.fps, leg)
-    in_contact = foot_contacts((truth[:, None] + feet)[None], clip.fps, leg)
+    fused = plant_on_contacts(far_off, feet, clip.fps, labels)
+    by_rule = plant_feet(far_off, feet, clip.fps, 80.0)
+    in_contact = foot_contacts((truth[:, None] + feet)[None], clip.fps, 80.0)
     sliding = lambda roots: foot_sliding((roots[:, None] + feet)[None], in_contact)[0]
-    assert sliding(planted) < 0.05 * sliding(far_off) and sliding(by_rule) > 0.5 * sliding(far_off)
-    np.testing.assert_allclose(plant_feet(far_off, feet, clip.fps, leg, contacts=labels * 0.5), far_off, atol=1e-9)  # unsure: untouched
+    assert sliding(fused) < 0.1 * sliding(far_off) and sliding(by_rule) > 0.5 * sliding(far_off)
+    horizontal_error = lambda roots: np.linalg.norm((roots - truth)[:, [0, 2]], axis=1).mean()
+    assert horizontal_error(fused) < 0.1 * horizontal_error(far_off)
+    np.testing.assert_allclose(plant_on_contacts(far_off, feet, clip.fps, labels * 0.5), far_off, atol=1e-9)  # unsure: untouched
 
 
-def test_height_from_planted_feet_and_gravity_in_flight():
-    """A run's flight phases: with the true contacts, a height estimate that is off by noise
-    comes back to the clip's own, standing on the planted feet and falling freely between."""
-    from rootmotion.estimation.contacts import fuse_height
-    from rootmotion.features import foot_joints, motion_features, split_features
-    from rootmotion.features.contacts import contact_labels
+def test_heights_stand_on_the_stance_foot_at_the_networks_level():
+    """Where the stance foot is down the root's height comes from it, at the level the
+    network puts it: a height that wobbles comes back to the clip's own, one that is off by
+    a constant stays off by it (the floor is the network's to know, or --floor's)."""
+    from rootmotion.estimation.contacts import plant_on_contacts
 
-    clip = procedural.run_clip(seconds=4.0).motion
-    features, truth = motion_features(clip)
-    joints = [clip.joint_names[j] for j in clip.descendants()]
-    feet = split_features(features, len(joints))[1][:, [j - 1 for j in foot_joints(joints)]]
-    labels = contact_labels((truth[:, None] + feet)[None], clip.fps, 80.0)[0]
-    noisy = truth + np.random.default_rng(0).normal(scale=[0.0, 2.0, 0.0], size=truth.shape)
-    fused = fuse_height(noisy, feet, clip.fps, labels)
-    flight = labels.sum(axis=1) == 0
-    assert flight.mean() > 0.1  # a run: both feet off the ground part of the time
-    error = lambda roots: np.abs(roots[:, 1] - truth[:, 1])
-    assert error(fused).mean() < 0.5 * error(noisy).mean()
-    np.testing.assert_array_equal(fused[:, [0, 2]], noisy[:, [0, 2]])
+    clip, truth, feet, labels = _walk_and_its_feet()
+    wobble = np.random.default_rng(0).normal(scale=[0.0, 2.0, 0.0], size=truth.shape)
+    error = lambda roots: np.abs(roots[:, 1] - truth[:, 1]).mean()
+    assert error(plant_on_contacts(truth + wobble, feet, clip.fps, labels)) < 0.3 * error(truth + wobble)
+    raised = plant_on_contacts(truth + wobble + [0.0, 5.0, 0.0], feet, clip.fps, labels)
+    assert abs(np.median(raised[:, 1] - truth[:, 1]) - 5.0) < 0.5
+
+
+def test_smoothing_follows_the_bodys_own_jitter():
+    """The same noisy path is smoothed more under a calm body than under a jittery one, and
+    comes out vibrating no more than the rule allows; a path calmer than that is untouched."""
+    from rootmotion.estimation.stitch import ROOT_TO_BODY_JITTER, smooth_like_body
+
+    _, truth, _, _ = _walk_and_its_feet()
+    noisy = truth + np.random.default_rng(1).normal(scale=0.3, size=truth.shape)
+    third = lambda roots: np.linalg.norm(np.diff(roots, n=3, axis=0), axis=-1).mean()
+    calm, jittery = smooth_like_body(noisy, 0.2), smooth_like_body(noisy, 2.0)
+    assert third(calm) <= ROOT_TO_BODY_JITTER * 0.2 and third(calm) < third(jittery) <= ROOT_TO_BODY_JITTER * 2.0
+    np.testing.assert_array_equal(smooth_like_body(truth, 10 * third(truth)), truth)

@@ -251,9 +251,10 @@ def test_generalisation_report_has_every_row_per_set(tiny_dataset, tmp_path):
     results = generalisation(str(run), {"again": str(run)}, sets=[("tiny val", str(tiny_dataset), "val"),
                                                                    ("nowhere", str(tmp_path / "none"), "val")], progress=False)
     rows = results["tiny val"]["rows"]
-    assert list(rows) == ["network only", "estimate (feet planted by the rule)", "fused with the network's contacts", "stance-foot solver", "again"]
-    assert rows["again"]["overall"]["mse_cm2"] == rows["estimate (feet planted by the rule)"]["overall"]["mse_cm2"]
-    assert rows["fused with the network's contacts"]["overall"]["mse_cm2"] != rows["again"]["overall"]["mse_cm2"]
+    assert list(rows) == ["fused with its contacts (default)", "fused, told the floor (as the solver)", "feet planted by the rule",
+                          "network only", "earlier default (rule, 1-frame Gaussian)", "stance-foot solver", "again"]
+    assert rows["again"]["overall"]["mse_cm2"] == rows["fused with its contacts (default)"]["overall"]["mse_cm2"]
+    assert rows["feet planted by the rule"]["overall"]["mse_cm2"] != rows["again"]["overall"]["mse_cm2"]
     assert 0 <= results["tiny val"]["contacts"]["contact_precision"] <= 1
     assert "missing" in results["nowhere"]
     text = format_report(results, "rootmotion generalisation x")

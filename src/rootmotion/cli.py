@@ -213,7 +213,8 @@ def _estimate(args: argparse.Namespace) -> int:
     from .datasets import collect_files
     from .datasets.sources import is_motion_file
     from .errors import InputError
-    from .estimation import estimate_file, resolve_estimator
+    from .estimation import resolve_estimator
+    from .estimation.batch import default_jobs, estimate_files
     from .features.skeletons import load_joint_map
     from .formats import atomic_write, strip_motion_suffix
 
@@ -231,33 +232,31 @@ def _estimate(args: argparse.Namespace) -> int:
     if replaced and not args.overwrite:
         raise InputError("the output would replace this input, and its original root with it: "
                          "name another output with -o, or give --overwrite", replaced[0])
-    options = _estimate_options(args).replace(keep_start=not args.origin, keep_height=args.keep_height, fps=args.fps,
+    options = _estimate_options(args).replace(keep_start=not args.origin, keep_height=args.keep_height, fps=args.fps, units=args.units,
                                               joint_map=load_joint_map(args.joint_map) if args.joint_map else None)
     estimator = resolve_estimator(args.model)
     licence = getattr(estimator, "licence", None)
     print(f"model {args.model}: {licence or 'its terms are those of the data it was trained on'}")
+    jobs = default_jobs() if args.jobs is None else args.jobs
     failed = 0
-    for path, target in zip(inputs, targets):
-        try:
-            os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
-            estimated = estimate_file(path, target, estimator, options)
-            roots = estimated.root_positions
-            stem = strip_motion_suffix(target)
-            if args.npz:
-                import io
-
-                buffer = io.BytesIO()
-                np.savez(buffer, root_positions=roots, fps=estimated.fps, root=estimated.root)
-                atomic_write(stem + ".root.npz", buffer.getvalue())
-            if args.csv:
-                times = np.arange(len(roots)) / estimated.fps
-                rows = [f"{i},{t:.6f},{x:.4f},{y:.4f},{z:.4f}" for i, (t, (x, y, z)) in enumerate(zip(times, roots))]
-                atomic_write(stem + ".root.csv", ("frame,time_s,x_cm,y_cm,z_cm\n" + "\n".join(rows) + "\n").encode())
-        except RootmotionError as error:
-            print(error, file=sys.stderr)
+    pairs = [(str(path), str(target)) for path, target in zip(inputs, targets)]
+    for done in estimate_files(pairs, estimator if min(jobs, len(pairs)) <= 1 else args.model, options, jobs):
+        if done.error is not None:
+            print(done.error, file=sys.stderr)
             failed += 1
             continue
-        print(f"{path} -> {target}")
+        roots, stem = done.estimated.root_positions, strip_motion_suffix(done.target)
+        if args.npz:
+            import io
+
+            buffer = io.BytesIO()
+            np.savez(buffer, root_positions=roots, fps=done.estimated.fps, root=done.estimated.root)
+            atomic_write(stem + ".root.npz", buffer.getvalue())
+        if args.csv:
+            times = np.arange(len(roots)) / done.estimated.fps
+            rows = [f"{i},{t:.6f},{x:.4f},{y:.4f},{z:.4f}" for i, (t, (x, y, z)) in enumerate(zip(times, roots))]
+            atomic_write(stem + ".root.csv", ("frame,time_s,x_cm,y_cm,z_cm\n" + "\n".join(rows) + "\n").encode())
+        print(f"{done.source} -> {done.target}")
     return EXIT_BAD_INPUT if failed else 0
 
 
@@ -276,6 +275,18 @@ def _estimate_target(path, out: str | None, single_file: bool) -> str:
     if single_file and is_motion_file(out):
         return out
     return os.path.join(out, os.path.basename(path))
+
+
+def _smoothing(text: str) -> float | str:
+    if text == "auto":
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"must be auto or a number of frames (0 or more), got {text}")
+    return value
 
 
 def _positive_int(text: str) -> int:
@@ -389,6 +400,10 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("--keep-height", action="store_true", help="keep the clip's own root height; estimate the path only")
     estimate.add_argument("--origin", action="store_true", help="start the path above the origin instead of where the clip starts")
     estimate.add_argument("--fps", type=_positive, help="the clips' true frame rate, where a header lies (the files keep their own)")
+    estimate.add_argument("--units", metavar="cm|m|mm|inch|cgspeed|CM_PER_UNIT",
+                          help="the files' length unit (default: told from the skeleton's leg length; results are written in it)")
+    estimate.add_argument("--jobs", type=_positive_int, metavar="N",
+                          help="files estimated at once, in worker processes (default: the cores; 1: in this process)")
     estimate.add_argument("--overwrite", action="store_true", help="allow an output to replace its input (the original root is lost)")
     estimate.add_argument("--npz", action="store_true", help="also write the root positions (.root.npz beside each output)")
     estimate.add_argument("--csv", action="store_true", help="also write the root positions (.root.csv beside each output)")
@@ -465,12 +480,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> None:
     parser.add_argument("--hop", type=_positive_int, help=prefix + "frames between window starts (default: half the window; 192 is 1.5 times faster, a little less accurate)")
-    parser.add_argument("--smoothing", type=float, metavar="FRAMES",
-                        help=prefix + "sigma of the Gaussian over the trajectory, frames at the model's rate (default 1 for a trained model; 0: none)")
+    parser.add_argument("--smoothing", type=_smoothing, metavar="FRAMES|auto",
+                        help=prefix + "sigma of the Gaussian over the trajectory, frames at the model's rate (default auto for a trained model: "
+                        "as much as the body's own jitter asks; 0: none)")
     parser.add_argument("--plant-feet", action=argparse.BooleanOptionalAction,
                         help=prefix + "hold the feet the estimate puts on the ground (default: on for a trained model)")
     parser.add_argument("--contact-planting", dest="contacts", action=argparse.BooleanOptionalAction,
-                        help=prefix + "plant the feet the network's contact outputs say are down (a model with contact outputs; default off)")
+                        help=prefix + "fuse with the stance foot where the network's contact outputs say it is down (default on for a model with "
+                        "contact outputs; --no-contact-planting plants the feet the estimate shows low and slow)")
     parser.add_argument("--precision", default="auto", metavar="auto|float32|bfloat16",
                         help=prefix + "the network's arithmetic (default auto: bfloat16 where the CPU has it natively, else float32)")
     parser.add_argument("--floor", type=float, metavar="CM",

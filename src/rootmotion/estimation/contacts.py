@@ -1,27 +1,17 @@
-"""Foot planting: the root moved so that feet the estimate puts on the ground stay there.
+"""Feet that stay where they are put: the network's root path fused with the stance foot.
 
-A network's root path is right on average but lets planted feet drift a little each frame
-(the default model: 0.12 cm per frame of ground-truth contact on validation clips, three
-times the capture's own 0.04). Where the estimate itself shows a foot point low and slow,
-the root's horizontal step is corrected by that point's step, so the point stands still;
-a point counts fully at rest and not at all from the contact speed up, with a linear ramp
-between (:func:`rootmotion.features.contacts.contact_weights`), and several planted points
-share the correction by their weights. This is the
-kinematic baseline's rule, applied only where the network already says a foot is down,
-so flight phases keep the network's path.
+A network's root path is right on average but lets planted feet drift a little each frame,
+and on capture it never saw (other studios and rigs) by a lot; the stance-foot solver holds
+a planted foot exactly and is lost whenever no foot is down (runs, jumps). A model with
+contact outputs reads from the pose which foot point is down, so the two are fused where
+they say so (:func:`plant_on_contacts`): the TransPose/WHAM way. A model without them plants
+the points its own path shows low and slow (:func:`plant_feet`), which cannot see a
+contact where the path itself is off.
 
-Chosen on the validation split (whole-clip estimates of the earlier default model, then
-the one-frame smoothing): MSE 8.55 -> 8.21 cm², mean horizontal error 3.09 -> 2.42 cm, foot
-sliding 0.122 -> 0.089 cm/frame, jitter 136 -> 133 m/s³; for the model trained against
-sliding, 6.41 -> 5.97 cm², 2.36 -> 1.78 cm, 0.090 -> 0.061 cm/frame (weight 200), and
-5.047 -> 5.048 cm², 2.13 -> 1.74 cm, 0.076 -> 0.052 cm/frame (the current default, weight
-500). Every variant that slid less cost more MSE (earlier default): ramps ending at 30 or
-40 cm/s (0.075 / 0.066 cm/frame at 9.74 / 12.96 cm²), holding a point fully below 10 cm/s
-(0.084 at 8.58), a stance that lasts while the point stays under 50 cm/s once it was under
-20 (0.062 at 16.24), the single most planted point instead of the weighted mean (0.100 at
-8.22), two passes (8.66). Most of what is left (55 %) comes from the 12 % of true contact
-frames where the estimate moves the foot faster than 20 cm/s: a root-speed error that a
-rule on the estimate cannot see.
+The rule's measurements (the earlier default on the validation split, whole-clip estimates
+with a one-frame smoothing): MSE 8.55 -> 8.21 cm², foot sliding 0.122 -> 0.089 cm/frame;
+ramps ending at 30 or 40 cm/s, a full hold below 10 cm/s, a stance kept while under 50
+cm/s, the single most planted point and two passes each cost more MSE than they saved.
 """
 
 from __future__ import annotations
@@ -47,62 +37,75 @@ def contact_confidence(probabilities: np.ndarray) -> np.ndarray:
     return np.clip((probabilities - 0.5) / 0.4, 0.0, 1.0)
 
 
-def plant_feet(roots: np.ndarray, feet: np.ndarray, fps: float, leg: float, contacts: np.ndarray | None = None) -> np.ndarray:
-    """Root positions (T, 3) with planted feet held, from the estimate ``roots`` (T, 3), the
-    foot points relative to the root ``feet`` (T, F, 3) and the leg length. Heights are kept.
-
-    ``contacts`` (T, F): a network's probability that each point is planted from frame t to
-    t+1, read from the pose (:func:`contact_confidence`); without it, the points the
-    estimate itself shows low and slow are held (:func:`~rootmotion.features.contacts.contact_weights`)."""
+def plant_feet(roots: np.ndarray, feet: np.ndarray, fps: float, leg: float) -> np.ndarray:
+    """Root positions (T, 3) with the feet the estimate itself shows low and slow held
+    (:func:`~rootmotion.features.contacts.contact_weights`), from the estimate ``roots``
+    (T, 3), the foot points relative to the root ``feet`` (T, F, 3) and the leg length: for
+    a model without contact outputs. Heights are kept."""
     if len(roots) < 2:
         return roots
     world = roots[:, None, :] + feet
     steps = np.diff(world, axis=0)  # (T-1, F, 3)
-    weights = contact_weights(world[None], fps, leg)[0] if contacts is None else contact_confidence(contacts[:-1])  # (T-1, F)
+    weights = contact_weights(world[None], fps, leg)[0]  # (T-1, F)
     correction = -(weights[..., None] * steps[..., [0, 2]]).sum(axis=1) / np.maximum(weights.sum(axis=1), 1.0)[:, None]
     planted = roots.copy()
     planted[1:, [0, 2]] = roots[0, [0, 2]] + np.cumsum(np.diff(roots[:, [0, 2]], axis=0) + correction, axis=0)
     return planted
 
 
-GRAVITY_CM_S2 = 981.0  # 9.81 m/s² in the motion's centimetres
-LONGEST_FLIGHT_S = 1.0  # a gap without contact longer than this is not a flight (lying, crawling, hanging)
+def stance_points(feet: np.ndarray) -> np.ndarray:
+    """(T-1,) the stance point of each step t -> t+1 among the foot points ``feet`` (T, F, 3,
+    relative to the root): the lowest over both frames, so that a foot lifting off or landing
+    loses the tie to the one that stays down (the stance-foot solver's choice)."""
+    return (feet[:-1, :, 1] + feet[1:, :, 1]).argmin(axis=-1)
 
 
-def fuse_height(roots: np.ndarray, feet: np.ndarray, fps: float, contacts: np.ndarray) -> np.ndarray:
-    """Root heights from the feet the network says are down, and from gravity between them.
+LEVEL_REACH_S = 3.0  # the level the stance foot stands on: averaged over about this many seconds
 
-    Where points are planted (``contacts`` (T, F), the network's probabilities) the root
-    stands on them: the height at which each point stands (its median under the estimate
-    while confidently planted) minus its height below the root, blended with the estimate's
-    own height by the contact confidence. Between a take-off and a landing at most
-    ``LONGEST_FLIGHT_S`` apart, the root follows the parabola of free fall through both.
+
+def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts: np.ndarray) -> np.ndarray:
+    """Root positions (T, 3) fused from the network's path ``roots`` (T, 3) and its contact
+    probabilities ``contacts`` (T, F) for the foot points ``feet`` (T, F, 3, relative to the
+    root), read from the pose and not from the path (a path that is far off cannot tell
+    which foot is down).
+
+    Each step t -> t+1 blends the stance-foot step (the root moved opposite to the stance
+    point's motion, :func:`stance_points`) with the network's step by that point's
+    :func:`contact_confidence`. Heights likewise: where the stance point is down, the root
+    stands on it at the level it stands on, the network's own (a Gaussian-weighted mean over
+    ``LEVEL_REACH_S`` of where the network puts the confidently planted point), so the
+    network's sense of the floor is kept, stairs and sitting down included, and only its
+    wobble goes.
+
+    Measured on the three validation sets (the current default; reports/generalisation.md):
+    averaging the steps of every planted point by their confidence instead (the rule's way)
+    cost 10.10 against 5.52 cm² on Bandai-Namco val and 509 against 97 on HDM05; the most
+    probable point as the stance, 399 on HDM05; gates from 0.3-0.7 down to 0.05-0.2 slid
+    less on CMU (0.374 to 0.293 cm/frame) and cost Bandai-Namco val 9 to 124 cm²; free fall
+    between the network's take-offs and landings (at most 1 s apart) cost everywhere
+    (Bandai-Namco val 5.5 -> 14.1 cm², CMU 601 -> 713: false flights); one level per clip
+    instead of the local one, 107 against 97 on HDM05 (sitting and lying down).
     """
-    weights = contact_confidence(contacts)  # (T, F)
-    heights = roots[:, 1].copy()
-    standing = roots[:, None, 1] + feet[..., 1]  # (T, F)
-    confident = weights > 0.5
-    stands_at = np.array([np.median(standing[confident[:, f], f]) if confident[:, f].any() else np.nan for f in range(feet.shape[1])])
-    usable = np.isfinite(stands_at)
-    if not usable.any():
+    if len(roots) < 2:
         return roots
-    w = weights[:, usable]
-    total = w.sum(axis=1)
-    on_feet = (w * (stands_at[usable] - feet[:, usable, 1])).sum(axis=1) / np.maximum(total, 1e-9)
-    blend = np.clip(total, 0.0, 1.0)
-    heights = blend * on_feet + (1.0 - blend) * heights
-    down = total > 0
-    edges = np.flatnonzero(np.diff(down.astype(np.int8)))  # last frame before a change
-    take_offs, landings = edges[down[edges]], edges[~down[edges]] + 1
-    for take_off in take_offs:
-        after = landings[landings > take_off]
-        if not len(after) or after[0] > take_off + LONGEST_FLIGHT_S * fps:
-            continue
-        landing = int(after[0])
-        span = (landing - take_off) / fps
-        t = np.arange(landing - take_off + 1) / fps
-        rise = (heights[landing] - heights[take_off] + 0.5 * GRAVITY_CM_S2 * span**2) / span
-        heights[take_off : landing + 1] = heights[take_off] + rise * t - 0.5 * GRAVITY_CM_S2 * t**2
+    from scipy.ndimage import gaussian_filter1d
+
+    steps_at = np.arange(len(roots) - 1)
+    stance = stance_points(feet)  # (T-1,)
+    weight = contact_confidence(contacts[steps_at, stance])
+    stance_steps = -(feet[steps_at + 1, stance] - feet[steps_at, stance])  # the root's step that holds the point still
+    steps = np.diff(roots, axis=0)
+    steps[:, [0, 2]] = weight[:, None] * stance_steps[:, [0, 2]] + (1.0 - weight[:, None]) * steps[:, [0, 2]]
+    stance, weight = np.append(stance, stance[-1]), np.append(weight, weight[-1])  # per frame: the last keeps the last step's
+    point = feet[np.arange(len(roots)), stance]  # (T, 3)
     fused = roots.copy()
-    fused[:, 1] = heights
+    fused[1:, [0, 2]] = roots[0, [0, 2]] + np.cumsum(steps[:, [0, 2]], axis=0)
+    planted = (weight > 0.5) * 1.0
+    if planted.any():
+        standing = roots[:, 1] + point[:, 1]  # where the network puts the stance point
+        reach = LEVEL_REACH_S * fps
+        total = gaussian_filter1d(planted, reach, mode="nearest")
+        level = np.where(total > 1e-3, gaussian_filter1d(standing * planted, reach, mode="nearest") / np.maximum(total, 1e-3),
+                         np.median(standing[planted > 0]))
+        fused[:, 1] = weight * (level - point[:, 1]) + (1.0 - weight) * roots[:, 1]
     return fused

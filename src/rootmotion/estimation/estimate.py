@@ -23,9 +23,10 @@ from ..kinematics import quaternions as quat
 from ..kinematics import forward_kinematics, resample, resample_arrays
 from ..models.estimator import RootEstimator, check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
-from .contacts import fuse_height, plant_feet, stand_on_floor
+from ..units import cm_per_unit, scaled
+from .contacts import plant_feet, plant_on_contacts, stand_on_floor
 from .options import PRECISIONS, EstimateOptions, JointMap, options_from
-from .stitch import default_hop, smooth_trajectory, stitch_windows
+from .stitch import body_jitter, default_hop, smooth_like_body, smooth_trajectory, stitch_windows
 
 DEFAULT_MODEL = "default"
 
@@ -124,11 +125,12 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
     array or :class:`ClipFeatures`): windows, network, stitching, foot planting, smoothing.
 
     Of the :class:`~.options.EstimateOptions` (or keyword ``changes`` to the defaults): ``plant``
-    holds the feet that are down (:mod:`.contacts`: the feet the estimate itself shows low
-    and slow, or with ``contacts`` those the network's contact outputs say are down, with
-    heights from them and free fall between) and ``smoothing`` is the Gaussian's sigma in
-    frames; they default to the estimator's own ``plants_feet``, ``plants_from_contacts``
-    and ``smoothing`` (a trained model's; the baselines have none). ``floor`` (cm), if given, is the height
+    holds the feet that are down (:mod:`.contacts`: for a model with contact outputs, fused
+    with the stance foot where they say it is down; else the feet the estimate itself shows
+    low and slow) and ``smoothing`` is the Gaussian's sigma in frames, or "auto" for as much
+    as the body's own jitter asks (:func:`.stitch.smooth_like_body`); they default to the
+    estimator's own ``plants_feet``, ``plants_from_contacts`` and ``smoothing`` (a trained
+    model's; the baselines have none). ``floor`` (cm), if given, is the height
     at which the rig's lowest foot joint stands (:func:`.contacts.stand_on_floor`).
     ``precision`` is the network's arithmetic (:func:`network_for`): "auto" is bfloat16 where
     the CPU has it natively (the default model's MSE on the validation split's whole-clip
@@ -154,33 +156,33 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
         roots, logits = network(*inputs, with_contacts=True)
         return torch.cat([roots, torch.sigmoid(logits)], dim=-1).double().numpy()  # contact probabilities after the root
 
-    if not plant and floor is None:
-        return smooth_trajectory(stitch_windows(predict, features, length, hop, batch_size)[:, :3], smoothing)
     points = getattr(estimator, "contact_points", None) or foot_joints(estimator.joint_names)  # the contacts' joints, if any
     joints, feet = len(estimator.joint_names), [j - 1 for j in points]
-    if getattr(estimator, "parents", None) is None:
+    if (plant or floor is not None) and getattr(estimator, "parents", None) is None:
         raise InputError("foot planting and --floor need the model's skeleton (its parents); this model keeps none")
-    legs = leg_chains(estimator.joint_names, estimator.parents)
-
-    features = _Recorded(features, {
-        "feet": lambda block: split_features(block, joints)[1][:, feet],
-        "leg": lambda block: leg_length(split_features(block, joints)[1][:, None], legs),  # per frame
-    })
+    parts = {"feet": lambda block: split_features(block, joints)[1][:, feet],
+             "body_jitter": lambda block: body_jitter(split_features(block, joints)[1])}
+    if plant and not from_contacts:
+        legs = leg_chains(estimator.joint_names, estimator.parents)
+        parts["leg"] = lambda block: leg_length(split_features(block, joints)[1][:, None], legs)  # per frame
+    features = _Recorded(features, parts)  # what the windows see anyway, kept for the whole clip
     stitched = stitch_windows(predict, features, length, hop, batch_size)
-    roots, probabilities = stitched[:, :3], (stitched[:, 3:] if from_contacts else None)
-    foot_points, leg = features.recorded["feet"], float(np.median(features.recorded["leg"]))
-    if plant:
-        roots = plant_feet(roots, foot_points, estimator.fps, leg, probabilities)
-        if probabilities is not None:
-            roots = fuse_height(roots, foot_points, estimator.fps, probabilities)
-    roots = smooth_trajectory(roots, smoothing)
+    roots, foot_points = stitched[:, :3], features.recorded["feet"]
+    if plant and from_contacts:
+        roots = plant_on_contacts(roots, foot_points, estimator.fps, stitched[:, 3:])
+    elif plant:
+        roots = plant_feet(roots, foot_points, estimator.fps, float(np.median(features.recorded["leg"])))
+    if smoothing == "auto":
+        roots = smooth_like_body(roots, float(np.nanmean(features.recorded["body_jitter"])))
+    else:
+        roots = smooth_trajectory(roots, smoothing)
     return roots if floor is None else stand_on_floor(roots, foot_points, estimator.fps, floor)
 
 
 class _Recorded:
     """Features that keep ``parts[name](block)`` of every block sliced from them (the foot
-    points and the leg length, seen anyway by the windows, so the clip's features are
-    computed once); ``recorded[name]`` holds them for the whole clip."""
+    points, the body's jitter, the leg length: seen anyway by the windows, so the clip's
+    features are computed once); ``recorded[name]`` holds them for the whole clip."""
 
     def __init__(self, features, parts: dict[str, Callable[[np.ndarray], np.ndarray]]):
         self.features, self.parts = features, parts
@@ -194,8 +196,9 @@ class _Recorded:
         for name, part in self.parts.items():
             values = part(block)
             if name not in self.recorded:
-                self.recorded[name] = np.zeros((len(self), *values.shape[1:]))
-            self.recorded[name][frames] = values
+                self.recorded[name] = np.full((len(self), *values.shape[1:]), np.nan)
+            target = self.recorded[name][frames]
+            np.copyto(target, values, where=~np.isnan(values))  # NaN: this block cannot tell (a frame another block has)
         return block
 
 
@@ -221,17 +224,21 @@ def estimate(motion: Motion, model: Any = None, options: EstimateOptions | None 
 
     ``model`` is None (the shipped default), a checkpoint or run folder, or a loaded
     estimator; ``options`` an :class:`~.options.EstimateOptions`, or keyword ``changes`` to
-    its defaults (``keep_start``, ``keep_height``, ``floor``, ``fps``, ...).
+    its defaults (``keep_start``, ``keep_height``, ``floor``, ``fps``, ``units``, ...). The clip
+    is estimated in centimetres (its unit told from its skeleton unless ``units`` says it,
+    :mod:`rootmotion.units`) and comes back in its own unit.
     """
     options = options_from(options, changes)
     if motion.num_frames == 0:
         raise InputError("the clip has no frames", motion.name or None)
     estimator = resolve_estimator(model)
     clip = motion if options.fps is None else motion.replace(fps=options.fps)
+    scale = cm_per_unit(clip, options.units)
+    clip = scaled(clip, scale)
     features = ClipFeatures(clip, estimator, options.joint_map)
     roots = on_clip_frames(stitched_trajectory(features, estimator, options), estimator.fps, clip.fps, clip.num_frames)
     _, local = place_root(roots, root_track(clip, features.joint), options.keep_start, options.keep_height)
-    return motion.replace(root_positions=local)
+    return motion.replace(root_positions=local / scale)
 
 
 def root_track(motion: Motion, joint: int | None = None) -> tuple:

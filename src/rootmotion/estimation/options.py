@@ -16,20 +16,22 @@ PRECISIONS = ("auto", "float32", "bfloat16")
 @dataclasses.dataclass(frozen=True)
 class EstimateOptions:
     """``hop``: frames between window starts (default half a window). ``batch_size``: windows
-    per network call. ``smoothing``: the Gaussian's sigma in frames at the model's rate (None:
-    the estimator's own; 0: none). ``precision``: the network's arithmetic, "auto" (bfloat16
+    per network call. ``smoothing``: the Gaussian's sigma in frames at the model's rate, or "auto"
+    (as much as the body's own jitter asks; None: the estimator's own; 0: none). ``precision``: the network's arithmetic, "auto" (bfloat16
     where the CPU has it natively), "float32" or "bfloat16". ``plant``: hold the feet that are
-    down (None: the estimator's own choice). ``contacts``: plant the feet the network's contact
-outputs say are down, instead of those the estimate shows low and slow (None: the
-estimator's own choice; only for a model with contact outputs). ``floor``: the height at which the rig's lowest
+    down (None: the estimator's own choice). ``contacts``: fuse with the stance foot where the
+    network's contact outputs say it is down, instead of planting the feet the estimate shows
+    low and slow (None: the estimator's own choice, on for a model with contact outputs). ``floor``: the height at which the rig's lowest
     foot joint stands (None: the model's rig's). ``joint_map``: names the clip's joints for
     body parts (:func:`rootmotion.features.skeletons.load_joint_map`). ``keep_start``: start
     where the clip's root started (else above the origin). ``keep_height``: keep the clip's
-    own root height. ``fps``: the clip's true frame rate, over a header that lies."""
+    own root height. ``fps``: the clip's true frame rate, over a header that lies. ``units``:
+    the file's unit, a name ("cm", "m", "mm", "inch", "cgspeed") or centimetres per unit
+    (None: told from the skeleton, :mod:`rootmotion.units`); the result is written in it."""
 
     hop: int | None = None
     batch_size: int = 64
-    smoothing: float | None = None
+    smoothing: float | str | None = None
     precision: str = "auto"
     plant: bool | None = None
     contacts: bool | None = None
@@ -38,10 +40,13 @@ estimator's own choice; only for a model with contact outputs). ``floor``: the h
     keep_start: bool = True
     keep_height: bool = False
     fps: float | None = None
+    units: str | float | None = None
 
     def __post_init__(self) -> None:
         if self.precision not in PRECISIONS:
             raise InputError(f"precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
+        if isinstance(self.smoothing, str) and self.smoothing != "auto":
+            raise InputError(f"smoothing must be a number of frames or auto, got {self.smoothing!r}")
         if self.keep_height and self.floor is not None:
             raise InputError("--floor sets the height that --keep-height keeps: give one of them")
 

@@ -92,3 +92,34 @@ def smooth_trajectory(positions: np.ndarray, sigma: float) -> np.ndarray:
     kernel /= kernel.sum()
     padded = np.concatenate([np.repeat(positions[:1], reach, axis=0), positions, np.repeat(positions[-1:], reach, axis=0)])
     return np.stack([np.convolve(padded[:, axis], kernel, mode="valid") for axis in range(positions.shape[1])], axis=1)
+
+
+ROOT_TO_BODY_JITTER = 0.65  # how much a captured root vibrates against the joints around it
+
+
+def body_jitter(relative: np.ndarray) -> np.ndarray:
+    """(T,) per frame, the mean norm of the third difference (cm per frame³) of the joints'
+    positions relative to the root, ``relative`` (T, J, 3); NaN on the first three frames."""
+    third = np.linalg.norm(np.diff(relative, n=3, axis=0), axis=-1).mean(axis=-1)
+    return np.concatenate([np.full(min(3, len(relative)), np.nan), third])
+
+
+def smooth_like_body(positions: np.ndarray, jitter: float, sigmas: np.ndarray = np.arange(0.0, 4.01, 0.25)) -> np.ndarray:
+    """``positions`` (T, 3) through the narrowest Gaussian of ``sigmas`` (frames) after which
+    they vibrate no more than ``ROOT_TO_BODY_JITTER`` times ``jitter``, the body's own
+    (:func:`body_jitter`, averaged over the clip).
+
+    Why: capture vibrates by studio (the ground truth's root jitter is 254 m/s³ on
+    Bandai-Namco val, 104 on HDM05, 1,277 on CMU at 60 fps), one fixed sigma cannot match
+    all three, and the body tells how much: the captured root's third difference is a steady
+    0.53, 0.64 and 0.56 (per-clip medians) of its joints' around it. Fixed at one frame, the
+    fused default vibrated 1.58 times the truth on HDM05 (164 against 104 m/s³); by the body,
+    79-94 there, 133 on Bandai-Namco, 1,287 on CMU, MSE within 1 % either way.
+    """
+    if not np.isfinite(jitter) or len(positions) < 4:
+        return positions
+    for sigma in sigmas:
+        smoothed = smooth_trajectory(positions, float(sigma))
+        if np.linalg.norm(np.diff(smoothed, n=3, axis=0), axis=-1).mean() <= ROOT_TO_BODY_JITTER * jitter:
+            break
+    return smoothed

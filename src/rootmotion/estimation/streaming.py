@@ -24,6 +24,7 @@ from ..formats import load
 from ..formats.bvh import BVHFrames
 from ..kinematics.resample import resample_at, sample_times
 from ..motion import Motion
+from ..units import cm_per_unit, scaled
 from .estimate import (estimate, feature_function, on_clip_frames, place_root, resolve_estimator, root_track,
                        stitched_trajectory)
 from .options import EstimateOptions, options_from
@@ -32,7 +33,8 @@ BLOCK_BYTES = 1 << 23  # frame text parsed at a time: 8 MB, about 7,000 frames o
 
 
 class Estimated(NamedTuple):
-    """What :func:`estimate_file` wrote: the root's world positions (T, 3) in cm."""
+    """What :func:`estimate_file` wrote: the root's world positions (T, 3) in cm (the file
+    holds them in its own unit)."""
 
     root_positions: np.ndarray
     fps: float
@@ -64,7 +66,8 @@ def estimate_file(source: str | os.PathLike, target: str | os.PathLike, model: A
     estimated = estimate(motion, estimator, options)
     estimated.save(target)
     clip_fps = motion.fps if options.fps is None else options.fps
-    return Estimated(estimated.global_positions()[:, estimated.root], clip_fps, estimated.joint_names[estimated.root])
+    in_cm = scaled(estimated, cm_per_unit(motion, options.units))
+    return Estimated(in_cm.global_positions()[:, in_cm.root], clip_fps, in_cm.joint_names[in_cm.root])
 
 
 def _estimate_bvh(source: str, target: str, estimator, block_bytes: int, options: EstimateOptions) -> Estimated:
@@ -72,7 +75,7 @@ def _estimate_bvh(source: str, target: str, estimator, block_bytes: int, options
         frames.fps = frames.fps if options.fps is None else float(options.fps)
         if frames.frames > frames.most_frames():
             raise _NotStreamable  # a header that lies: no room made for its count
-        features = _StreamedFeatures(frames, estimator, options.joint_map)
+        features = _StreamedFeatures(frames, estimator, options.joint_map, options.units)
         if not frames.root_has_position_channels():
             raise _NotStreamable  # the root gets position channels: the header changes
         roots = stitched_trajectory(features, estimator, options)
@@ -82,16 +85,17 @@ def _estimate_bvh(source: str, target: str, estimator, block_bytes: int, options
     track = features.track()
     roots = on_clip_frames(roots, estimator.fps, frames.fps, frames.frames)
     world, local = place_root(roots, track, options.keep_start, options.keep_height)
-    frames.write_with_root(target, local)
+    frames.write_with_root(target, local / features.scale)
     return Estimated(world, frames.fps, features.template.joint_names[frames.root])
 
 
 class _StreamedFeatures:
     """A BVH file's features at the estimator's rate, computed from blocks of frames read
     forward as the windows ask for them (``features[a:b]``, never going back before an
-    earlier request's start); blocks no window needs again are dropped."""
+    earlier request's start); blocks no window needs again are dropped. Blocks are read in
+    centimetres (``scale`` per unit of the file: ``units``, or told from the skeleton)."""
 
-    def __init__(self, frames: BVHFrames, estimator, joint_map=None):
+    def __init__(self, frames: BVHFrames, estimator, joint_map=None, units=None):
         self.frames, self.fps = frames, estimator.fps
         self.motions = frames.motions()
         self.buffer: list[Motion] = []  # the blocks read and still needed, from frame self.start on
@@ -100,6 +104,8 @@ class _StreamedFeatures:
         self.template = next(self.motions, None)
         if self.template is None:
             raise _NotStreamable  # no frame lines: the whole-file reader says so
+        self.scale = cm_per_unit(self.template, units)
+        self.template = scaled(self.template, self.scale)
         self.compute, self.joint = feature_function(self.template, estimator, joint_map)
         self._read(self.template)
         self.times = sample_times(frames.frames, frames.fps, estimator.fps)  # clip frame of every model frame
@@ -108,9 +114,11 @@ class _StreamedFeatures:
         return len(self.times)
 
     def _read(self, motion: Motion | None = None) -> bool:
-        motion = next(self.motions, None) if motion is None else motion
         if motion is None:
-            return False
+            motion = next(self.motions, None)
+            if motion is None:
+                return False
+            motion = scaled(motion, self.scale)
         self.buffer.append(motion)
         self.tracks.append(root_track(motion, self.joint))
         return True

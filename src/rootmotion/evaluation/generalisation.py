@@ -9,12 +9,13 @@ onto the model's skeleton (:mod:`rootmotion.features.rigs`), at its true frame r
 centimetres (its ``labels.csv``), estimated whole as ``rootmotion estimate`` does, and
 scored on the paper's windows (256 frames at 60 fps, every 16).
 
-Rows: the network alone (no foot planting); the estimate with the feet its own path shows
-low and slow planted (``estimate``'s default); the fusion with the network's contact
-outputs (planted where they say a foot is down, heights from the planted feet, free fall
-between; the same as the row before for a model without them); the stance-foot solver (the
-kinematic baseline, told each set's floor: the median height of its lowest foot point);
-and any other model given.
+Rows: the shipped estimate (the network fused with the stance foot where its contact
+outputs say it is down, smoothed as the body's jitter asks); the same told each set's floor,
+as the solver is; the feet the estimate itself shows low and slow planted instead (the rule,
+for a model without contact outputs); the network alone (no planting); the earlier default
+(the rule and a fixed one-frame Gaussian, as shipped before the fusion); the stance-foot
+solver (the kinematic baseline, told each set's floor: the median height of its lowest foot
+point); and any other model given.
 """
 
 from __future__ import annotations
@@ -57,10 +58,13 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
         clips = preprocess(files, estimator.fps, progress=progress, rig=rig_of(estimator))
         windows = WindowDataset(clips, estimator.window, 16)
         solver = KinematicBaseline.fit(clips, estimator.window)
+        told = {"floor": solver.contact_height}
         rows = {
+            "fused with its contacts (default)": evaluate(estimator, windows, whole_clips=True),
+            "fused, told the floor (as the solver)": evaluate(estimator, windows, whole_clips=True, **told),
+            "feet planted by the rule": evaluate(estimator, windows, whole_clips=True, contacts=False),
             "network only": evaluate(estimator, windows, whole_clips=True, plant=False),
-            "estimate (feet planted by the rule)": evaluate(estimator, windows, whole_clips=True, contacts=False),
-            "fused with the network's contacts": evaluate(estimator, windows, whole_clips=True, contacts=True),
+            "earlier default (rule, 1-frame Gaussian)": evaluate(estimator, windows, whole_clips=True, contacts=False, smoothing=1.0),
             "stance-foot solver": evaluate(solver, windows, whole_clips=True),
             **{label: evaluate(other, windows, whole_clips=True) for label, other in compared.items()},
         }

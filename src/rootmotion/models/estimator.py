@@ -61,15 +61,16 @@ class RootEstimator(nn.Module):
         self.register_buffer("target_std", torch.as_tensor(target_std, dtype=torch.float32).clamp_min(1e-6))
 
     # sigma, in frames at ``fps``, of the Gaussian that ``estimate`` passes the stitched
-    # trajectory through: see rootmotion.estimation.stitch.smooth_trajectory
-    smoothing = 1.0
+    # trajectory through, or "auto": as much as the body's own jitter asks
+    # (rootmotion.estimation.stitch.smooth_like_body)
+    smoothing: float | str = "auto"
     # whether ``estimate`` holds the feet this estimator puts on the ground:
     # see rootmotion.estimation.contacts
     plants_feet = True
-    # whether it plants the feet its contact outputs say are down rather than those its
-    # estimate shows low and slow: measured worse on every validation set but CMU's walks
-    # (reports/generalisation.md), so not by default
-    plants_from_contacts = False
+    # whether a model with contact outputs fuses its path with the stance foot where they
+    # say it is down, rather than planting the feet its estimate shows low and slow
+    # (rootmotion.estimation.contacts.plant_on_contacts; reports/generalisation.md)
+    plants_from_contacts = True
 
     @property
     def window(self) -> int:

@@ -1,0 +1,95 @@
+"""Many files at once: each estimated by :func:`.streaming.estimate_file`, in worker processes.
+
+A studio's folder is hundreds of clips, each a few seconds of model time, and one process
+uses a core or two. Workers each load the model once and take files one at a time; the
+results come back in the inputs' order, and what is printed and written does not depend on
+how many run at once, byte for byte: with more than one file, each file's network runs on
+one thread in every mode (its float32 sums differ in the last digit between one thread and
+two; one process on two threads was about 15 % faster than on one, two on one each nearly
+twice as fast).
+A bad file comes back as its one-line error and the rest go on. Interrupted (Ctrl-C, or a
+SIGTERM to the parent), every worker stops inside its write, which removes its part file.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+from typing import Any, Iterator, NamedTuple
+
+from ..errors import RootmotionError
+from .options import EstimateOptions
+from .streaming import Estimated, estimate_file
+
+class Done(NamedTuple):
+    """One file's outcome: what was written, or the one-line error that stopped it."""
+
+    source: str
+    target: str
+    estimated: Estimated | None
+    error: str | None
+
+
+def default_jobs() -> int:
+    """The cores this process may use."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def estimate_files(pairs: list[tuple[str, str]], model: Any, options: EstimateOptions, jobs: int = 1) -> Iterator[Done]:
+    """:class:`Done` for each (source, target) of ``pairs``, in order, estimated by ``jobs``
+    processes (1: this one). ``model`` is a name or path for the workers to load, or (one
+    job only) a loaded estimator."""
+    jobs = max(1, min(jobs, len(pairs)))
+    threads = None if len(pairs) == 1 else 1  # see the module's docstring
+    if jobs == 1:
+        import torch
+
+        before = torch.get_num_threads()
+        _start_worker(model, options, threads, worker=False)
+        try:
+            yield from map(_estimate_one, pairs)
+        finally:
+            torch.set_num_threads(before)
+        return
+    if not isinstance(model, (str, os.PathLike)):
+        raise TypeError("workers load the model themselves: give its name or path")
+    pool = multiprocessing.get_context("spawn").Pool(jobs, _start_worker, (os.fspath(model), options, threads))
+    try:
+        yield from pool.imap(_estimate_one, pairs)
+        pool.close()
+    except BaseException:
+        pool.terminate()  # SIGTERM to every worker: each unwinds out of its write (see _start_worker)
+        raise
+    finally:
+        pool.join()
+
+
+_worker: dict[str, Any] = {}
+
+
+def _start_worker(model: Any, options: EstimateOptions, threads: int | None, worker: bool = True) -> None:
+    """Load the model for :func:`_estimate_one`, its network on ``threads`` (None: as they are)."""
+    import torch
+
+    from .estimate import resolve_estimator
+
+    if threads is not None:
+        torch.set_num_threads(threads)
+    if worker:  # the parent decides when to stop; a SIGTERM unwinds like Ctrl-C
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, _interrupt)
+    _worker.update(estimator=resolve_estimator(model), options=options)
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def _estimate_one(pair: tuple[str, str]) -> Done:
+    source, target = pair
+    try:
+        os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
+        return Done(source, target, estimate_file(source, target, _worker["estimator"], _worker["options"]), None)
+    except RootmotionError as error:
+        return Done(source, target, None, str(error))

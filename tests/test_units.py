@@ -1,0 +1,62 @@
+"""A file's unit is told from its skeleton, estimated in centimetres, written back in its own."""
+
+import numpy as np
+import pytest
+
+from rootmotion import InputError, procedural
+from rootmotion.cli import main
+from rootmotion.estimation import estimate, estimate_file, resolve_estimator
+from rootmotion.formats.bvh import read_bvh
+from rootmotion.units import UNITS, cm_per_unit, detect_units, rest_leg_length, scaled
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return procedural.walk_clip(seconds=5.0).motion
+
+
+@pytest.mark.parametrize("unit", sorted(UNITS))
+def test_every_unit_is_told_from_the_skeleton(walk, unit):
+    assert 70 < rest_leg_length(walk) < 100  # an adult's leg, in cm
+    assert detect_units(scaled(walk, 1.0 / UNITS[unit])) == unit
+
+
+def test_bodies_from_a_child_to_a_giant_stay_centimetres(walk):
+    for size in (0.45, 1.0, 1.55):
+        assert detect_units(scaled(walk, size)) == "cm"
+
+
+def test_a_body_no_unit_makes_human_is_refused_naming_the_option(walk):
+    with pytest.raises(InputError, match="--units"):
+        detect_units(scaled(walk, 1e-4))
+
+
+def test_units_given_override_the_rule(walk):
+    assert cm_per_unit(walk, "inch") == 2.54 and cm_per_unit(walk, 1.279) == 1.279 and cm_per_unit(walk, "1.279") == 1.279
+    for bad in ("furlong", -1.0, "0"):
+        with pytest.raises(InputError, match="units"):
+            cm_per_unit(walk, bad)
+
+
+def test_a_clip_in_metres_comes_back_in_metres_with_the_centimetre_estimate(walk, tmp_path):
+    """In memory and streamed, a clip in metres is estimated as the same clip in cm and
+    written in metres; --floor stays in cm, so a wrong unit puts the feet elsewhere."""
+    model = resolve_estimator(None)
+    in_cm = estimate(walk, model, precision="float32", floor=5.0)
+    metres = scaled(walk, 0.01)
+    np.testing.assert_allclose(estimate(metres, model, precision="float32", floor=5.0).root_positions * 100, in_cm.root_positions, atol=1e-6)
+    metres.save(tmp_path / "metres.bvh")
+    written = estimate_file(tmp_path / "metres.bvh", tmp_path / "metres-root.bvh", model, block_bytes=4000, precision="float32", floor=5.0)
+    np.testing.assert_allclose(read_bvh(tmp_path / "metres-root.bvh").root_positions * 100, in_cm.root_positions, atol=1e-3)
+    np.testing.assert_allclose(written.root_positions, in_cm.root_positions, atol=1e-3)  # reported in cm
+    wrong = estimate(metres, model, precision="float32", floor=5.0, units="inch").root_positions
+    assert np.abs(np.median(wrong[:, 1] * 100 - in_cm.root_positions[:, 1]) - 5.0 * (100 / 2.54 - 1)) < 0.1
+
+
+def test_estimate_takes_units_on_the_command_line(walk, tmp_path, capsys):
+    scaled(walk, 1 / 2.54).save(tmp_path / "inches.bvh")
+    assert main(["estimate", str(tmp_path / "inches.bvh"), "-o", str(tmp_path / "told.bvh"), "--units", "inch"]) == 0
+    assert main(["estimate", str(tmp_path / "inches.bvh"), "-o", str(tmp_path / "found.bvh")]) == 0
+    np.testing.assert_allclose(read_bvh(tmp_path / "told.bvh").root_positions, read_bvh(tmp_path / "found.bvh").root_positions)
+    assert main(["estimate", str(tmp_path / "inches.bvh"), "-o", str(tmp_path / "bad.bvh"), "--units", "furlong"]) == 2
+    assert "units must be one of" in capsys.readouterr().err and not (tmp_path / "bad.bvh").exists()
