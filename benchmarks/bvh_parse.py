@@ -16,6 +16,8 @@ What is timed, per file, with ``time.perf_counter``:
   them, and reading the file (a memory copy from tmpfs) is included for all of them.
 - ``rootmotion``: ``parse_bvh(open(path, "rb").read())`` -> ``Motion`` with quaternions
   for every joint and frame (plus the BVHLayout kept for lossless writing).
+- ``numpy``: ``np.fromstring(block, sep=" ")`` of the frame lines after ``Frame Time``: the
+  floats alone, numpy's own text parse, the yardstick the reader is held to.
 - ``bvhio``: ``bvhio.readAsBvh(path)`` -> ``BvhContainer``. It is eager: while reading, it
   converts every joint's Euler channels of every frame into a quaternion
   (``SpatialTransform.Euler.toQuatFrom``, PyGLM float32) and stores a ``Pose`` per joint per
@@ -51,6 +53,7 @@ import sys
 import tempfile
 import time
 import traceback
+import warnings
 
 import numpy as np
 
@@ -67,6 +70,18 @@ def read_rootmotion(path: str) -> int:
     with open(path, "rb") as file:
         data = file.read()
     return parse_bvh(data).num_frames
+
+
+def read_numpy(path: str) -> int:
+    """The yardstick: numpy's own float-text parse of the MOTION block (after the Frame Time
+    line), nothing else: no hierarchy, no checks, no rotations."""
+    with open(path, "rb") as file:
+        data = file.read()
+    block = data[data.index(b"\n", data.index(b"Frame Time")) + 1:]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        values = np.fromstring(block, dtype=np.float64, sep=" ")
+    return len(values) // len(block[: block.index(b"\n")].split())  # frames: values over the first line's count
 
 
 def read_bvhio(path: str) -> int:
@@ -96,6 +111,7 @@ def read_bvh_values(path: str) -> int:
 
 READERS = {
     "rootmotion": ("rootmotion", read_rootmotion, "read bytes + parse_bvh -> Motion (quaternions, all frames)"),
+    "numpy": ("numpy", read_numpy, "read bytes + np.fromstring of the MOTION block: floats only (the yardstick)"),
     "bvhio": ("bvhio", read_bvhio, "readAsBvh(path): parse + quaternion Pose per joint per frame (eager)"),
     "bvh-parse": ("bvh", read_bvh_parse, "Bvh(text): parse only, tokens as strings"),
     "bvh-values": ("bvh", read_bvh_values, "Bvh(text) + frames_joint_channels for every joint (floats, Euler)"),
@@ -257,7 +273,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=1, help="rounds; the best round of each reader is reported (default 1)")
     parser.add_argument("--peer-limit", type=int, default=0, help="time bvhio and bvh-parse on N evenly spaced files only (default 0: all files)")
     parser.add_argument("--bvh-values-limit", type=int, default=100, help="files for the slow bvh + frames_joint_channels reader (default 100; 0 skips it)")
-    parser.add_argument("--readers", default="rootmotion,bvhio,bvh-parse,bvh-values", help="comma-separated subset of: " + ", ".join(READERS))
+    parser.add_argument("--readers", default="rootmotion,numpy,bvhio,bvh-parse,bvh-values", help="comma-separated subset of: " + ", ".join(READERS))
     parser.add_argument("--tmp", default="/dev/shm" if os.path.isdir("/dev/shm") and os.access("/dev/shm", os.W_OK) else None, help="where the decompressed .bvh files go (default /dev/shm)")
     parser.add_argument("--json", help="save the numbers to this file")
     parser.add_argument("--profile", action="store_true", help="after timing, cProfile rootmotion over all files and print the top functions")
@@ -314,6 +330,7 @@ def main(argv: list[str] | None = None) -> int:
         "rootmotion": every,
         "bvhio": [i for i in peer_subset if i not in set(short)],
         "bvh-parse": peer_subset,
+        "numpy": every,
         "bvh-values": evenly_spaced(len(paths), args.bvh_values_limit),
     }
 

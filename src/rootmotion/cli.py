@@ -240,7 +240,7 @@ def _estimate(args: argparse.Namespace) -> int:
     jobs = default_jobs() if args.jobs is None else args.jobs
     failed = 0
     pairs = [(str(path), str(target)) for path, target in zip(inputs, targets)]
-    for done in estimate_files(pairs, estimator if min(jobs, len(pairs)) <= 1 else args.model, options, jobs):
+    for done in estimate_files(pairs, estimator, options, jobs):
         if done.error is not None:
             print(done.error, file=sys.stderr)
             failed += 1

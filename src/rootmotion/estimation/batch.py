@@ -1,7 +1,10 @@
 """Many files at once: each estimated by :func:`.streaming.estimate_file`, in worker processes.
 
 A studio's folder is hundreds of clips, each a few seconds of model time, and one process
-uses a core or two. Workers each load the model once and take files one at a time; the
+uses a core or two. Workers are forked from this process where the system can (Linux:
+they start with the model already loaded, as torch's own data-loader workers do; a fresh
+Python with torch takes 4 s here, as long as 50 short clips) and spawned elsewhere (each
+then loads the model once), and take files one at a time; the
 results come back in the inputs' order, and what is printed and written does not depend on
 how many run at once, byte for byte: with more than one file, each file's network runs on
 one thread in every mode (its float32 sums differ in the last digit between one thread and
@@ -38,8 +41,7 @@ def default_jobs() -> int:
 
 def estimate_files(pairs: list[tuple[str, str]], model: Any, options: EstimateOptions, jobs: int = 1) -> Iterator[Done]:
     """:class:`Done` for each (source, target) of ``pairs``, in order, estimated by ``jobs``
-    processes (1: this one). ``model`` is a name or path for the workers to load, or (one
-    job only) a loaded estimator."""
+    processes (1: this one). ``model``: a loaded estimator, or a name or path."""
     jobs = max(1, min(jobs, len(pairs)))
     threads = None if len(pairs) == 1 else 1  # see the module's docstring
     if jobs == 1:
@@ -52,9 +54,8 @@ def estimate_files(pairs: list[tuple[str, str]], model: Any, options: EstimateOp
         finally:
             torch.set_num_threads(before)
         return
-    if not isinstance(model, (str, os.PathLike)):
-        raise TypeError("workers load the model themselves: give its name or path")
-    pool = multiprocessing.get_context("spawn").Pool(jobs, _start_worker, (os.fspath(model), options, threads))
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    pool = multiprocessing.get_context(method).Pool(jobs, _start_worker, (model, options, threads))
     try:
         yield from pool.imap(_estimate_one, pairs)
         pool.close()
