@@ -9,7 +9,9 @@ fresh process so that peak memory is the run's own:
 - ``memory``: the Python API on the whole clip: ``rootmotion.load``, ``rootmotion.estimate``
   (resampling, features, windows, model, stitching), ``Motion.save``;
 - ``model``: the network alone on the same windows (frames of the clip per second), in
-  the arithmetic ``estimate`` uses on this machine.
+  the arithmetic ``estimate`` uses on this machine;
+- ``numpy``: the same file read and written with numpy alone, the I/O floor: the MOTION
+  block parsed by ``np.fromstring`` and written back by ``np.savetxt`` after the header.
 
 Run for two lengths (``--minutes`` and a quarter of it) to show how time and peak memory
 grow with the clip's length. Several ``--model`` values run one after the other on the same
@@ -28,8 +30,11 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 
 import numpy as np
+
+warnings.simplefilter("ignore", DeprecationWarning)  # np.fromstring's text mode: the yardstick
 
 
 def build_clip(minutes: float, out: str) -> int:
@@ -94,6 +99,18 @@ def timed_run(mode: str, path: str, model: str, out: str, hop: int | None = None
         estimated.save(out)
         times["total_s"] = time.perf_counter() - started
         times["write_s"] = times["total_s"] - times["read_s"] - times["estimate_s"]
+    elif mode == "numpy":
+        with open(path, "rb") as file:
+            data = file.read()
+        head = data.index(b"\n", data.index(b"Frame Time")) + 1
+        values = np.fromstring(data[head:], dtype=np.float64, sep=" ")
+        values = values.reshape(-1, len(data[head : data.index(b"\n", head)].split()))
+        times["read_s"] = time.perf_counter() - started
+        with open(out, "wb") as file:
+            file.write(data[:head])
+            np.savetxt(file, values, fmt="%.6f")
+        times["total_s"] = time.perf_counter() - started
+        times["write_s"] = times["total_s"] - times["read_s"]
     times["peak_rss_mb"] = peak_memory_mb()
     if mode == "model":
         motion = rootmotion.load(path)
@@ -126,7 +143,7 @@ def main() -> None:
             frames = build_clip(minutes, clip)
             for model in args.model:
                 row = {"minutes": minutes, "frames": frames, "model": model}
-                for mode in ("file", "memory", "model"):
+                for mode in ("file", "memory", "model", "numpy"):
                     result = subprocess.run([sys.executable, __file__, "--model", model, *hop, "--child", mode, clip, clip + ".out.bvh"],
                                             capture_output=True, text=True, check=True)
                     row[mode] = json.loads(result.stdout.strip().splitlines()[-1])
@@ -134,7 +151,8 @@ def main() -> None:
                 file, memory, network = row["file"], row["memory"], row["model"]
                 print(f"{model}, {minutes:g} min ({frames} frames at 60 fps): estimate file to file {file['total_s']:.2f} s, peak memory {file['peak_rss_mb']:,.0f} MB; "
                       f"in memory {memory['total_s']:.2f} s (read {memory['read_s']:.2f}, estimate {memory['estimate_s']:.2f}, write {memory['write_s']:.2f}), "
-                      f"peak {memory['peak_rss_mb']:,.0f} MB; model alone {network['model_frames_per_s']:,.0f} frames/s ({network['precision']})", flush=True)
+                      f"peak {memory['peak_rss_mb']:,.0f} MB; model alone {network['model_frames_per_s']:,.0f} frames/s ({network['precision']}); "
+                      f"numpy alone read {row['numpy']['read_s']:.2f} + write {row['numpy']['write_s']:.2f} s", flush=True)
     print(json.dumps(rows, indent=2))
 
 

@@ -205,26 +205,24 @@ def _generate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _estimate(args: argparse.Namespace) -> int:
+def _inputs_and_targets(args: argparse.Namespace, suffix: str) -> list[tuple[str, str]]:
+    """(input, output) pairs of a command that writes one file per motion file it is given:
+    OUT itself for one file, else OUT/NAME; without OUT, NAME``suffix``.EXT beside the input
+    (files already so named are skipped when a folder is given)."""
     import os
-
-    import numpy as np
 
     from .datasets import collect_files
     from .datasets.sources import is_motion_file
     from .errors import InputError
-    from .estimation import resolve_estimator
-    from .estimation.batch import default_jobs, estimate_files
-    from .features.skeletons import load_joint_map
-    from .formats import atomic_write, strip_motion_suffix
+    from .formats import strip_motion_suffix
 
-    inputs = [p for p in collect_files(args.inputs) if not strip_motion_suffix(str(p)).endswith("-root") or p.name in args.inputs]
+    inputs = [p for p in collect_files(args.inputs) if not strip_motion_suffix(str(p)).endswith(suffix) or p.name in args.inputs]
     if not inputs:
         raise InputError("no motion files here", " ".join(args.inputs))
     single_file = len(inputs) == 1 and not os.path.isdir(args.inputs[0])
     if args.out and not single_file and is_motion_file(args.out):
         raise InputError("several inputs need an output folder, not a file name", args.out)
-    targets = [_estimate_target(path, args.out, single_file) for path in inputs]
+    targets = [_target(path, args.out, single_file, suffix) for path in inputs]
     clashes = sorted({t for t in targets if targets.count(t) > 1})
     if clashes:
         raise InputError("two inputs would be written to the same output (same file name in different folders)", clashes[0])
@@ -232,14 +230,25 @@ def _estimate(args: argparse.Namespace) -> int:
     if replaced and not args.overwrite:
         raise InputError("the output would replace this input, and its original root with it: "
                          "name another output with -o, or give --overwrite", replaced[0])
+    return [(str(path), str(target)) for path, target in zip(inputs, targets)]
+
+
+def _estimate(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .estimation import resolve_estimator
+    from .estimation.batch import default_jobs, estimate_files
+    from .features.skeletons import load_joint_map
+    from .formats import atomic_write, strip_motion_suffix
+
+    pairs = _inputs_and_targets(args, "-root")
     options = _estimate_options(args).replace(keep_start=not args.origin, keep_height=args.keep_height, fps=args.fps, units=args.units,
-                                              joint_map=load_joint_map(args.joint_map) if args.joint_map else None)
+                                              root_bone=args.root_bone, joint_map=load_joint_map(args.joint_map) if args.joint_map else None)
     estimator = resolve_estimator(args.model)
     licence = getattr(estimator, "licence", None)
     print(f"model {args.model}: {licence or 'its terms are those of the data it was trained on'}")
     jobs = default_jobs() if args.jobs is None else args.jobs
     failed = 0
-    pairs = [(str(path), str(target)) for path, target in zip(inputs, targets)]
     for done in estimate_files(pairs, estimator, options, jobs):
         if done.error is not None:
             print(done.error, file=sys.stderr)
@@ -260,9 +269,24 @@ def _estimate(args: argparse.Namespace) -> int:
     return EXIT_BAD_INPUT if failed else 0
 
 
-def _estimate_target(path, out: str | None, single_file: bool) -> str:
-    """Where the estimate of ``path`` goes: OUT itself for one file named as a motion file,
-    else OUT/NAME; without OUT, NAME-root.EXT beside the input."""
+def _in_place(args: argparse.Namespace) -> int:
+    from .estimation.rootbone import to_in_place
+    from .formats import load
+
+    failed = 0
+    for source, target in _inputs_and_targets(args, "-inplace"):
+        try:
+            to_in_place(load(source), args.root_bone).save(target)
+        except RootmotionError as error:
+            print(error, file=sys.stderr)
+            failed += 1
+            continue
+        print(f"{source} -> {target}")
+    return EXIT_BAD_INPUT if failed else 0
+
+
+def _target(path, out: str | None, single_file: bool, suffix: str) -> str:
+    """Where the output for ``path`` goes (see :func:`_inputs_and_targets`)."""
     import os
 
     from .datasets.sources import is_motion_file
@@ -271,7 +295,7 @@ def _estimate_target(path, out: str | None, single_file: bool) -> str:
     path = str(path)
     if out is None:
         stem = strip_motion_suffix(path)
-        return stem + "-root" + path[len(stem):]
+        return stem + suffix + path[len(stem):]
     if single_file and is_motion_file(out):
         return out
     return os.path.join(out, os.path.basename(path))
@@ -404,6 +428,8 @@ def build_parser() -> argparse.ArgumentParser:
                           help="the files' length unit (default: told from the skeleton's leg length; results are written in it)")
     estimate.add_argument("--jobs", type=_positive_int, metavar="N",
                           help="files estimated at once, in worker processes (default: the cores; 1: in this process)")
+    estimate.add_argument("--root-bone", metavar="NAME", help="put the travel on a root bone on the ground for game engines (the hips' "
+                          "parent if it is so named, else a new top joint), the hips relative to it")
     estimate.add_argument("--overwrite", action="store_true", help="allow an output to replace its input (the original root is lost)")
     estimate.add_argument("--npz", action="store_true", help="also write the root positions (.root.npz beside each output)")
     estimate.add_argument("--csv", action="store_true", help="also write the root positions (.root.csv beside each output)")
@@ -460,6 +486,13 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--quiet", action="store_true", help="no progress bars")
     report.set_defaults(run=_generalisation)
 
+    in_place = commands.add_parser("in-place", help="remove the travel on the ground (a root bone's, else the root's): the hips stay "
+                                   "above where they start, facing and heights kept; the inverse of estimate --root-bone")
+    in_place.add_argument("inputs", nargs="+", metavar="INPUT", help="motion files or folders of them")
+    in_place.add_argument("-o", "--out", help="output file (one input) or folder; default NAME-inplace.EXT beside each input")
+    in_place.add_argument("--root-bone", metavar="NAME", help="the root bone that carries the travel (default: the root's own)")
+    in_place.add_argument("--overwrite", action="store_true", help="allow an output to replace its input")
+    in_place.set_defaults(run=_in_place)
     plot = commands.add_parser("plot", help="picture of the root path and height of a clip against others (where they drift, where feet slide)")
     plot.add_argument("clip", metavar="CLIP", help="the reference (ground truth or the input): .bvh, .bvh.gz, .amc, .amc.gz or .npz")
     plot.add_argument("--compare", nargs="+", metavar="OTHER", help="clips to draw against it, e.g. estimates")

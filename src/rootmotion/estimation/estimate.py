@@ -26,6 +26,7 @@ from ..motion import Motion
 from ..units import cm_per_unit, scaled
 from .contacts import plant_feet, plant_on_contacts, stand_on_floor
 from .options import PRECISIONS, EstimateOptions, JointMap, options_from
+from .rootbone import to_root_motion
 from .stitch import body_jitter, default_hop, smooth_like_body, smooth_trajectory, stitch_windows
 
 DEFAULT_MODEL = "default"
@@ -226,7 +227,8 @@ def estimate(motion: Motion, model: Any = None, options: EstimateOptions | None 
     estimator; ``options`` an :class:`~.options.EstimateOptions`, or keyword ``changes`` to
     its defaults (``keep_start``, ``keep_height``, ``floor``, ``fps``, ``units``, ...). The clip
     is estimated in centimetres (its unit told from its skeleton unless ``units`` says it,
-    :mod:`rootmotion.units`) and comes back in its own unit.
+    :mod:`rootmotion.units`) and comes back in its own unit; with ``root_bone``, its travel on
+    a root bone (:func:`.rootbone.to_root_motion`).
     """
     options = options_from(options, changes)
     if motion.num_frames == 0:
@@ -238,7 +240,8 @@ def estimate(motion: Motion, model: Any = None, options: EstimateOptions | None 
     features = ClipFeatures(clip, estimator, options.joint_map)
     roots = on_clip_frames(stitched_trajectory(features, estimator, options), estimator.fps, clip.fps, clip.num_frames)
     _, local = place_root(roots, root_track(clip, features.joint), options.keep_start, options.keep_height)
-    return motion.replace(root_positions=local / scale)
+    estimated = motion.replace(root_positions=local / scale)
+    return estimated if options.root_bone is None else to_root_motion(estimated, options.root_bone, features.joint)
 
 
 def root_track(motion: Motion, joint: int | None = None) -> tuple:

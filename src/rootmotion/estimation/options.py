@@ -27,7 +27,9 @@ class EstimateOptions:
     where the clip's root started (else above the origin). ``keep_height``: keep the clip's
     own root height. ``fps``: the clip's true frame rate, over a header that lies. ``units``:
     the file's unit, a name ("cm", "m", "mm", "inch", "cgspeed") or centimetres per unit
-    (None: told from the skeleton, :mod:`rootmotion.units`); the result is written in it."""
+    (None: told from the skeleton, :mod:`rootmotion.units`); the result is written in it.
+    ``root_bone``: put the travel on a root bone of this name for game engines
+    (:mod:`.rootbone`)."""
 
     hop: int | None = None
     batch_size: int = 64
@@ -41,6 +43,7 @@ class EstimateOptions:
     keep_height: bool = False
     fps: float | None = None
     units: str | float | None = None
+    root_bone: str | None = None
 
     def __post_init__(self) -> None:
         if self.precision not in PRECISIONS:

@@ -57,7 +57,7 @@ def estimate_file(source: str | os.PathLike, target: str | os.PathLike, model: A
     estimator = resolve_estimator(model)
     source, target = os.fspath(source), os.fspath(target)
     bvh = lambda path: path.lower().endswith((".bvh", ".bvh.gz"))
-    if bvh(source) and bvh(target):
+    if bvh(source) and bvh(target) and options.root_bone is None:  # a root bone changes the hierarchy: in memory
         try:
             return _estimate_bvh(source, target, estimator, block_bytes, options)
         except _NotStreamable:

@@ -20,12 +20,21 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import torch
 from torch import Tensor
 
 from .bodyparts import side_of  # noqa: F401  (where it was first defined)
 from .contacts import leg_chains, leg_length
 from .paper import num_features, split_features
+
+
+def heading_of(left_hip, right_hip):
+    """The body's facing from its hip joints (..., 3), numpy or torch: the angle about +Y of
+    up x (right - left) on the ground plane, 0 when facing +Z."""
+    across = right_hip - left_hip
+    atan2 = torch.atan2 if isinstance(across, Tensor) else np.arctan2
+    return atan2(across[..., 2], -across[..., 0])
 
 
 class PaperRepresentation:
@@ -68,11 +77,7 @@ class HeadingRepresentation(PaperRepresentation):
     def encode(self, features: Tensor, mask: Tensor | None) -> tuple[Tensor, Any]:
         _, relative = split_features(features, self.joints)
         positions = torch.cat([torch.zeros_like(relative[..., :1, :]), relative], dim=-2)  # root first
-        left_hip, right_hip = positions[..., self.legs["left"][1], :], positions[..., self.legs["right"][1], :]
-        across = right_hip - left_hip
-        # facing = up x (right - left), on the ground plane
-        facing_x, facing_z = across[..., 2], -across[..., 0]
-        heading = torch.atan2(facing_x, facing_z)  # (B, N) about +Y, 0 when facing +Z
+        heading = heading_of(positions[..., self.legs["left"][1], :], positions[..., self.legs["right"][1], :])  # (B, N)
         cos, sin = torch.cos(heading)[..., None], torch.sin(heading)[..., None]
         scale = leg_length(relative, self.legs, mask)[:, None, None]  # (B, 1, 1)
         local = _turn(relative, cos[..., None], -sin[..., None]) / scale[..., None]

@@ -1,0 +1,105 @@
+"""Root motion for game engines: the body's travel on a root bone on the ground, and back.
+
+Unity's and Unreal's root motion read the character's travel from a bone at the top of the
+hierarchy that stays on the ground: its translation is the hips' projected onto the floor
+(Y = 0) and its rotation the body's facing (a turn about Y), with the hips moving relative
+to it. :func:`to_root_motion` puts a clip's travel there; every joint stays where it was in
+the world. :func:`to_in_place` is the inverse engines and Mixamo call "in place": the
+travel on the ground removed, the facing and every height kept, so the hips stay above the
+point where they started.
+
+The facing is the hips' (up x (right hip - left hip), as the network reads it), through a
+Gaussian of ``FACING_SMOOTHING_S`` so that the pelvis's sway in each step stays on the hips
+rather than turning the whole character back and forth.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+from ..errors import InputError
+from ..features.contacts import leg_chains
+from ..features.representations import heading_of
+from ..kinematics import quaternions as quat
+from ..motion import Motion
+
+FACING_SMOOTHING_S = 0.25
+
+
+def to_root_motion(motion: Motion, name: str = "root", joint: int | None = None) -> Motion:
+    """``motion`` with the travel of its ``joint`` (default: the root, the hips) on a root
+    bone ``name``: the joint's parent if it is called so and is the top of the hierarchy
+    (Bandai-Namco's ``joint_Root``, Unreal's ``root``), else a new joint above the hips. The
+    world positions of every joint are unchanged."""
+    joint = motion.root if joint is None else joint
+    parent = int(motion.parents[joint])
+    if parent >= 0 and (motion.joint_names[parent] != name or motion.parents[parent] >= 0):
+        raise InputError(f"the hips ({motion.joint_names[joint]}) hang from {motion.joint_names[parent]}: a root bone must be "
+                         f"their parent at the top of the hierarchy; name it with --root-bone {motion.joint_names[parent]}", motion.name or None)
+    if parent < 0 and name in motion.joint_names:
+        raise InputError(f"the clip has a joint {name!r} that is not above the hips: name the root bone otherwise", motion.name or None)
+    rotations, positions = motion.forward_kinematics()
+    hips_rotation, hips_position = rotations[:, joint], positions[:, joint]
+    bone_rotation = quat.about_axis("Y", facing(motion, positions))
+    bone_position = hips_position * [1.0, 0.0, 1.0]
+    local_rotation = quat.multiply(quat.conjugate(bone_rotation), hips_rotation)
+    local_position = quat.rotate(quat.conjugate(bone_rotation), hips_position - bone_position)
+    if parent < 0:
+        motion = _with_bone_above(motion, joint, name)
+        joint, parent = joint + 1, 0
+    rotations = motion.rotations.copy()
+    rotations[:, parent], rotations[:, joint] = bone_rotation, local_rotation
+    motion = _with_translation(motion.replace(rotations=rotations), parent, bone_position)
+    return _with_translation(motion, joint, local_position)
+
+
+def to_in_place(motion: Motion, name: str | None = None) -> Motion:
+    """``motion`` without its travel on the ground: the root bone ``name``'s translation, or
+    without one the root's, held where it starts on the ground plane. Facing and heights
+    are kept."""
+    if name is not None and name not in motion.joint_names:
+        raise InputError(f"no root bone {name!r} in the clip", motion.name or None)
+    joint = motion.root if name is None else motion.joint_names.index(name)
+    translation = _translation(motion, joint).copy()
+    translation[:, [0, 2]] = translation[:1, [0, 2]]
+    return _with_translation(motion, joint, translation)
+
+
+def _translation(motion: Motion, joint: int) -> np.ndarray:
+    """(T, 3) the joint's translation in its parent's frame."""
+    if joint == motion.root:
+        return motion.root_positions
+    return np.broadcast_to(motion.offsets, (motion.num_frames, motion.num_joints, 3))[:, joint]
+
+
+def _with_translation(motion: Motion, joint: int, translation: np.ndarray) -> Motion:
+    """The clip with the joint's translation (T, 3): the root's positions, or its offsets per frame."""
+    if joint == motion.root:
+        return motion.replace(root_positions=np.array(translation), source=None)
+    offsets = np.array(np.broadcast_to(motion.offsets, (motion.num_frames, motion.num_joints, 3)))
+    offsets[:, joint] = translation
+    return motion.replace(offsets=offsets, source=None)
+
+
+def facing(motion: Motion, positions: np.ndarray | None = None) -> np.ndarray:
+    """(T,) the body's facing about +Y, radians, from its hip joints (see the module's docstring)."""
+    subtree, names, parents = motion.skeleton_below_root()
+    try:
+        legs = leg_chains(names, [int(p) for p in parents])
+    except ValueError as error:
+        raise InputError(f"cannot tell which way the body faces: {error}", motion.name or None) from None
+    positions = motion.global_positions() if positions is None else positions
+    left, right = positions[:, subtree[legs["left"][1]]], positions[:, subtree[legs["right"][1]]]
+    angle = np.unwrap(heading_of(left, right))
+    return gaussian_filter1d(angle, FACING_SMOOTHING_S * motion.fps, mode="nearest")
+
+
+def _with_bone_above(motion: Motion, top: int, name: str) -> Motion:
+    """The clip with a new joint ``name`` at index 0, the parent of ``top`` (the hierarchy's top)."""
+    parents = np.concatenate([[-1], np.where(motion.parents < 0, 0, motion.parents + 1)])
+    offsets = motion.offsets
+    zero = np.zeros((*offsets.shape[:-2], 1, 3))
+    rotations = np.concatenate([quat.identity((motion.num_frames, 1)), motion.rotations], axis=1)
+    return motion.replace(joint_names=[name, *motion.joint_names], parents=parents, offsets=np.concatenate([zero, offsets], axis=-2),
+                          rotations=rotations, root=motion.root + 1, source=None)
