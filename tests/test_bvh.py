@@ -142,7 +142,7 @@ def test_missing_file_and_unknown_extension(tmp_path):
     with pytest.raises(InputError, match="cannot read"):
         rootmotion.load(tmp_path / "nope.bvh")
     with pytest.raises(InputError, match="unknown motion format"):
-        rootmotion.load(tmp_path / "clip.fbx")
+        rootmotion.load(tmp_path / "clip.c3d")
 
 
 def mutations():

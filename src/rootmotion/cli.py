@@ -16,7 +16,7 @@ from .errors import RootmotionError
 EXIT_BAD_INPUT = 2
 
 # optional modules -> the extra that installs them (pyproject.toml)
-_EXTRAS = {"matplotlib": "plot", "imageio_ffmpeg": "plot", "PIL": "plot", "tensorboard": "train"}
+_EXTRAS = {"matplotlib": "plot", "imageio_ffmpeg": "plot", "PIL": "plot", "tensorboard": "train", "bpy": "blender"}
 
 
 def threading_is_main() -> bool:

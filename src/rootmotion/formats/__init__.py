@@ -1,7 +1,8 @@
 """Motion I/O: ``load`` and ``save`` pick the format from the file name.
 
 BVH (``.bvh``, ``.bvh.gz``), Acclaim AMC with its ASF skeleton (``.amc``, ``.amc.gz``; see
-:mod:`.asf`) and AMASS (``.npz``). Writes are atomic: the data goes to a
+:mod:`.asf`), AMASS (``.npz``), and FBX and glTF through Blender (``.fbx``, ``.glb``,
+``.gltf``; :mod:`.blender`, the ``blender`` extra). Writes are atomic: the data goes to a
 temporary file in the target folder, which is renamed over the target only when complete,
 so an interrupted or failed write never leaves a partial file.
 """
@@ -17,7 +18,7 @@ from typing import BinaryIO, Iterator
 from ..errors import InputError
 from ..motion import Motion
 
-MOTION_SUFFIXES = (".bvh.gz", ".bvh", ".amc.gz", ".amc", ".npz")
+MOTION_SUFFIXES = (".bvh.gz", ".bvh", ".amc.gz", ".amc", ".npz", ".fbx", ".glb", ".gltf")
 
 
 def strip_motion_suffix(path: str) -> str:
@@ -48,9 +49,11 @@ def _format_of(path: str) -> str:
         return "amc"
     if lowered.endswith(".npz"):
         return "amass"
+    if lowered.endswith((".fbx", ".glb", ".gltf")):
+        return "blender"
     if lowered.endswith((".asf", ".asf.gz")):
         raise InputError("an ASF file holds only a skeleton: load its .amc motion file (the ASF is found beside it)", path)
-    raise InputError("unknown motion format (expected .bvh, .bvh.gz, .amc, .amc.gz or .npz)", path)
+    raise InputError("unknown motion format (expected .bvh, .bvh.gz, .amc, .amc.gz, .npz, .fbx, .glb or .gltf)", path)
 
 
 def load(path: str | os.PathLike, **options) -> Motion:
@@ -70,6 +73,10 @@ def load(path: str | os.PathLike, **options) -> Motion:
         from .bvh import read_bvh
 
         return read_bvh(path)
+    if kind == "blender":
+        from .blender import read_blender
+
+        return read_blender(path)
     from .amass import read_amass
 
     return read_amass(path)
@@ -88,6 +95,10 @@ def save(motion: Motion, path: str | os.PathLike, **options) -> None:
         from .asf import write_amc
 
         write_amc(motion, path, **options)
+    elif kind == "blender":
+        from .blender import write_blender
+
+        write_blender(motion, path, **options)
     else:
         from .amass import write_amass
 

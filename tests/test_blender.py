@@ -1,0 +1,69 @@
+"""FBX and glTF through Blender (the blender extra): read, estimate, write only the root's translation."""
+
+import os
+import tempfile
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="blender-"))  # bpy writes its settings there
+bpy = pytest.importorskip("bpy")
+
+import rootmotion  # noqa: E402
+from rootmotion import InputError, procedural  # noqa: E402
+from rootmotion.cli import main  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def clips(tmp_path_factory):
+    """A procedural walk as BVH, and as FBX and GLB made from it by Blender's own BVH importer
+    and exporters (as another tool would hand them over)."""
+    folder = tmp_path_factory.mktemp("blender")
+    walk = procedural.walk_clip(seconds=3.0).motion
+    walk.save(folder / "walk.bvh")
+    bpy.ops.wm.read_homefile(use_empty=True)
+    bpy.ops.import_anim.bvh(filepath=str(folder / "walk.bvh"), update_scene_fps=True, global_scale=0.01)  # cm -> Blender's metres
+    bpy.ops.export_scene.fbx(filepath=str(folder / "walk.fbx"), bake_anim_simplify_factor=0.0, add_leaf_bones=False)
+    bpy.ops.export_scene.gltf(filepath=str(folder / "walk.glb"))
+    return walk, folder
+
+
+def _same_joints(motion, other):
+    names = [n for n in motion.joint_names if n in other.joint_names]
+    return [motion.joint_names.index(n) for n in names], [other.joint_names.index(n) for n in names]
+
+
+@pytest.mark.parametrize("suffix", [".fbx", ".glb"])
+def test_reads_the_armature_as_the_bvh_it_came_from(clips, suffix):
+    walk, folder = clips
+    motion = rootmotion.load(folder / f"walk{suffix}")
+    assert motion.fps == 60.0 and motion.num_frames == walk.num_frames and motion.joint_names[motion.root] == "Hips"
+    ours, theirs = _same_joints(motion, walk)
+    assert len(ours) >= 21  # every joint Blender kept
+    np.testing.assert_allclose(motion.global_positions()[:, ours], walk.global_positions()[:, theirs], atol=0.01)
+
+
+@pytest.mark.parametrize("suffix", [".fbx", ".glb"])
+def test_estimate_changes_only_the_roots_translation(clips, suffix, capsys):
+    _, folder = clips
+    source = folder / f"walk{suffix}"
+    assert main(["estimate", str(source), "--jobs", "1"]) == 0
+    before, after = rootmotion.load(source), rootmotion.load(folder / f"walk-root{suffix}")
+    expected = rootmotion.estimate(before)
+    assert after.joint_names == before.joint_names and after.num_frames == before.num_frames
+    np.testing.assert_allclose(np.abs((after.rotations * before.rotations).sum(-1)), 1.0, atol=1e-6)  # rotations as they were
+    body = [j for j in range(before.num_joints) if j != before.root]  # the root's offset is unused: its translation is
+    np.testing.assert_allclose(after.offsets[body], before.offsets[body], atol=1e-4)
+    np.testing.assert_allclose(after.global_positions()[:, after.root], expected.global_positions()[:, expected.root], atol=0.01)
+    assert np.abs(after.root_positions - before.root_positions).max() > 1.0  # it did change
+
+
+def test_bad_files_are_one_line(clips, tmp_path, capsys):
+    walk, _ = clips
+    (tmp_path / "junk.fbx").write_text("not an FBX file\n")
+    assert main(["estimate", str(tmp_path / "junk.fbx")]) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and "junk.fbx" in error[0] and "Traceback" not in error[0]
+    assert not (tmp_path / "junk-root.fbx").exists()
+    with pytest.raises(InputError, match="write BVH instead"):
+        walk.save(tmp_path / "walk.fbx")
