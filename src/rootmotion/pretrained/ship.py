@@ -94,7 +94,7 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
         "## How it measures on the Bandai-Namco test split",
         "",
         "What `rootmotion estimate` gives (`rootmotion evaluate ... --whole-clips`): each clip estimated whole "
-        "(overlapping windows stitched, feet planted, a Gaussian of one frame), then scored on the same windows:",
+        "(overlapping windows stitched, fused with the stance foot where its contacts say a foot is down, smoothed as the body's jitter asks), then scored on the same windows:",
         "",
         format_table(whole),
         "",
