@@ -270,12 +270,15 @@ def _estimate(args: argparse.Namespace) -> int:
 
 
 def _in_place(args: argparse.Namespace) -> int:
+    import os
+
     from .estimation.rootbone import to_in_place
     from .formats import load
 
     failed = 0
     for source, target in _inputs_and_targets(args, "-inplace"):
         try:
+            os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
             to_in_place(load(source), args.root_bone).save(target)
         except RootmotionError as error:
             print(error, file=sys.stderr)

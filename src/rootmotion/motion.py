@@ -3,7 +3,9 @@
 Conventions (stated here once, followed everywhere):
 
 - Units are centimetres, Y is up, X and Z are the ground plane. Readers convert to this
-  (AMASS: metres and Z up become centimetres and Y up); BVH files are taken as they are.
+  (AMASS: metres and Z up become centimetres and Y up; FBX and glTF through Blender
+  likewise); BVH has no unit field and is read in its own, which :mod:`rootmotion.units`
+  tells from the skeleton before anything is estimated.
 - Rotations are unit quaternions (w, x, y, z), local to the parent joint (see
   :mod:`rootmotion.kinematics.quaternions`).
 - Joints are in depth-first order, ``parents[j] < j``; the hierarchy's top has parent -1.

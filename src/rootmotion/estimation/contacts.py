@@ -77,14 +77,14 @@ def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts:
     network's sense of the floor is kept, stairs and sitting down included, and only its
     wobble goes.
 
-    Measured on the three validation sets (the current default; reports/generalisation.md):
-    averaging the steps of every planted point by their confidence instead (the rule's way)
-    cost 10.10 against 5.52 cm² on Bandai-Namco val and 509 against 97 on HDM05; the most
-    probable point as the stance, 399 on HDM05; gates from 0.3-0.7 down to 0.05-0.2 slid
-    less on CMU (0.374 to 0.293 cm/frame) and cost Bandai-Namco val 9 to 124 cm²; free fall
-    between the network's take-offs and landings (at most 1 s apart) cost everywhere
-    (Bandai-Namco val 5.5 -> 14.1 cm², CMU 601 -> 713: false flights); one level per clip
-    instead of the local one, 107 against 97 on HDM05 (sitting and lying down).
+    Measured on the three validation sets, Bandai-Namco val / HDM05 val / CMU, MSE cm² (the
+    current default; reports/generalisation.md): 5.55 / 100 / 601 as shipped, against
+    10.10 / 509 / 609 for the earlier fusion (every planted point's step averaged by its
+    confidence, free fall between take-offs and landings). The free fall alone cost 5.5 ->
+    14.1 on Bandai-Namco and 601 -> 713 on CMU (false flights); the most probable point as
+    the stance, 399 on HDM05; gates from 0.3-0.7 down to 0.05-0.2 slid less on CMU (0.374 to
+    0.293 cm/frame) and cost Bandai-Namco 9 to 124; one level per clip instead of the local
+    one, 107 against 97 on HDM05 (sitting and lying down; both with a one-frame Gaussian).
     """
     if len(roots) < 2:
         return roots
