@@ -67,3 +67,24 @@ def test_bad_files_are_one_line(clips, tmp_path, capsys):
     assert not (tmp_path / "junk-root.fbx").exists()
     with pytest.raises(InputError, match="write BVH instead"):
         walk.save(tmp_path / "walk.fbx")
+
+
+def test_the_extension_installs_and_agrees_with_the_command_line(clips, tmp_path, capsys):
+    """The zip built by one command installs into Blender headless; its operator on the
+    selected armature puts the same root under it as `rootmotion estimate` on the file."""
+    from rootmotion.blender_addon.build import build
+    from rootmotion.formats.blender import armature_motion
+
+    _, folder = clips
+    package = build(tmp_path / "dist", dependencies=False)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    assert bpy.ops.extensions.package_install_files(filepath=str(package), repo="user_default", enable_on_install=True) == {"FINISHED"}
+    assert main(["estimate", str(folder / "walk.fbx"), "-o", str(tmp_path / "cli.fbx")]) == 0
+    bpy.ops.import_scene.fbx(filepath=str(folder / "walk.fbx"))
+    armature = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
+    bpy.context.view_layer.objects.active = armature
+    assert bpy.ops.rootmotion.estimate_root() == {"FINISHED"}
+    in_blender = armature_motion(armature, str(folder / "walk.fbx"))
+    command_line = rootmotion.load(tmp_path / "cli.fbx")
+    np.testing.assert_allclose(in_blender.global_positions()[:, in_blender.root], command_line.global_positions()[:, command_line.root], atol=0.01)
+    np.testing.assert_allclose(np.abs((in_blender.rotations * command_line.rotations).sum(-1)), 1.0, atol=1e-6)

@@ -109,11 +109,16 @@ def _rotation_of(matrices: np.ndarray) -> np.ndarray:
 def read_blender(path: str | os.PathLike) -> Motion:
     """The motion of the armature in an FBX or glTF file (see the module's docstring)."""
     path = os.fspath(path)
-    bpy = _bpy()
     _import(path)
-    armature = _armature(path)
+    return armature_motion(_armature(path), path)
+
+
+def armature_motion(armature, path: str = "", frames: tuple[int, int] | None = None) -> Motion:
+    """The motion of a Blender armature object in the current scene over ``frames`` (first,
+    last; default its action's), as :func:`read_blender` reads it; ``path`` names its file."""
+    bpy = _bpy()
     scene = bpy.context.scene
-    first, last = _frame_range(armature)
+    first, last = _frame_range(armature) if frames is None else frames
     order = _depth_first(armature)
     names = [b.name for b in order]
     index = {name: i for i, name in enumerate(names)}
@@ -153,7 +158,7 @@ def read_blender(path: str | os.PathLike) -> Motion:
     fps = scene.render.fps / scene.render.fps_base
     root_positions = translations[:, root].copy()
     return Motion(fps=float(fps), joint_names=names, parents=parents, offsets=joint_offsets, rotations=quat.normalize(local),
-                  root_positions=root_positions, root=root, name=os.path.splitext(os.path.basename(path))[0],
+                  root_positions=root_positions, root=root, name=os.path.splitext(os.path.basename(path))[0] or armature.name,
                   source=BlenderSource(path, armature.name, names, first, root_positions.copy()))
 
 
@@ -174,7 +179,7 @@ def write_blender(motion: Motion, path: str | os.PathLike) -> None:
     if armature is None or [b.name for b in _depth_first(armature)] != source.bones:
         raise InputError(f"{source.path} no longer holds the armature this motion was read from", path)
     if not np.array_equal(motion.root_positions, source.root_positions):
-        _set_root_keys(armature, motion, source)
+        set_root_keys(armature, motion, source.first_frame)
     scene = bpy.context.scene  # the exporters take the scene's range: the motion's frames, no more
     scene.frame_start, scene.frame_end = source.first_frame, source.first_frame + motion.num_frames - 1
     folder = os.path.dirname(os.path.abspath(path))
@@ -196,10 +201,10 @@ def write_blender(motion: Motion, path: str | os.PathLike) -> None:
         raise
 
 
-def _set_root_keys(armature, motion: Motion, source: BlenderSource) -> None:
-    """The root bone's location keys at every frame, so that its head lands on the motion's
-    root in the world: its pose matrix with the translation moved, back to the bone's own
-    location channels by Blender."""
+def set_root_keys(armature, motion: Motion, first_frame: int) -> None:
+    """The root bone's location keys at every frame from ``first_frame``, so that its head
+    lands on the motion's root in the world: its pose matrix with the translation moved,
+    back to the bone's own location channels by Blender."""
     import mathutils
     from bpy_extras import anim_utils
 
@@ -210,14 +215,14 @@ def _set_root_keys(armature, motion: Motion, source: BlenderSource) -> None:
     targets = heads @ to_armature[:3, :3].T + to_armature[:3, 3]
     locations = np.empty((motion.num_frames, 3))
     for frame in range(motion.num_frames):
-        bpy.context.scene.frame_set(source.first_frame + frame)
+        bpy.context.scene.frame_set(first_frame + frame)
         matrix = bone.matrix.copy()
         matrix.translation = mathutils.Vector(targets[frame])
         locations[frame] = np.array(armature.convert_space(pose_bone=bone, matrix=matrix, from_space="POSE", to_space="LOCAL").translation)
     action = armature.animation_data.action
     fcurves = anim_utils.action_get_channelbag_for_slot(action, armature.animation_data.action_slot).fcurves
     data_path = f'pose.bones["{bone.name}"].location'
-    keyed = np.arange(motion.num_frames) + source.first_frame
+    keyed = np.arange(motion.num_frames) + first_frame
     for axis in range(3):
         fcurve = fcurves.find(data_path, index=axis) or fcurves.new(data_path, index=axis, group_name=bone.name)
         fcurve.keyframe_points.clear()
