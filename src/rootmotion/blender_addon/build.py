@@ -4,7 +4,7 @@ user_default FILE``).
 
     python -m rootmotion.blender_addon.build [--out dist] [--no-dependencies]
 
-The zip holds the add-on (this package's ``__init__.py``), its ``blender_manifest.toml`` and
+The zip holds the add-on (``extension.py``, as its ``__init__.py``), its ``blender_manifest.toml`` and
 the wheels Blender installs with it: rootmotion's own (built from this source tree, the
 default model inside) and, unless ``--no-dependencies`` (for a Blender whose Python already
 has them, as the ``bpy`` module in a virtual environment does), torch and scipy for
@@ -68,7 +68,7 @@ def build(out: pathlib.Path, dependencies: bool = True) -> pathlib.Path:
         target = out / f"rootmotion-{version}{'-' + platform_name if platform_name else ''}.zip"
         temporary = target.with_suffix(".zip.part")
         with zipfile.ZipFile(temporary, "w", zipfile.ZIP_DEFLATED) as archive:
-            archive.write(HERE / "__init__.py", "__init__.py")
+            archive.write(HERE / "extension.py", "__init__.py")  # the add-on, as Blender imports it
             archive.writestr("blender_manifest.toml", manifest(version, names, platform_name))
             for name in names:
                 archive.write(wheels / name, f"wheels/{name}")
