@@ -7,7 +7,6 @@ import rootmotion
 from rootmotion import InputError, procedural
 from rootmotion.cli import main
 from rootmotion.estimation.rootbone import to_in_place, to_root_motion
-from rootmotion.kinematics import quaternions as quat
 
 
 @pytest.fixture(scope="module")

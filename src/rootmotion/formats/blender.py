@@ -123,7 +123,6 @@ def armature_motion(armature, path: str = "", frames: tuple[int, int] | None = N
     names = [b.name for b in order]
     index = {name: i for i, name in enumerate(names)}
     parents = np.array([index[b.parent.name] if b.parent else -1 for b in order])
-    pose_bones = [armature.pose.bones[name] for name in names]
     world = np.array(armature.matrix_world)
     rest = np.array([world @ np.array(b.matrix_local) for b in order])  # (J, 4, 4) world, Blender units
     frames = last - first + 1
