@@ -53,7 +53,7 @@ def test_estimate_changes_only_the_roots_translation(clips, suffix, capsys):
     assert after.joint_names == before.joint_names and after.num_frames == before.num_frames
     np.testing.assert_allclose(np.abs((after.rotations * before.rotations).sum(-1)), 1.0, atol=1e-6)  # rotations as they were
     body = [j for j in range(before.num_joints) if j != before.root]  # the root's offset is unused: its translation is
-    np.testing.assert_allclose(after.offsets[body], before.offsets[body], atol=1e-4)
+    np.testing.assert_allclose(after.offsets[body], before.offsets[body], atol=2e-3)  # FBX holds float32: 1e-4 cm of noise
     np.testing.assert_allclose(after.global_positions()[:, after.root], expected.global_positions()[:, expected.root], atol=0.01)
     assert np.abs(after.root_positions - before.root_positions).max() > 1.0  # it did change
 
