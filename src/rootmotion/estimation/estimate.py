@@ -161,14 +161,17 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
     joints, feet = len(estimator.joint_names), [j - 1 for j in points]
     if (plant or floor is not None) and getattr(estimator, "parents", None) is None:
         raise InputError("foot planting and --floor need the model's skeleton (its parents); this model keeps none")
-    parts = {"feet": lambda block: split_features(block, joints)[1][:, feet],
-             "body_jitter": lambda block: body_jitter(split_features(block, joints)[1])}
+    parts = {}  # what the windows see anyway, kept for the whole clip where something below needs it
+    if plant or floor is not None:
+        parts["feet"] = lambda block: split_features(block, joints)[1][:, feet]
+    if smoothing == "auto":
+        parts["body_jitter"] = lambda block: body_jitter(split_features(block, joints)[1])
     if plant and not from_contacts:
         legs = leg_chains(estimator.joint_names, estimator.parents)
         parts["leg"] = lambda block: leg_length(split_features(block, joints)[1][:, None], legs)  # per frame
-    features = _Recorded(features, parts)  # what the windows see anyway, kept for the whole clip
+    features = _Recorded(features, parts)
     stitched = stitch_windows(predict, features, length, hop, batch_size)
-    roots, foot_points = stitched[:, :3], features.recorded["feet"]
+    roots, foot_points = stitched[:, :3], features.recorded.get("feet")
     if plant and from_contacts:
         roots = plant_on_contacts(roots, foot_points, estimator.fps, stitched[:, 3:])
     elif plant:
