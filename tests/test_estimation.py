@@ -285,6 +285,22 @@ def test_heights_stand_on_the_stance_foot_at_the_networks_level():
     assert abs(np.median(raised[:, 1] - truth[:, 1]) - 5.0) < 0.5
 
 
+def test_smoothing_the_steps_keeps_the_start_the_travel_and_a_steady_walk():
+    """Whittaker's smoother on the steps: a steady walk passes unchanged, a noisy one
+    vibrates less the stronger it is, and its first position and whole travel stay exact."""
+    from rootmotion.estimation.stitch import smooth_steps
+
+    steady = np.arange(200)[:, None] * np.array([1.5, 0.0, -0.5]) + [3.0, 90.0, 1.0]
+    np.testing.assert_allclose(smooth_steps(steady, 50.0), steady, atol=1e-9)
+    noisy = steady + np.random.default_rng(2).normal(scale=0.5, size=steady.shape)
+    third = lambda roots: np.linalg.norm(np.diff(roots, n=3, axis=0), axis=-1).mean()
+    weak, strong = smooth_steps(noisy, 1.0), smooth_steps(noisy, 100.0)
+    assert third(strong) < third(weak) < 0.5 * third(noisy)
+    for smoothed in (weak, strong):
+        np.testing.assert_allclose(smoothed[[0, -1]], noisy[[0, -1]], atol=1e-9)
+    assert smooth_steps(noisy, 0.0) is noisy
+
+
 def test_smoothing_follows_the_bodys_own_jitter():
     """The same noisy path is smoothed more under a calm body than under a jittery one, and
     comes out vibrating no more than the rule allows; a path calmer than that is untouched."""

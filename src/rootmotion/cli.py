@@ -518,7 +518,7 @@ def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> 
     parser.add_argument("--hop", type=_positive_int, help=prefix + "frames between window starts (default: half the window; 192 is 1.5 times faster, a little less accurate)")
     parser.add_argument("--smoothing", type=_smoothing, metavar="FRAMES|auto",
                         help=prefix + "sigma of the Gaussian over the trajectory, frames at the model's rate (default auto for a trained model: "
-                        "as much as the body's own jitter asks; 0: none)")
+                        "the steps smoothed as much as the body's own jitter asks; 0: none)")
     parser.add_argument("--plant-feet", action=argparse.BooleanOptionalAction,
                         help=prefix + "hold the feet the estimate puts on the ground (default: on for a trained model)")
     parser.add_argument("--contact-planting", dest="contacts", action=argparse.BooleanOptionalAction,

@@ -94,7 +94,33 @@ def smooth_trajectory(positions: np.ndarray, sigma: float) -> np.ndarray:
     return np.stack([np.convolve(padded[:, axis], kernel, mode="valid") for axis in range(positions.shape[1])], axis=1)
 
 
+def smooth_steps(positions: np.ndarray, strength: float) -> np.ndarray:
+    """``positions`` (T, 3) whose steps are the nearest to their own with their second
+    differences (the path's third: what jitter measures) costing ``strength`` times theirs:
+    Whittaker's smoother on the velocities, ``(I + strength D'D) v = steps``, one banded
+    solve. Its response falls off more sharply than a Gaussian's, so the stance foot's
+    steps keep their shape while the vibration goes; the path's start and its whole
+    displacement are kept exactly (the constant step is in D's null space)."""
+    steps = np.diff(positions, axis=0)
+    count = len(steps)
+    if strength <= 0 or count < 3:
+        return positions
+    from scipy.linalg import solveh_banded
+
+    second = np.array([1.0, -2.0, 1.0])  # one row of D, on steps r, r+1, r+2
+    bands = np.zeros((3, count))  # D'D in solveh_banded's upper form: bands[2 + i - j, j] = (D'D)[i, j]
+    for offset in range(3):
+        for k in range(3 - offset):
+            bands[2 - offset, k + offset: count - 2 + k + offset] += second[k] * second[k + offset]
+    bands *= strength
+    bands[2] += 1.0
+    smoothed = positions.copy()
+    smoothed[1:] = positions[0] + np.cumsum(solveh_banded(bands, steps), axis=0)
+    return smoothed
+
+
 ROOT_TO_BODY_JITTER = 0.65  # how much a captured root vibrates against the joints around it
+STRENGTHS = (0.0, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0)
 
 
 def body_jitter(relative: np.ndarray) -> np.ndarray:
@@ -104,22 +130,26 @@ def body_jitter(relative: np.ndarray) -> np.ndarray:
     return np.concatenate([np.full(min(3, len(relative)), np.nan), third])
 
 
-def smooth_like_body(positions: np.ndarray, jitter: float, sigmas: np.ndarray = np.arange(0.0, 4.01, 0.25)) -> np.ndarray:
-    """``positions`` (T, 3) through the narrowest Gaussian of ``sigmas`` (frames) after which
-    they vibrate no more than ``ROOT_TO_BODY_JITTER`` times ``jitter``, the body's own
+def smooth_like_body(positions: np.ndarray, jitter: float, strengths=STRENGTHS) -> np.ndarray:
+    """``positions`` (T, 3) through the weakest :func:`smooth_steps` of ``strengths`` after
+    which they vibrate no more than ``ROOT_TO_BODY_JITTER`` times ``jitter``, the body's own
     (:func:`body_jitter`, averaged over the clip).
 
     Why: capture vibrates by studio (the ground truth's root jitter is 254 m/s³ on
-    Bandai-Namco val, 104 on HDM05, 1,277 on CMU at 60 fps), one fixed sigma cannot match
+    Bandai-Namco val, 104 on HDM05, 1,277 on CMU at 60 fps), one fixed amount cannot match
     all three, and the body tells how much: the captured root's third difference is a steady
-    0.53, 0.64 and 0.56 (per-clip medians) of its joints' around it. Fixed at one frame, the
-    fused default vibrated 1.58 times the truth on HDM05 (164 against 104 m/s³); by the body,
-    79-94 there, 133 on Bandai-Namco, 1,287 on CMU, MSE within 1 % either way.
+    0.53, 0.64 and 0.56 (per-clip medians) of its joints' around it. Fixed at one frame's
+    Gaussian, the fused default vibrated 1.58 times the truth on HDM05 (164 against 104
+    m/s³). Measured on the three validation sets (stage 5, Bandai-Namco val / HDM05 val /
+    CMU; reports/generalisation.md), this smoother against the narrowest Gaussian that met
+    the same bound: MSE 5.53 / 97.9 / 360 cm² against 5.55 / 101.3 / 365, foot sliding 0.90
+    / 1.20 / 1.47 times the truth's against 0.99 / 1.32 / 1.46, jitter 0.76 / 0.87 / 0.92
+    times the truth's against 0.55 / 0.92 / 0.97.
     """
     if not np.isfinite(jitter) or len(positions) < 4:
         return positions
-    for sigma in sigmas:
-        smoothed = smooth_trajectory(positions, float(sigma))
+    for strength in strengths:
+        smoothed = smooth_steps(positions, float(strength))
         if np.linalg.norm(np.diff(smoothed, n=3, axis=0), axis=-1).mean() <= ROOT_TO_BODY_JITTER * jitter:
             break
     return smoothed

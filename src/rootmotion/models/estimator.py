@@ -61,8 +61,8 @@ class RootEstimator(nn.Module):
         self.register_buffer("target_std", torch.as_tensor(target_std, dtype=torch.float32).clamp_min(1e-6))
 
     # sigma, in frames at ``fps``, of the Gaussian that ``estimate`` passes the stitched
-    # trajectory through, or "auto": as much as the body's own jitter asks
-    # (rootmotion.estimation.stitch.smooth_like_body)
+    # trajectory through, or "auto": its steps smoothed as much as the body's own jitter
+    # asks (rootmotion.estimation.stitch.smooth_like_body)
     smoothing: float | str = "auto"
     # whether ``estimate`` holds the feet this estimator puts on the ground:
     # see rootmotion.estimation.contacts
