@@ -254,7 +254,7 @@ def test_fusing_with_a_networks_contacts_holds_the_feet_it_says_are_down():
     """Contacts read from the pose hold the stance foot where the estimate's own speed could
     not tell it (a root far off): with the true contacts, sliding on them is all but gone,
     and the rule on the estimate does not see them."""
-    from rootmotion.estimation.contacts import plant_feet, plant_on_contacts
+    from rootmotion.estimation.contacts import CONFIDENCE_RAMP, plant_feet, plant_on_contacts
     from rootmotion.evaluation.metrics import foot_sliding
     from rootmotion.features.contacts import foot_contacts
 
@@ -268,7 +268,8 @@ def test_fusing_with_a_networks_contacts_holds_the_feet_it_says_are_down():
     assert sliding(fused) < 0.1 * sliding(far_off) and sliding(by_rule) > 0.5 * sliding(far_off)
     horizontal_error = lambda roots: np.linalg.norm((roots - truth)[:, [0, 2]], axis=1).mean()
     assert horizontal_error(fused) < 0.1 * horizontal_error(far_off)
-    np.testing.assert_allclose(plant_on_contacts(far_off, feet, clip.fps, labels * 0.5), far_off, atol=1e-9)  # unsure: untouched
+    unsure = labels * CONFIDENCE_RAMP[0]  # no more than the gate's bottom: untouched
+    np.testing.assert_allclose(plant_on_contacts(far_off, feet, clip.fps, unsure), far_off, atol=1e-9)
 
 
 def test_heights_stand_on_the_stance_foot_at_the_networks_level():

@@ -31,10 +31,21 @@ def stand_on_floor(roots: np.ndarray, feet: np.ndarray, fps: float, floor: float
     return roots + [0.0, floor - standing, 0.0]
 
 
+CONFIDENCE_RAMP = (0.45, 0.85)  # contact probabilities: no planting up to the first, full from the second
+
+
 def contact_confidence(probabilities: np.ndarray) -> np.ndarray:
-    """A network's contact probabilities as planting weights: none up to 0.5, full from 0.9,
-    linear between (TransPose clamps its contact blend to 0.5-0.9 the same way)."""
-    return np.clip((probabilities - 0.5) / 0.4, 0.0, 1.0)
+    """A network's contact probabilities as planting weights: none up to 0.45, full from
+    0.85, linear between (TransPose clamps its contact blend to 0.5-0.9 the same way).
+
+    Measured with the step smoothing on the three validation sets (Bandai-Namco val /
+    HDM05 val / CMU): 0.5-0.9 gave MSE 5.53 / 97.9 / 360 cm² and foot sliding 0.90 / 1.20 /
+    1.47 times the truth's; 0.45-0.85 5.90 / 100.0 / 349 and 0.87 / 1.09 / 1.41 (HDM05's
+    exercises 9.5 -> 9.1, sports 31.3 -> 27.9); 0.4-0.8 6.32 / 104.1 / 342 and 0.84 / 1.01 /
+    1.35. The middle one brings HDM05's sliding within 1.2 times the truth's for 2 % more
+    MSE there."""
+    low, high = CONFIDENCE_RAMP
+    return np.clip((probabilities - low) / (high - low), 0.0, 1.0)
 
 
 def plant_feet(roots: np.ndarray, feet: np.ndarray, fps: float, leg: float) -> np.ndarray:
