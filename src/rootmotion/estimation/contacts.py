@@ -89,7 +89,7 @@ def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts:
     wobble goes.
 
     Measured on the three validation sets, Bandai-Namco val / HDM05 val / CMU, MSE cm² (the
-    current default; reports/generalisation.md): 5.55 / 100 / 601 as shipped, against
+    stage 4 model, Gaussian smoothing, gate 0.5-0.9): 5.55 / 100 / 601 for this fusion, against
     10.10 / 509 / 609 for the earlier fusion (every planted point's step averaged by its
     confidence, free fall between take-offs and landings). The free fall alone cost 5.5 ->
     14.1 on Bandai-Namco and 601 -> 713 on CMU (false flights); the most probable point as

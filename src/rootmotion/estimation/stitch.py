@@ -95,8 +95,8 @@ def smooth_trajectory(positions: np.ndarray, sigma: float) -> np.ndarray:
 
 
 def smooth_steps(positions: np.ndarray, strength: float) -> np.ndarray:
-    """``positions`` (T, 3) whose steps are the nearest to their own with their second
-    differences (the path's third: what jitter measures) costing ``strength`` times theirs:
+    """``positions`` (T, 3) rebuilt from the steps ``v`` that minimise ``|v - steps|² +
+    strength |D v|²``, D the second difference (the path's third: what jitter measures):
     Whittaker's smoother on the velocities, ``(I + strength D'D) v = steps``, one banded
     solve. Its response falls off more sharply than a Gaussian's, so the stance foot's
     steps keep their shape while the vibration goes; the path's start and its whole
@@ -141,15 +141,21 @@ def smooth_like_body(positions: np.ndarray, jitter: float, strengths=STRENGTHS) 
     0.53, 0.64 and 0.56 (per-clip medians) of its joints' around it. Fixed at one frame's
     Gaussian, the fused default vibrated 1.58 times the truth on HDM05 (164 against 104
     m/s³). Measured on the three validation sets (stage 5, Bandai-Namco val / HDM05 val /
-    CMU; reports/generalisation.md), this smoother against the narrowest Gaussian that met
+    CMU, gate 0.5-0.9), this smoother against the narrowest Gaussian that met
     the same bound: MSE 5.53 / 97.9 / 360 cm² against 5.55 / 101.3 / 365, foot sliding 0.90
     / 1.20 / 1.47 times the truth's against 0.99 / 1.32 / 1.46, jitter 0.76 / 0.87 / 0.92
     times the truth's against 0.55 / 0.92 / 0.97.
     """
     if not np.isfinite(jitter) or len(positions) < 4:
         return positions
-    for strength in strengths:
-        smoothed = smooth_steps(positions, float(strength))
-        if np.linalg.norm(np.diff(smoothed, n=3, axis=0), axis=-1).mean() <= ROOT_TO_BODY_JITTER * jitter:
-            break
-    return smoothed
+    calm = lambda smoothed: np.linalg.norm(np.diff(smoothed, n=3, axis=0), axis=-1).mean() <= ROOT_TO_BODY_JITTER * jitter
+    low, high = 0, len(strengths) - 1  # the weakest calm one, by bisection (stronger is calmer)
+    best = smooth_steps(positions, float(strengths[high]))
+    while low < high:
+        middle = (low + high) // 2
+        smoothed = smooth_steps(positions, float(strengths[middle]))
+        if calm(smoothed):
+            high, best = middle, smoothed
+        else:
+            low = middle + 1
+    return best
