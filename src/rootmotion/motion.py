@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -87,9 +87,26 @@ class Motion:
         translations[:, self.root] = self.root_positions
         return translations
 
-    def forward_kinematics(self) -> tuple[np.ndarray, np.ndarray]:
-        """Global rotations (T, J, 4) and positions (T, J, 3) in centimetres."""
-        return forward_kinematics(self.rotations, self.local_translations(), self.parents)
+    def forward_kinematics(self, joints: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Global rotations (T, J, 4) and positions (T, J, 3) in centimetres; with ``joints``,
+        of those only (T, K, ...), by forward kinematics over their ancestors alone (a few
+        joints of a long clip cost a few joints' work)."""
+        if joints is None:
+            return forward_kinematics(self.rotations, self.local_translations(), self.parents)
+        chain = set()
+        for joint in joints:
+            while joint >= 0 and joint not in chain:
+                chain.add(int(joint))
+                joint = int(self.parents[joint])
+        chain = sorted(chain)  # parents come before their children
+        index = {joint: i for i, joint in enumerate(chain)}
+        translations = np.broadcast_to(self.offsets, (self.num_frames, self.num_joints, 3))[:, chain]
+        if self.root in index:
+            translations[:, index[self.root]] = self.root_positions
+        rotations, positions = forward_kinematics(self.rotations[:, chain], translations,
+                                                  [index.get(int(self.parents[joint]), -1) for joint in chain])
+        take = [index[int(joint)] for joint in joints]
+        return rotations[:, take], positions[:, take]
 
     def global_positions(self) -> np.ndarray:
         """(T, J, 3) joint positions in the world, in centimetres."""

@@ -20,7 +20,7 @@ from ..features import HORIZONTAL, foot_joints, motion_features, split_features
 from ..features.contacts import leg_chains, leg_length
 from ..features.rigs import match_to_rig, matched_features, reads_positions_only
 from ..kinematics import quaternions as quat
-from ..kinematics import forward_kinematics, resample, resample_arrays
+from ..kinematics import resample, resample_arrays
 from ..models.estimator import RootEstimator, check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
 from ..units import cm_per_unit, scaled
@@ -278,28 +278,16 @@ def place_root(roots: np.ndarray, track, keep_start: bool, keep_height: bool) ->
 
 
 def _from_root(motion: Motion, joint: int) -> np.ndarray:
-    """(T, 3) the world vector from the clip's root to ``joint`` below it, by forward
-    kinematics over the joint's ancestors only."""
-    chain = []
-    while joint >= 0:
-        chain.insert(0, joint)
-        joint = int(motion.parents[joint])
-    translations = np.broadcast_to(motion.offsets, (motion.num_frames, motion.num_joints, 3))[:, chain]
-    at = chain.index(motion.root)
-    translations[:, at] = motion.root_positions
-    _, positions = forward_kinematics(motion.rotations[:, chain], translations, list(range(-1, len(chain) - 1)))
-    return positions[:, -1] - positions[:, at]
+    """(T, 3) the world vector from the clip's root to ``joint`` below it."""
+    _, positions = motion.forward_kinematics([joint, motion.root])
+    return positions[:, 0] - positions[:, 1]
 
 
 def _parent_transform(motion: Motion) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """Global rotation (T, 4) and position (T, 3) of the root's parent, by forward
-    kinematics over the root's ancestors only; None, None when the root has no parent."""
-    chain, joint = [], int(motion.parents[motion.root])
-    while joint >= 0:
-        chain.insert(0, joint)
-        joint = int(motion.parents[joint])
-    if not chain:
+    """Global rotation (T, 4) and position (T, 3) of the root's parent; None, None when the
+    root has no parent."""
+    parent = int(motion.parents[motion.root])
+    if parent < 0:
         return None, None
-    translations = np.broadcast_to(motion.offsets, (motion.num_frames, motion.num_joints, 3))[:, chain]
-    rotations, positions = forward_kinematics(motion.rotations[:, chain], translations, list(range(-1, len(chain) - 1)))
-    return rotations[:, -1], positions[:, -1]
+    rotations, positions = motion.forward_kinematics([parent])
+    return rotations[:, 0], positions[:, 0]

@@ -39,9 +39,9 @@ def to_root_motion(motion: Motion, name: str = "root", joint: int | None = None)
                          f"their parent at the top of the hierarchy; name it with --root-bone {motion.joint_names[parent]}", motion.name or None)
     if parent < 0 and name in motion.joint_names:
         raise InputError(f"the clip has a joint {name!r} that is not above the hips: name the root bone otherwise", motion.name or None)
-    rotations, positions = motion.forward_kinematics()
-    hips_rotation, hips_position = rotations[:, joint], positions[:, joint]
-    bone_rotation = quat.about_axis("Y", facing(motion, positions))
+    rotations, positions = motion.forward_kinematics([joint])
+    hips_rotation, hips_position = rotations[:, 0], positions[:, 0]
+    bone_rotation = quat.about_axis("Y", facing(motion))
     bone_position = hips_position * [1.0, 0.0, 1.0]
     local_rotation = quat.multiply(quat.conjugate(bone_rotation), hips_rotation)
     local_position = quat.rotate(quat.conjugate(bone_rotation), hips_position - bone_position)
@@ -82,16 +82,15 @@ def _with_translation(motion: Motion, joint: int, translation: np.ndarray) -> Mo
     return motion.replace(offsets=offsets, source=None)
 
 
-def facing(motion: Motion, positions: np.ndarray | None = None) -> np.ndarray:
+def facing(motion: Motion) -> np.ndarray:
     """(T,) the body's facing about +Y, radians, from its hip joints (see the module's docstring)."""
     subtree, names, parents = motion.skeleton_below_root()
     try:
-        legs = leg_chains(names, [int(p) for p in parents])
+        legs = leg_chains(names, parents)
     except ValueError as error:
         raise InputError(f"cannot tell which way the body faces: {error}", motion.name or None) from None
-    positions = motion.global_positions() if positions is None else positions
-    left, right = positions[:, subtree[legs["left"][1]]], positions[:, subtree[legs["right"][1]]]
-    angle = np.unwrap(heading_of(left, right))
+    _, hips = motion.forward_kinematics([subtree[legs["left"][1]], subtree[legs["right"][1]]])
+    angle = np.unwrap(heading_of(hips[:, 0], hips[:, 1]))
     return gaussian_filter1d(angle, FACING_SMOOTHING_S * motion.fps, mode="nearest")
 
 

@@ -149,8 +149,7 @@ def smooth_like_body(positions: np.ndarray, jitter: float, strengths=STRENGTHS) 
     if not np.isfinite(jitter) or len(positions) < 4:
         return positions
     calm = lambda smoothed: np.linalg.norm(np.diff(smoothed, n=3, axis=0), axis=-1).mean() <= ROOT_TO_BODY_JITTER * jitter
-    low, high = 0, len(strengths) - 1  # the weakest calm one, by bisection (stronger is calmer)
-    best = smooth_steps(positions, float(strengths[high]))
+    low, high, best = 0, len(strengths) - 1, None  # the weakest calm one, by bisection (stronger is calmer)
     while low < high:
         middle = (low + high) // 2
         smoothed = smooth_steps(positions, float(strengths[middle]))
@@ -158,4 +157,4 @@ def smooth_like_body(positions: np.ndarray, jitter: float, strengths=STRENGTHS) 
             high, best = middle, smoothed
         else:
             low = middle + 1
-    return best
+    return smooth_steps(positions, float(strengths[-1])) if best is None else best  # none calmer: the strongest

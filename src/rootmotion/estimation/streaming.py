@@ -63,11 +63,12 @@ def estimate_file(source: str | os.PathLike, target: str | os.PathLike, model: A
         except _NotStreamable:
             pass
     motion = load(source)
-    estimated = estimate(motion, estimator, options)
+    scale = cm_per_unit(motion, options.units)  # told once, for the estimate and what it reports
+    estimated = estimate(motion, estimator, options.replace(units=scale))
     estimated.save(target)
     clip_fps = motion.fps if options.fps is None else options.fps
-    in_cm = scaled(estimated, cm_per_unit(motion, options.units))
-    return Estimated(in_cm.global_positions()[:, in_cm.root], clip_fps, in_cm.joint_names[in_cm.root])
+    _, root = scaled(estimated, scale).forward_kinematics([estimated.root])
+    return Estimated(root[:, 0], clip_fps, estimated.joint_names[estimated.root])
 
 
 def _estimate_bvh(source: str, target: str, estimator, block_bytes: int, options: EstimateOptions) -> Estimated:

@@ -18,7 +18,8 @@ from typing import BinaryIO, Iterator
 from ..errors import InputError
 from ..motion import Motion
 
-MOTION_SUFFIXES = (".bvh.gz", ".bvh", ".amc.gz", ".amc", ".npz", ".fbx", ".glb", ".gltf")
+BLENDER_SUFFIXES = (".fbx", ".glb", ".gltf")  # read and written through Blender (:mod:`.blender`)
+MOTION_SUFFIXES = (".bvh.gz", ".bvh", ".amc.gz", ".amc", ".npz", *BLENDER_SUFFIXES)
 
 
 def strip_motion_suffix(path: str) -> str:
@@ -49,7 +50,7 @@ def _format_of(path: str) -> str:
         return "amc"
     if lowered.endswith(".npz"):
         return "amass"
-    if lowered.endswith((".fbx", ".glb", ".gltf")):
+    if lowered.endswith(BLENDER_SUFFIXES):
         return "blender"
     if lowered.endswith((".asf", ".asf.gz")):
         raise InputError("an ASF file holds only a skeleton: load its .amc motion file (the ASF is found beside it)", path)

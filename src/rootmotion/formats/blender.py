@@ -32,7 +32,6 @@ from ..errors import InputError
 from ..kinematics import quaternions as quat
 from ..motion import Motion
 
-SUFFIXES = (".fbx", ".glb", ".gltf")
 GLTF_FPS = 60
 TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # Blender (x, y, z up) -> (x, y up, z)
 CM_PER_BLENDER_UNIT = 100.0  # Blender's unit is the metre

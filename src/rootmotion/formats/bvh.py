@@ -236,7 +236,7 @@ class BVHFrames:
                 self.root, self._activity = _find_root(self.skeleton["parents"], *activity), activity
             else:
                 self._activity = tuple(sorted(set(a) | set(b)) for a, b in zip(self._activity, activity))
-            motion = _build_motion(self.skeleton, values, self.frame_time, self.fps, self.root)
+            motion = _build_motion(self.skeleton, values, self.frame_time, self.fps, self.root, activity)
             motion.name = strip_motion_suffix(os.path.basename(self.path))
             yield motion
 
@@ -562,8 +562,10 @@ def _activity(columns: _Columns, values: np.ndarray) -> tuple[list[int], list[in
     return beyond(columns.positioned, _STATIC_TOLERANCE), list(columns.positions), beyond(columns.rotating, 0.0)
 
 
-def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: float, root: int | None = None) -> Motion:
-    """The motion of the frames ``values``; ``root`` as given, or decided from them."""
+def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: float, root: int | None = None,
+                  activity: tuple[list[int], list[int], list[int]] | None = None) -> Motion:
+    """The motion of the frames ``values``; ``root`` and their :func:`_activity` as given, or
+    decided from them."""
     channels = skeleton["channels"]
     columns = _columns(tuple(map(tuple, channels)))
     frames = len(values)
@@ -572,12 +574,11 @@ def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: floa
     for order, (joints, found) in columns.rotations.items():
         angles = values[:, found] if (found >= 0).all() else np.where(found >= 0, values[:, found], 0.0)  # (T, joints, 3)
         rotations[:, joints] = quat.from_euler(np.deg2rad(angles), order)
-    activity = _activity(columns, values)
+    activity = _activity(columns, values) if activity is None else activity
     root = _find_root(skeleton["parents"], *activity) if root is None else root
     # position channels replace a joint's OFFSET: the first frame's, or per frame where they move
     offsets = np.array(skeleton["offsets"], dtype=np.float64)
-    track = lambda joint: np.repeat(offsets[joint][None], frames, axis=0)  # noqa: E731
-    root_positions = track(root)
+    root_positions = np.repeat(offsets[root][None], frames, axis=0)
     for column, axis in columns.positions.get(root, []):
         root_positions[:, axis] = values[:, column]
     if frames:
