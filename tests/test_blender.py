@@ -16,7 +16,7 @@ from rootmotion.cli import main  # noqa: E402
 
 @pytest.fixture(scope="module")
 def clips(tmp_path_factory):
-    """A procedural walk as BVH, and as FBX and GLB made from it by Blender's own BVH importer
+    """A procedural walk as BVH, and as FBX, GLB and glTF made from it by Blender's own BVH importer
     and exporters (as another tool would hand them over)."""
     folder = tmp_path_factory.mktemp("blender")
     walk = procedural.walk_clip(seconds=3.0).motion
@@ -25,6 +25,7 @@ def clips(tmp_path_factory):
     bpy.ops.import_anim.bvh(filepath=str(folder / "walk.bvh"), update_scene_fps=True, global_scale=0.01)  # cm -> Blender's metres
     bpy.ops.export_scene.fbx(filepath=str(folder / "walk.fbx"), bake_anim_simplify_factor=0.0, add_leaf_bones=False)
     bpy.ops.export_scene.gltf(filepath=str(folder / "walk.glb"))
+    bpy.ops.export_scene.gltf(filepath=str(folder / "walk.gltf"), export_format="GLTF_SEPARATE")  # walk.gltf names walk.bin
     return walk, folder
 
 
@@ -56,6 +57,37 @@ def test_estimate_changes_only_the_roots_translation(clips, suffix, capsys):
     np.testing.assert_allclose(after.offsets[body], before.offsets[body], atol=2e-3)  # FBX holds float32: 1e-4 cm of noise
     np.testing.assert_allclose(after.global_positions()[:, after.root], expected.global_positions()[:, expected.root], atol=0.01)
     assert np.abs(after.root_positions - before.root_positions).max() > 1.0  # it did change
+
+
+def test_a_separate_gltf_lands_with_its_buffer_and_nothing_else(clips, tmp_path, capsys):
+    """glTF's separate form is two files, the .gltf naming its .bin: both land under the
+    output's name, readable as any other output, and no temporary file is left."""
+    import json
+
+    _, folder = clips
+    assert main(["estimate", str(folder / "walk.gltf"), "-o", str(tmp_path / "out.gltf"), "--jobs", "1"]) == 0
+    assert sorted(os.listdir(tmp_path)) == ["out.bin", "out.gltf"]
+    assert [buffer["uri"] for buffer in json.loads((tmp_path / "out.gltf").read_text())["buffers"]] == ["out.bin"]
+    umask = os.umask(0)
+    os.umask(umask)
+    assert os.stat(tmp_path / "out.gltf").st_mode & 0o777 == 0o666 & ~umask
+    after, expected = rootmotion.load(tmp_path / "out.gltf"), rootmotion.estimate(rootmotion.load(folder / "walk.gltf"))
+    np.testing.assert_allclose(after.global_positions()[:, after.root], expected.global_positions()[:, expected.root], atol=0.01)
+
+
+def test_an_interrupted_blender_write_leaves_nothing(clips, tmp_path, monkeypatch):
+    from rootmotion.formats.blender import read_blender
+
+    _, folder = clips
+    motion = read_blender(folder / "walk.gltf")
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(os, "replace", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        motion.save(tmp_path / "out.gltf")
+    assert os.listdir(tmp_path) == []
 
 
 def test_bad_files_are_one_line(clips, tmp_path, capsys):

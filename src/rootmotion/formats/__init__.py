@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import gzip
 import os
+import shutil
 import tempfile
 from typing import BinaryIO, Iterator
 
@@ -128,6 +129,23 @@ def atomic_write(path: str | os.PathLike, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file and a rename."""
     with atomic_file(path) as file:
         file.write(data)
+
+
+@contextlib.contextmanager
+def atomic_files(path: str | os.PathLike) -> Iterator[str]:
+    """A path to hand a tool that writes ``path`` by name, and maybe files beside it that the
+    first names (glTF's ``.bin``): in a temporary folder beside ``path``. When the block ends
+    without an error everything written there moves beside ``path``, ``path`` itself last;
+    the folder goes either way (Ctrl-C too)."""
+    path = os.fspath(path)
+    folder, name = os.path.dirname(os.path.abspath(path)), os.path.basename(path)
+    staging = tempfile.mkdtemp(prefix=".rootmotion-", dir=folder)
+    try:
+        yield os.path.join(staging, name)
+        for written in sorted(os.listdir(staging), key=lambda other: other == name):
+            os.replace(os.path.join(staging, written), os.path.join(folder, written))
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
 
 
 @contextlib.contextmanager

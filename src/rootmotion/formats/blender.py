@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import tempfile
 
 import numpy as np
 
@@ -168,7 +167,7 @@ def write_blender(motion: Motion, path: str | os.PathLike) -> None:
     if not isinstance(source, BlenderSource):
         raise InputError("FBX and glTF are written only for a motion read from FBX or glTF (its armature is the file's); "
                          "write BVH instead", path)
-    from ..formats import check_finite
+    from ..formats import atomic_files, check_finite
 
     check_finite(motion.root_positions, "the root positions", path)
     bpy = _bpy()
@@ -180,23 +179,15 @@ def write_blender(motion: Motion, path: str | os.PathLike) -> None:
         set_root_keys(armature, motion, source.first_frame)
     scene = bpy.context.scene  # the exporters take the scene's range: the motion's frames, no more
     scene.frame_start, scene.frame_end = source.first_frame, source.first_frame + motion.num_frames - 1
-    folder = os.path.dirname(os.path.abspath(path))
-    descriptor, temporary = tempfile.mkstemp(prefix=".rootmotion-", suffix=os.path.splitext(path)[1], dir=folder)
-    os.close(descriptor)
-    try:
-        lowered = path.lower()
+    lowered = path.lower()
+    with atomic_files(path) as staged:
         if lowered.endswith(".fbx"):
-            result = bpy.ops.export_scene.fbx(filepath=temporary, bake_anim_simplify_factor=0.0, add_leaf_bones=False)
+            result = bpy.ops.export_scene.fbx(filepath=staged, bake_anim_simplify_factor=0.0, add_leaf_bones=False)
         else:
-            result = bpy.ops.export_scene.gltf(filepath=temporary, export_format="GLB" if lowered.endswith(".glb") else "GLTF_SEPARATE",
+            result = bpy.ops.export_scene.gltf(filepath=staged, export_format="GLB" if lowered.endswith(".glb") else "GLTF_SEPARATE",
                                                export_frame_range=True)
         if "FINISHED" not in result:
             raise InputError("Blender could not export it", path)
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
 
 
 def set_root_keys(armature, motion: Motion, first_frame: int) -> None:
