@@ -34,8 +34,6 @@ import warnings
 
 import numpy as np
 
-warnings.simplefilter("ignore", DeprecationWarning)  # np.fromstring's text mode: the yardstick
-
 
 def build_clip(minutes: float, out: str) -> int:
     import rootmotion
@@ -103,7 +101,9 @@ def timed_run(mode: str, path: str, model: str, out: str, hop: int | None = None
         with open(path, "rb") as file:
             data = file.read()
         head = data.index(b"\n", data.index(b"Frame Time")) + 1
-        values = np.fromstring(data[head:], dtype=np.float64, sep=" ")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # np.fromstring's text mode: the yardstick
+            values = np.fromstring(data[head:], dtype=np.float64, sep=" ")
         values = values.reshape(-1, len(data[head : data.index(b"\n", head)].split()))
         times["read_s"] = time.perf_counter() - started
         with open(out, "wb") as file:

@@ -37,7 +37,7 @@ def rest_leg_length(motion: Motion) -> float | None:
     subtree, names, parents = motion.skeleton_below_root()
     lengths = np.linalg.norm(motion.rest_offsets()[subtree], axis=-1)
     try:
-        legs = leg_chains(names, [int(p) for p in parents])
+        legs = leg_chains(names, parents)
     except ValueError:
         return None
     return float(np.mean([lengths[chain[2:]].sum() for chain in legs.values()]))

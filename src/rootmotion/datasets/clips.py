@@ -26,6 +26,7 @@ from ..features.rigs import Rig, rig_features
 from ..formats import atomic_write, load
 from ..kinematics import resample
 from ..motion import Motion
+from ..units import scaled
 from .sources import contents_of, labels_of
 
 # Bump when anything that shapes cached clips changes (readers, resampling, features).
@@ -83,7 +84,7 @@ def as_labelled(motion: Motion, row: dict[str, str]) -> Motion:
     if row.get("cm_per_unit"):
         scale = float(row["cm_per_unit"]) / getattr(motion.source, "cm_per_unit", 1.0)
         if abs(scale - 1.0) > 1e-9:
-            motion = motion.replace(offsets=motion.offsets * scale, root_positions=motion.root_positions * scale)
+            motion = scaled(motion, scale)
     return motion
 
 

@@ -20,10 +20,10 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 import torch
 from torch import Tensor
 
+from ..kinematics.quaternions import _xp
 from .bodyparts import side_of  # noqa: F401  (where it was first defined)
 from .contacts import leg_chains, leg_length
 from .paper import num_features, split_features
@@ -33,8 +33,7 @@ def heading_of(left_hip, right_hip):
     """The body's facing from its hip joints (..., 3), numpy or torch: the angle about +Y of
     up x (right - left) on the ground plane, 0 when facing +Z."""
     across = right_hip - left_hip
-    atan2 = torch.atan2 if isinstance(across, Tensor) else np.arctan2
-    return atan2(across[..., 2], -across[..., 0])
+    return _xp(across).arctan2(across[..., 2], -across[..., 0])
 
 
 class PaperRepresentation:
