@@ -82,6 +82,7 @@ def main() -> None:
     args = parser.parse_args()
 
     import bpy
+    import mathutils
 
     import rootmotion
     from rootmotion.blender_addon import extension
@@ -129,7 +130,7 @@ def main() -> None:
     bpy.context.active_object.data.energy = 3.0
     bpy.ops.object.camera_add(location=tuple(centre + side * extent * 1.25 + [0.0, 0.0, extent * 0.35]))
     camera = bpy.context.active_object
-    camera.rotation_euler = (camera.location - type(camera.location)(tuple(centre))).to_track_quat("Z", "Y").to_euler()
+    camera.rotation_euler = (camera.location - mathutils.Vector(centre)).to_track_quat("Z", "Y").to_euler()
     camera.data.lens = 30
     scene.camera = camera
     scene.world = bpy.data.worlds.new("sky")
