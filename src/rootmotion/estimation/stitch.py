@@ -119,8 +119,8 @@ def smooth_steps(positions: np.ndarray, strength: float) -> np.ndarray:
     return smoothed
 
 
-ROOT_TO_BODY_JITTER = 0.65  # how much a captured root vibrates against the joints around it
-STRENGTHS = (0.0, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0)
+ROOT_TO_BODY_JITTER = 0.62  # how much a captured root vibrates against the joints around it
+STRENGTH_RANGE = (1e-3, 1e4)  # smooth_steps' strengths searched: from next to nothing to a near-straight line
 
 
 def body_jitter(relative: np.ndarray) -> np.ndarray:
@@ -130,10 +130,11 @@ def body_jitter(relative: np.ndarray) -> np.ndarray:
     return np.concatenate([np.full(min(3, len(relative)), np.nan), third])
 
 
-def smooth_like_body(positions: np.ndarray, jitter: float, strengths=STRENGTHS) -> np.ndarray:
-    """``positions`` (T, 3) through the weakest :func:`smooth_steps` of ``strengths`` after
-    which they vibrate no more than ``ROOT_TO_BODY_JITTER`` times ``jitter``, the body's own
-    (:func:`body_jitter`, averaged over the clip).
+def smooth_like_body(positions: np.ndarray, jitter: float, tolerance: float = 0.02) -> np.ndarray:
+    """``positions`` (T, 3) through the :func:`smooth_steps` whose strength brings their
+    vibration to ``ROOT_TO_BODY_JITTER`` times ``jitter``, the body's own (:func:`body_jitter`,
+    averaged over the clip), or just under it (by at most ``tolerance``, relative); left as
+    they are where they are calmer already.
 
     Why: capture vibrates by studio (the ground truth's root jitter is 254 m/s³ on
     Bandai-Namco val, 104 on HDM05, 1,277 on CMU at 60 fps), one fixed amount cannot match
@@ -143,18 +144,33 @@ def smooth_like_body(positions: np.ndarray, jitter: float, strengths=STRENGTHS) 
     m/s³). Measured on the three validation sets (stage 5, Bandai-Namco val / HDM05 val /
     CMU, gate 0.5-0.9), this smoother against the narrowest Gaussian that met
     the same bound: MSE 5.53 / 97.9 / 360 cm² against 5.55 / 101.3 / 365, foot sliding 0.90
-    / 1.20 / 1.47 times the truth's against 0.99 / 1.32 / 1.46, jitter 0.76 / 0.87 / 0.92
-    times the truth's against 0.55 / 0.92 / 0.97.
+    / 1.20 / 1.47 times the truth's against 0.99 / 1.32 / 1.46. The strength is found
+    exactly (regula falsi on the logarithms of strength and vibration, the Illinois way: 4-8
+    banded solves) and not picked from a grid: with the grid's weakest strength under the
+    bound (13 strengths, 0-500) the root vibrated 0.75 / 0.89 / 0.91 times the truth's at
+    0.65; found exactly, 0.73 / 0.86 / 1.04 at 0.55, 0.79 / 0.94 / 1.14 at 0.6, **0.81 / 0.96
+    / 1.18 at 0.62**, 0.85 / 1.01 / 1.24 at 0.65, MSE and sliding the same to 0.05 cm² and
+    0.02 times the truth's.
     """
-    if not np.isfinite(jitter) or len(positions) < 4:
+    if not np.isfinite(jitter) or jitter <= 0 or len(positions) < 4:
         return positions
-    calm = lambda smoothed: np.linalg.norm(np.diff(smoothed, n=3, axis=0), axis=-1).mean() <= ROOT_TO_BODY_JITTER * jitter
-    low, high, best = 0, len(strengths) - 1, None  # the weakest calm one, by bisection (stronger is calmer)
-    while low < high:
-        middle = (low + high) // 2
-        smoothed = smooth_steps(positions, float(strengths[middle]))
-        if calm(smoothed):
-            high, best = middle, smoothed
+    target = np.log(ROOT_TO_BODY_JITTER * jitter)
+    excess = lambda path: np.log(np.linalg.norm(np.diff(path, n=3, axis=0), axis=-1).mean() + 1e-12) - target
+    calm_at, too_rough_at = np.log(STRENGTH_RANGE[1]), np.log(STRENGTH_RANGE[0])
+    too_rough = excess(positions)  # as good as the weakest strength's
+    if too_rough <= 0:
+        return positions
+    best = smooth_steps(positions, STRENGTH_RANGE[1])
+    calm = best_excess = excess(best)
+    kept = 0  # which end the last step moved: the other end's value is halved if it moves again (Illinois)
+    while best_excess < -tolerance and calm_at - too_rough_at > 1e-3:
+        middle = (too_rough_at * calm - calm_at * too_rough) / (calm - too_rough)
+        smoothed = smooth_steps(positions, float(np.exp(middle)))
+        value = excess(smoothed)
+        if value <= 0:
+            calm_at, calm, best, best_excess = middle, value, smoothed, value
+            too_rough, kept = (too_rough / 2 if kept < 0 else too_rough), -1
         else:
-            low = middle + 1
-    return smooth_steps(positions, float(strengths[-1])) if best is None else best  # none calmer: the strongest
+            too_rough_at, too_rough = middle, value
+            calm, kept = (calm / 2 if kept > 0 else calm), 1
+    return best
