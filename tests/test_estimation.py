@@ -286,6 +286,23 @@ def test_heights_stand_on_the_stance_foot_at_the_networks_level():
     assert abs(np.median(raised[:, 1] - truth[:, 1]) - 5.0) < 0.5
 
 
+def test_on_flat_ground_planted_feet_stand_on_the_floor_and_the_networks_level_follows_a_step_up():
+    """Given the floor (the model's training data's), a planted stance foot stands on it
+    whatever level the network puts it at; without, the network's level is followed, a
+    step up onto a platform included."""
+    from rootmotion.estimation.contacts import plant_on_contacts
+
+    clip, truth, feet, labels = _walk_and_its_feet()
+    floor = float(np.median((truth[:, None, 1] + feet[..., 1]).min(axis=1)))
+    later = np.arange(len(truth)) >= len(truth) // 2
+    stepped_up = truth + later[:, None] * [0.0, 20.0, 0.0]  # the network's answer: a platform halfway
+    planted = labels.max(axis=1) > 0.9
+    flat = plant_on_contacts(stepped_up + [0.0, 5.0, 0.0], feet, clip.fps, labels, floor=floor)
+    assert np.abs(flat - truth)[planted & later, 1].mean() < 1.0 and np.abs(flat - truth)[planted & ~later, 1].mean() < 1.0
+    followed = plant_on_contacts(stepped_up, feet, clip.fps, labels)
+    assert 12.0 < np.median((followed - truth)[planted & later][-len(truth) // 8:, 1]) <= 20.0  # its level a 3-s mean
+
+
 def test_smoothing_the_steps_keeps_the_start_the_travel_and_a_steady_walk():
     """Whittaker's smoother on the steps: a steady walk passes unchanged, a noisy one
     vibrates less the stronger it is, and its first position and whole travel stay exact."""

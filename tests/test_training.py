@@ -46,6 +46,9 @@ def test_train_writes_run_and_evaluates(tiny_dataset, tmp_path):
     best = torch.load(run / "best.pt", weights_only=True)  # chosen on the validation split
     assert best["val_loss"] == min(float(r["val_loss"]) for r in rows)
     estimator = load_any(str(run))
+    from rootmotion.models.baselines import floor_in_legs
+
+    assert estimator.floor_in_legs == pytest.approx(floor_in_legs(preprocess(resolve([str(tiny_dataset)], "train"), 60.0, progress=False)))
     result = evaluate(estimator, WindowDataset(preprocess(resolve([str(tiny_dataset)], "test"), 60.0, progress=False), 32, 8))
     assert result["overall"]["mse_cm2"] > 0 and set(result["per_content"]) == {"run"}
     with pytest.raises(Exception, match="--resume"):
@@ -251,7 +254,8 @@ def test_generalisation_report_has_every_row_per_set(tiny_dataset, tmp_path):
     results = generalisation(str(run), {"again": str(run)}, sets=[("tiny val", str(tiny_dataset), "val"),
                                                                    ("nowhere", str(tmp_path / "none"), "val")], progress=False)
     rows = results["tiny val"]["rows"]
-    assert list(rows) == ["fused with its contacts (default)", "fused, told the floor (as the solver)", "feet planted by the rule",
+    assert list(rows) == ["fused with its contacts (default)", "fused, told the floor (as the solver)",
+                          "fused, at the network's ground level", "feet planted by the rule",
                           "network only", "earlier default (rule, 1-frame Gaussian)", "stance-foot solver", "again"]
     assert rows["again"]["overall"]["mse_cm2"] == rows["fused with its contacts (default)"]["overall"]["mse_cm2"]
     assert rows["feet planted by the rule"]["overall"]["mse_cm2"] != rows["again"]["overall"]["mse_cm2"]

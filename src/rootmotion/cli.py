@@ -524,6 +524,9 @@ def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> 
     parser.add_argument("--contact-planting", dest="contacts", action=argparse.BooleanOptionalAction,
                         help=prefix + "fuse with the stance foot where the network's contact outputs say it is down (default on for a model with "
                         "contact outputs; --no-contact-planting plants the feet the estimate shows low and slow)")
+    parser.add_argument("--ground", choices=("flat", "network"), default="flat",
+                        help=prefix + "where the planted feet stand: flat (default: on the floor the model's training data stood on) "
+                        "or network (at the level the network puts them: stairs and slopes, but also its errors of level)")
     parser.add_argument("--precision", default="auto", metavar="auto|float32|bfloat16",
                         help=prefix + "the network's arithmetic (default auto: bfloat16 where the CPU has it natively, else float32)")
     parser.add_argument("--floor", type=float, metavar="CM",
@@ -535,7 +538,7 @@ def _estimate_options(args: argparse.Namespace):
     from .estimation.options import EstimateOptions
 
     return EstimateOptions(hop=args.hop, smoothing=args.smoothing, precision=args.precision, plant=args.plant_feet, contacts=args.contacts,
-                           floor=args.floor)
+                           ground=args.ground, floor=args.floor)
 
 
 def _terminate(signum, frame) -> None:

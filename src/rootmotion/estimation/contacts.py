@@ -74,7 +74,8 @@ def stance_points(feet: np.ndarray) -> np.ndarray:
 LEVEL_REACH_S = 3.0  # the level the stance foot stands on: averaged over about this many seconds
 
 
-def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts: np.ndarray) -> np.ndarray:
+def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts: np.ndarray,
+                      floor: float | None = None) -> np.ndarray:
     """Root positions (T, 3) fused from the network's path ``roots`` (T, 3) and its contact
     probabilities ``contacts`` (T, F) for the foot points ``feet`` (T, F, 3, relative to the
     root), read from the pose and not from the path (a path that is far off cannot tell
@@ -83,10 +84,20 @@ def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts:
     Each step t -> t+1 blends the stance-foot step (the root moved opposite to the stance
     point's motion, :func:`stance_points`) with the network's step by that point's
     :func:`contact_confidence`. Heights likewise: where the stance point is down, the root
-    stands on it at the level it stands on, the network's own (a Gaussian-weighted mean over
-    ``LEVEL_REACH_S`` of where the network puts the confidently planted point), so the
-    network's sense of the floor is kept, stairs and sitting down included, and only its
-    wobble goes.
+    stands on it at ``floor`` (cm; flat ground, the floor the model's training data stood on),
+    or, with ``floor`` None, at the level the network puts it (a Gaussian-weighted mean over
+    ``LEVEL_REACH_S`` of where the network puts the confidently planted point: stairs and
+    slopes followed, but also the network's errors of level on capture it never saw).
+
+    Flat ground against the network's level (stage 5, Bandai-Namco val / HDM05 val / CMU, MSE
+    cm²): 5.83 / 83.7 / 355 against 5.90 / 100.0 / 349; HDM05's exercises 3.3 against 9.1
+    (squats: the network's level 4-6 cm low), sports 18.2 against 27.9, everyday 61.6 against
+    87.1 (sitting and lying down); Bandai-Namco's raised hands 0.1 against 0.2-0.5. The network's
+    level kept where it is far from the floor (from none at 5-10 cm off to all from 10-20
+    cm) lost most of that on HDM05 (94.8-97.5): none of the three sets has stairs, and where
+    the network's level departs it is mostly wrong. CMU's own floor is 8 cm higher (its
+    rig's feet, as the solver measures them: 12.2 cm against 4.4), which the network's level
+    half follows.
 
     Measured on the three validation sets, Bandai-Namco val / HDM05 val / CMU, MSE cm² (the
     stage 4 model, Gaussian smoothing, gate 0.5-0.9): 5.55 / 100 / 601 for this fusion, against
@@ -111,6 +122,9 @@ def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts:
     point = feet[np.arange(len(roots)), stance]  # (T, 3)
     fused = roots.copy()
     fused[1:, [0, 2]] = roots[0, [0, 2]] + np.cumsum(steps[:, [0, 2]], axis=0)
+    if floor is not None:
+        fused[:, 1] = weight * (floor - point[:, 1]) + (1.0 - weight) * roots[:, 1]
+        return fused
     planted = (weight > 0.5) * 1.0
     if planted.any():
         standing = roots[:, 1] + point[:, 1]  # where the network puts the stance point

@@ -166,16 +166,18 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
         parts["feet"] = lambda block: split_features(block, joints)[1][:, feet]
     if smoothing == "auto":
         parts["body_jitter"] = lambda block: body_jitter(split_features(block, joints)[1])
-    if plant and not from_contacts:
+    if plant:
         legs = leg_chains(estimator.joint_names, estimator.parents)
         parts["leg"] = lambda block: leg_length(split_features(block, joints)[1][:, None], legs)  # per frame
     features = _Recorded(features, parts)
     stitched = stitch_windows(predict, features, length, hop, batch_size)
     roots, foot_points = stitched[:, :3], features.recorded.get("feet")
+    leg = float(np.median(features.recorded["leg"])) if plant else None
     if plant and from_contacts:
-        roots = plant_on_contacts(roots, foot_points, estimator.fps, stitched[:, 3:])
+        in_legs = getattr(estimator, "floor_in_legs", None) if options.ground == "flat" else None  # the model's floor
+        roots = plant_on_contacts(roots, foot_points, estimator.fps, stitched[:, 3:], None if in_legs is None else in_legs * leg)
     elif plant:
-        roots = plant_feet(roots, foot_points, estimator.fps, float(np.median(features.recorded["leg"])))
+        roots = plant_feet(roots, foot_points, estimator.fps, leg)
     if smoothing == "auto":
         roots = smooth_like_body(roots, float(np.nanmean(features.recorded["body_jitter"])))
     else:

@@ -11,6 +11,7 @@ from ..errors import InputError
 
 JointMap = Union[Mapping[str, str], str, os.PathLike, None]  # a joint map, or a file holding one
 PRECISIONS = ("auto", "float32", "bfloat16")
+GROUNDS = ("flat", "network")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -21,7 +22,10 @@ class EstimateOptions:
     where the CPU has it natively), "float32" or "bfloat16". ``plant``: hold the feet that are
     down (None: the estimator's own choice). ``contacts``: fuse with the stance foot where the
     network's contact outputs say it is down, instead of planting the feet the estimate shows
-    low and slow (None: the estimator's own choice, on for a model with contact outputs). ``floor``: the height at which the rig's lowest
+    low and slow (None: the estimator's own choice, on for a model with contact outputs).
+    ``ground``: where those planted feet stand, "flat" (on the floor the model's training
+    data stood on) or "network" (at the level the network puts them: stairs and slopes).
+    ``floor``: the height at which the rig's lowest
     foot joint stands (None: the model's rig's). ``joint_map``: names the clip's joints for
     body parts (:func:`rootmotion.features.skeletons.load_joint_map`). ``keep_start``: start
     where the clip's root started (else above the origin). ``keep_height``: keep the clip's
@@ -37,6 +41,7 @@ class EstimateOptions:
     precision: str = "auto"
     plant: bool | None = None
     contacts: bool | None = None
+    ground: str = "flat"
     floor: float | None = None
     joint_map: JointMap = None
     keep_start: bool = True
@@ -48,6 +53,8 @@ class EstimateOptions:
     def __post_init__(self) -> None:
         if self.precision not in PRECISIONS:
             raise InputError(f"precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
+        if self.ground not in GROUNDS:
+            raise InputError(f"ground must be one of {', '.join(GROUNDS)}, got {self.ground!r}")
         if isinstance(self.smoothing, str) and self.smoothing != "auto":
             raise InputError(f"smoothing must be a number of frames or auto, got {self.smoothing!r}")
         if self.keep_height and self.floor is not None:

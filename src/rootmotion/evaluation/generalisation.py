@@ -10,8 +10,9 @@ centimetres (its ``labels.csv``), estimated whole as ``rootmotion estimate`` doe
 scored on the paper's windows (256 frames at 60 fps, every 16).
 
 Rows: the shipped estimate (the network fused with the stance foot where its contact
-outputs say it is down, smoothed as the body's jitter asks); the same told each set's floor,
-as the solver is; the feet the estimate itself shows low and slow planted instead (the rule,
+outputs say it is down, on flat ground, smoothed as the body's jitter asks); the same told
+each set's floor, as the solver is; the same with its planted feet at the level the network
+puts them (``--ground network``); the feet the estimate itself shows low and slow planted instead (the rule,
 for a model without contact outputs); the network alone (no planting); the earlier default
 (the rule and a fixed one-frame Gaussian, as shipped before the fusion); the stance-foot
 solver (the kinematic baseline, told each set's floor: the median height of its lowest foot
@@ -62,6 +63,7 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
         rows = {
             "fused with its contacts (default)": evaluate(estimator, windows, whole_clips=True),
             "fused, told the floor (as the solver)": evaluate(estimator, windows, whole_clips=True, **told),
+            "fused, at the network's ground level": evaluate(estimator, windows, whole_clips=True, ground="network"),
             "feet planted by the rule": evaluate(estimator, windows, whole_clips=True, contacts=False),
             "network only": evaluate(estimator, windows, whole_clips=True, plant=False),
             "earlier default (rule, 1-frame Gaussian)": evaluate(estimator, windows, whole_clips=True, contacts=False, smoothing=1.0),

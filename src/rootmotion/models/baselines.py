@@ -18,6 +18,7 @@ import torch
 from torch import Tensor, nn
 
 from ..features import foot_joints, split_features
+from ..features.contacts import leg_chains, leg_length
 
 
 class StaticBaseline(nn.Module):
@@ -37,6 +38,24 @@ class StaticBaseline(nn.Module):
         return roots
 
 
+def floor_height(clips) -> float:
+    """cm: the median over the clips' frames of their lowest foot point's height, where a
+    rig's feet stand on its floor (the stance-foot solver's one number)."""
+    _, relative = split_features(clips.features, len(clips.joint_names))
+    feet = [j - 1 for j in foot_joints(clips.joint_names)]
+    return float(np.median((relative[:, feet, 1] + clips.root_positions[:, 1:2]).min(axis=1)))
+
+
+def floor_in_legs(clips) -> float:
+    """:func:`floor_height` in leg lengths (hip to ankle, the unit of the networks' answers,
+    :mod:`rootmotion.features.representations`): what a trained model keeps of its training
+    data's floor, so that a smaller body's feet stand proportionally lower
+    (:func:`rootmotion.estimation.contacts.plant_on_contacts`)."""
+    _, relative = split_features(clips.features[:100_000], len(clips.joint_names))
+    leg = leg_length(relative[:, None], leg_chains(clips.joint_names, clips.parents))
+    return floor_height(clips) / float(np.median(leg))
+
+
 class KinematicBaseline(nn.Module):
     model_name = "kinematic"
 
@@ -50,11 +69,7 @@ class KinematicBaseline(nn.Module):
     @classmethod
     def fit(cls, clips, window: int = 256) -> "KinematicBaseline":
         """Calibrate the one number it needs: the height of the lowest foot point in contact."""
-        joints = len(clips.joint_names)
-        _, relative = split_features(clips.features, joints)
-        feet = [j - 1 for j in foot_joints(clips.joint_names)]
-        lowest = (relative[:, feet, 1] + clips.root_positions[:, 1:2]).min(axis=1)
-        return cls(clips.joint_names, clips.fps, window, float(np.median(lowest)), list(clips.parents))
+        return cls(clips.joint_names, clips.fps, window, floor_height(clips), list(clips.parents))
 
     def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
         _, relative = split_features(features, len(self.joint_names))

@@ -42,9 +42,13 @@ class RootEstimator(nn.Module):
         offsets: list[list[float]] | None = None,
         contact_points: list[int] | None = None,
         licence: str | None = None,
+        floor_in_legs: float | None = None,
     ):
         super().__init__()
         self.licence = licence  # one line: the training data's terms, which the weights inherit
+        # ours: where the training data's feet stood, in leg lengths (models.baselines.floor_in_legs),
+        # the floor that planted feet are put on (rootmotion.estimation.contacts.plant_on_contacts)
+        self.floor_in_legs = None if floor_in_legs is None else float(floor_in_legs)
         self.model_name = model_name
         self.model = build(model_name, **model_config)
         self.joint_names = list(joint_names)
@@ -123,6 +127,7 @@ class RootEstimator(nn.Module):
             "offsets": self.offsets,
             **({"contact_points": self.contact_points} if self.contact_points else {}),
             **({"licence": self.licence} if self.licence else {}),
+            **({"floor_in_legs": self.floor_in_legs} if self.floor_in_legs is not None else {}),
         }
 
     def checkpoint(self) -> dict[str, Any]:

@@ -24,7 +24,7 @@ from ..features.rigs import rig_of
 from ..datasets import WindowDataset, preprocess, resolve
 from ..evaluation import evaluate, format_content_table, format_table
 from ..formats import atomic_write, atomic_write_text
-from ..models.baselines import KinematicBaseline
+from ..models.baselines import KinematicBaseline, floor_in_legs
 from ..models.estimator import load_estimator
 from . import DEFAULT_CHECKPOINT
 
@@ -82,6 +82,9 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
         f"- Skeleton: {len(estimator.joint_names)} joints from the root down: {', '.join(estimator.joint_names)}; "
         "other rigs are matched by structure when the representation uses positions only.",
         f"- Frame rate {estimator.fps:g} fps (clips are resampled to it and back), windows of {estimator.window} frames.",
+        *([f"- Floor: where a foot is down, its lowest point stands {estimator.floor_in_legs:.4f} leg lengths (hip to ankle) up, "
+           "as its training data's did (the median over their frames); `--ground network` puts it where the network does instead."]
+          if estimator.floor_in_legs is not None else []),
         "",
         "## How it was trained",
         "",
@@ -129,7 +132,10 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Pa
     estimator.licence = licence_line(data)
     rig = rig_of(estimator)
     test = WindowDataset(preprocess(resolve(data, "test"), estimator.fps, rig=rig), estimator.window, 16)
-    kinematic = KinematicBaseline.fit(preprocess(resolve(data, "train"), estimator.fps, rig=rig), estimator.window)
+    training = preprocess(resolve(data, "train"), estimator.fps, rig=rig)
+    kinematic = KinematicBaseline.fit(training, estimator.window)
+    if estimator.floor_in_legs is None:  # a run from before training kept it
+        estimator.floor_in_legs = floor_in_legs(training)
     results, whole = [], []
     for name, candidate in (("default model", estimator), ("kinematic baseline", kinematic)):
         for scores, whole_clips in ((results, False), (whole, True)):

@@ -46,6 +46,7 @@ from ..features.skeletons import body_segments
 from ..features.representations import make_representation
 from ..formats import atomic_write, atomic_write_text
 from ..models import count_parameters
+from ..models.baselines import floor_in_legs
 from ..models.estimator import RootEstimator, check_skeleton, load_estimator
 from ..pretrained import default_model_path
 from .config import TrainConfig, learning_rate
@@ -329,6 +330,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
     mirror = mirror_joints(train_set.clips.joint_names)
     if config.contact_weight and not estimator.contact_points:
         estimator = estimator.with_contacts([j + 1 for j in feet]).to(device)
+    estimator.floor_in_legs = floor_in_legs(train_set.clips)  # the floor its answers stand on
     optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
     step, elapsed, epoch_loss, windows_seen = 0, 0.0, [0.0, 0], 0
     best_val_loss = math.inf
