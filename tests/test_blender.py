@@ -120,3 +120,11 @@ def test_the_extension_installs_and_agrees_with_the_command_line(clips, tmp_path
     command_line = rootmotion.load(tmp_path / "cli.fbx")
     np.testing.assert_allclose(in_blender.global_positions()[:, in_blender.root], command_line.global_positions()[:, command_line.root], atol=0.01)
     np.testing.assert_allclose(np.abs((in_blender.rotations * command_line.rotations).sum(-1)), 1.0, atol=1e-6)
+    bpy.context.scene.rootmotion.flat_ground = False  # the sidebar's switch is the command line's --ground network
+    assert bpy.ops.rootmotion.estimate_root() == {"FINISHED"}
+    assert main(["estimate", str(folder / "walk.fbx"), "-o", str(tmp_path / "network.fbx"), "--ground", "network"]) == 0
+    on_network_ground = armature_motion(armature, str(folder / "walk.fbx"))
+    from_command_line = rootmotion.load(tmp_path / "network.fbx")
+    hips = on_network_ground.global_positions()[:, on_network_ground.root]
+    np.testing.assert_allclose(hips, from_command_line.global_positions()[:, from_command_line.root], atol=0.01)
+    assert np.abs(hips - in_blender.global_positions()[:, in_blender.root]).max() > 0.1  # the switch changed something

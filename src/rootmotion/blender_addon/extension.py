@@ -15,6 +15,8 @@ from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty,
 class RootmotionSettings(bpy.types.PropertyGroup):
     model: StringProperty(name="Model", default="default", description="default, or a checkpoint or run folder from rootmotion train")
     plant_feet: BoolProperty(name="Plant feet", default=True, description="hold the feet the network says are down")
+    flat_ground: BoolProperty(name="Flat ground", default=True, description="planted feet stand on the floor the model's "
+                              "training data stood on; off: at the level the network puts them (stairs, slopes)")
     use_floor: BoolProperty(name="Floor", default=False, description="stand the lowest foot joint at a given height")
     floor: FloatProperty(name="Floor height (cm)", default=0.0)
     frame_start: IntProperty(name="Start", default=0, description="first frame (0 with End 0: the action's frames)")
@@ -45,6 +47,7 @@ class ROOTMOTION_OT_estimate_root(bpy.types.Operator):
             motion = armature_motion(armature, bpy.data.filepath, frames)
             estimator = resolve_estimator(settings.model)
             estimated = rootmotion.estimate(motion, estimator, plant=settings.plant_feet,
+                                            ground="flat" if settings.flat_ground else "network",
                                             floor=settings.floor if settings.use_floor else None)
             set_root_keys(armature, estimated, motion.source.first_frame)
         except (RootmotionError, OSError) as error:
@@ -66,6 +69,7 @@ class ROOTMOTION_PT_panel(bpy.types.Panel):
         layout = self.layout
         layout.prop(settings, "model")
         layout.prop(settings, "plant_feet")
+        layout.prop(settings, "flat_ground")
         row = layout.row()
         row.prop(settings, "use_floor")
         row.prop(settings, "floor", text="")
