@@ -321,12 +321,15 @@ def test_smoothing_the_steps_keeps_the_start_the_travel_and_a_steady_walk():
 
 def test_smoothing_follows_the_bodys_own_jitter():
     """The same noisy path is smoothed more under a calm body than under a jittery one, and
-    comes out vibrating no more than the rule allows; a path calmer than that is untouched."""
+    comes out vibrating as much as the rule allows, to 2 % (found, not picked from a grid);
+    a path calmer than that is untouched."""
     from rootmotion.estimation.stitch import ROOT_TO_BODY_JITTER, smooth_like_body
 
     _, truth, _, _ = _walk_and_its_feet()
     noisy = truth + np.random.default_rng(1).normal(scale=0.3, size=truth.shape)
     third = lambda roots: np.linalg.norm(np.diff(roots, n=3, axis=0), axis=-1).mean()
     calm, jittery = smooth_like_body(noisy, 0.2), smooth_like_body(noisy, 2.0)
-    assert third(calm) <= ROOT_TO_BODY_JITTER * 0.2 and third(calm) < third(jittery) <= ROOT_TO_BODY_JITTER * 2.0
+    for smoothed, jitter in ((calm, 0.2), (jittery, 2.0)):
+        assert 0.98 * ROOT_TO_BODY_JITTER * jitter <= third(smoothed) <= ROOT_TO_BODY_JITTER * jitter
+    assert third(calm) < third(jittery)
     np.testing.assert_array_equal(smooth_like_body(truth, 10 * third(truth)), truth)

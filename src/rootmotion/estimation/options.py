@@ -24,7 +24,8 @@ class EstimateOptions:
     network's contact outputs say it is down, instead of planting the feet the estimate shows
     low and slow (None: the estimator's own choice, on for a model with contact outputs).
     ``ground``: where those planted feet stand, "flat" (on the floor the model's training
-    data stood on) or "network" (at the level the network puts them: stairs and slopes).
+    data stood on; a model that kept none: as "network") or "network" (at the level the network
+    puts them: stairs and slopes).
     ``floor``: the height at which the rig's lowest
     foot joint stands (None: the model's rig's). ``joint_map``: names the clip's joints for
     body parts (:func:`rootmotion.features.skeletons.load_joint_map`). ``keep_start``: start
