@@ -112,19 +112,18 @@ def test_the_extension_installs_and_agrees_with_the_command_line(clips, tmp_path
     bpy.ops.wm.read_homefile(use_empty=True)
     assert bpy.ops.extensions.package_install_files(filepath=str(package), repo="user_default", enable_on_install=True) == {"FINISHED"}
     assert main(["estimate", str(folder / "walk.fbx"), "-o", str(tmp_path / "cli.fbx")]) == 0
+    assert main(["estimate", str(folder / "walk.fbx"), "-o", str(tmp_path / "network.fbx"), "--ground", "network"]) == 0
     bpy.ops.import_scene.fbx(filepath=str(folder / "walk.fbx"))
     armature = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
     bpy.context.view_layer.objects.active = armature
     assert bpy.ops.rootmotion.estimate_root() == {"FINISHED"}
     in_blender = armature_motion(armature, str(folder / "walk.fbx"))
-    command_line = rootmotion.load(tmp_path / "cli.fbx")
-    np.testing.assert_allclose(in_blender.global_positions()[:, in_blender.root], command_line.global_positions()[:, command_line.root], atol=0.01)
-    np.testing.assert_allclose(np.abs((in_blender.rotations * command_line.rotations).sum(-1)), 1.0, atol=1e-6)
     bpy.context.scene.rootmotion.flat_ground = False  # the sidebar's switch is the command line's --ground network
     assert bpy.ops.rootmotion.estimate_root() == {"FINISHED"}
-    assert main(["estimate", str(folder / "walk.fbx"), "-o", str(tmp_path / "network.fbx"), "--ground", "network"]) == 0
     on_network_ground = armature_motion(armature, str(folder / "walk.fbx"))
-    from_command_line = rootmotion.load(tmp_path / "network.fbx")
-    hips = on_network_ground.global_positions()[:, on_network_ground.root]
-    np.testing.assert_allclose(hips, from_command_line.global_positions()[:, from_command_line.root], atol=0.01)
-    assert np.abs(hips - in_blender.global_positions()[:, in_blender.root]).max() > 0.1  # the switch changed something
+    hips = lambda motion: motion.global_positions()[:, motion.root]
+    command_line, from_command_line = rootmotion.load(tmp_path / "cli.fbx"), rootmotion.load(tmp_path / "network.fbx")  # (each empties the scene)
+    np.testing.assert_allclose(hips(in_blender), hips(command_line), atol=0.01)
+    np.testing.assert_allclose(np.abs((in_blender.rotations * command_line.rotations).sum(-1)), 1.0, atol=1e-6)
+    np.testing.assert_allclose(hips(on_network_ground), hips(from_command_line), atol=0.01)
+    assert np.abs(hips(on_network_ground) - hips(in_blender)).max() > 0.1  # the switch changed something
