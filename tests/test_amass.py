@@ -136,6 +136,7 @@ def test_trans_in_metres_becomes_centimetres_y_up(tmp_path):
     motion = read_amass(write_npz(tmp_path, **amass_arrays(frames=2, trans=trans)))
     expected = 100 * np.array([[1.0, 3.0, -2.0], [-0.5, 0.9, -0.25]]) + 100 * Z_UP_TO_Y_UP @ smpl.PELVIS_REST
     np.testing.assert_allclose(motion.root_positions, expected, atol=1e-9)
+    assert motion.units == "cm"  # said, not told from the skeleton
 
 
 @pytest.mark.parametrize("joints", [24, 52])

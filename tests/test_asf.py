@@ -321,7 +321,7 @@ def tiny_files(tmp_path):
 
 def test_load_and_save_round_trip(tiny_files, tmp_path):
     motion = rootmotion.load(tiny_files)
-    assert motion.name == "tiny_01" and motion.source.asf_path.endswith("tiny.asf")
+    assert motion.name == "tiny_01" and motion.source.asf_path.endswith("tiny.asf") and motion.units == "cm"
     out = tmp_path / "out.amc.gz"
     motion.save(out)
     assert gzip.decompress(out.read_bytes()) == TINY_AMC.encode()  # byte for byte

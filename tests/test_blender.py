@@ -39,6 +39,7 @@ def test_reads_the_armature_as_the_bvh_it_came_from(clips, suffix):
     walk, folder = clips
     motion = rootmotion.load(folder / f"walk{suffix}")
     assert motion.fps == 60.0 and motion.num_frames == walk.num_frames and motion.joint_names[motion.root] == "Hips"
+    assert motion.units == "cm"
     ours, theirs = _same_joints(motion, walk)
     assert len(ours) >= 21  # every joint Blender kept
     np.testing.assert_allclose(motion.global_positions()[:, ours], walk.global_positions()[:, theirs], atol=0.01)

@@ -26,6 +26,14 @@ def test_bodies_from_a_child_to_a_giant_stay_centimetres(walk):
         assert detect_units(scaled(walk, size)) == "cm"
 
 
+def test_a_unit_the_reader_knew_is_kept_whatever_the_bodys_size(walk):
+    """A reader that converted to cm (ASF/AMC, AMASS, Blender) is believed: a 25-cm leg stays
+    centimetres, where in a BVH the same numbers read as inches; scaling forgets it."""
+    small = scaled(walk, 0.3)
+    assert cm_per_unit(small) == UNITS["inch"] and cm_per_unit(small.replace(units="cm")) == 1.0
+    assert scaled(small.replace(units="cm"), 2.0).units is None
+
+
 def test_a_body_no_unit_makes_human_is_refused_naming_the_option(walk):
     with pytest.raises(InputError, match="--units"):
         detect_units(scaled(walk, 1e-4))

@@ -34,6 +34,8 @@ class Motion:
     animates bone lengths gives (T, J, 3). The root's own offset is unused: ``root_positions``
     replaces it. ``source`` carries what a reader needs to write the file back losslessly
     (BVH channel layout and values); writers use it only where the frames still match it.
+    ``units`` is "cm" where the reader knew the file's unit and converted (ASF/AMC, AMASS,
+    FBX and glTF), None where the file cannot say (BVH: :mod:`rootmotion.units` tells it).
     """
 
     fps: float
@@ -45,6 +47,7 @@ class Motion:
     root: int = 0
     name: str = ""
     source: Any = dataclasses.field(default=None, repr=False)
+    units: str | None = None
 
     def __post_init__(self) -> None:
         self.parents = np.asarray(self.parents, dtype=np.int64)

@@ -13,8 +13,9 @@ are 1.279 cm per unit and read as centimetres, a body 22 % smaller than it was),
 small child in inches reads as an adult in cgspeed units: ``--units`` says which. A skeleton
 without two legs is taken as centimetres (the joint matching then says what it lacks).
 
-Readers that know their unit (ASF/AMC, AMASS) convert to centimetres themselves, so what
-they return is read here as centimetres.
+Readers that know their unit (ASF/AMC, AMASS, FBX and glTF through Blender) convert to
+centimetres themselves and say so (``Motion.units``): what they return is taken as
+centimetres whatever its size (a small character's rig in Blender, legs under 35 cm).
 """
 
 from __future__ import annotations
@@ -58,9 +59,10 @@ def detect_units(motion: Motion) -> str:
 
 def cm_per_unit(motion: Motion, units: str | float | None = None) -> float:
     """Centimetres per unit of ``motion``'s lengths: ``units`` a name of :data:`UNITS`, a
-    number of centimetres per unit, or None to tell them from the skeleton (:func:`detect_units`)."""
+    number of centimetres per unit, or None for the reader's (``motion.units``) or, where it
+    had none, the skeleton's (:func:`detect_units`)."""
     if units is None:
-        return UNITS[detect_units(motion)]
+        return UNITS[motion.units or detect_units(motion)]
     if isinstance(units, str):
         if units in UNITS:
             return UNITS[units]
@@ -74,7 +76,8 @@ def cm_per_unit(motion: Motion, units: str | float | None = None) -> float:
 
 
 def scaled(motion: Motion, factor: float) -> Motion:
-    """The clip with every length (offsets and root translations) times ``factor``."""
+    """The clip with every length (offsets and root translations) times ``factor`` (in a unit
+    its reader no longer vouches for)."""
     if factor == 1.0:
         return motion
-    return motion.replace(offsets=motion.offsets * factor, root_positions=motion.root_positions * factor)
+    return motion.replace(offsets=motion.offsets * factor, root_positions=motion.root_positions * factor, units=None)

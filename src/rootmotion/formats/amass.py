@@ -90,6 +90,7 @@ def read_amass(path: str | os.PathLike) -> Motion:
         root=0,
         name=pathlib.Path(path).stem,
         source=_checked_source(arrays, path),
+        units="cm",
     )
 
 

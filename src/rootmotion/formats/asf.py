@@ -803,7 +803,7 @@ def _build_motion(skeleton: ASFSkeleton, columns: list[tuple[str, str]], values:
         c = np.stack(axes)
         rotations[:, joints] = quat.multiply(quat.multiply(c, moved), quat.conjugate(c))
     return Motion(fps=fps, joint_names=names, parents=np.array(parents), offsets=offsets, rotations=rotations,
-                  root_positions=root_positions, root=0)
+                  root_positions=root_positions, root=0, units="cm")
 
 
 # ---------------------------------------------------------------------------------------

@@ -156,7 +156,7 @@ def armature_motion(armature, path: str = "", frames: tuple[int, int] | None = N
     root_positions = translations[:, root].copy()
     return Motion(fps=float(fps), joint_names=names, parents=parents, offsets=joint_offsets, rotations=quat.normalize(local),
                   root_positions=root_positions, root=root, name=os.path.splitext(os.path.basename(path))[0] or armature.name,
-                  source=BlenderSource(path, armature.name, names, first, root_positions.copy()))
+                  source=BlenderSource(path, armature.name, names, first, root_positions.copy()), units="cm")
 
 
 def write_blender(motion: Motion, path: str | os.PathLike) -> None:
