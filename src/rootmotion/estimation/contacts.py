@@ -71,6 +71,13 @@ def stance_points(feet: np.ndarray) -> np.ndarray:
     return (feet[:-1, :, 1] + feet[1:, :, 1]).argmin(axis=-1)
 
 
+def stance_confidence(feet: np.ndarray, contacts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The stance point of each step t -> t+1 (:func:`stance_points`) and how surely it is
+    planted (:func:`contact_confidence` of its probability), each (T-1,)."""
+    stance = stance_points(feet)
+    return stance, contact_confidence(contacts[np.arange(len(stance)), stance])
+
+
 LEVEL_REACH_S = 3.0  # the level the stance foot stands on: averaged over about this many seconds
 
 
@@ -113,8 +120,7 @@ def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts:
     from scipy.ndimage import gaussian_filter1d
 
     steps_at = np.arange(len(roots) - 1)
-    stance = stance_points(feet)  # (T-1,)
-    weight = contact_confidence(contacts[steps_at, stance])
+    stance, weight = stance_confidence(feet, contacts)  # (T-1,) each
     stance_steps = -(feet[steps_at + 1, stance] - feet[steps_at, stance])  # the root's step that holds the point still
     steps = np.diff(roots, axis=0)
     steps[:, [0, 2]] = weight[:, None] * stance_steps[:, [0, 2]] + (1.0 - weight[:, None]) * steps[:, [0, 2]]

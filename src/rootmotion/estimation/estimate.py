@@ -24,7 +24,7 @@ from ..kinematics import resample, resample_arrays
 from ..models.estimator import RootEstimator, check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
 from ..units import cm_per_unit, scaled
-from .contacts import plant_feet, plant_on_contacts, stand_on_floor
+from .contacts import plant_feet, plant_on_contacts, stance_confidence, stand_on_floor
 from .options import PRECISIONS, EstimateOptions, JointMap, options_from
 from .rootbone import to_root_motion
 from .stitch import body_jitter, default_hop, smooth_like_body, smooth_trajectory, stitch_windows
@@ -173,13 +173,15 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
     stitched = stitch_windows(predict, features, length, hop, batch_size)
     roots, foot_points = stitched[:, :3], features.recorded.get("feet")
     leg = float(np.median(features.recorded["leg"])) if plant else None
+    planted = None  # how surely each step holds a planted foot, for the smoothing
     if plant and from_contacts:
         in_legs = getattr(estimator, "floor_in_legs", None) if options.ground == "flat" else None  # the model's floor
         roots = plant_on_contacts(roots, foot_points, estimator.fps, stitched[:, 3:], None if in_legs is None else in_legs * leg)
+        planted = stance_confidence(foot_points, stitched[:, 3:])[1]
     elif plant:
         roots = plant_feet(roots, foot_points, estimator.fps, leg)
     if smoothing == "auto":
-        roots = smooth_like_body(roots, float(np.nanmean(features.recorded["body_jitter"])))
+        roots = smooth_like_body(roots, float(np.nanmean(features.recorded["body_jitter"])), planted)
     else:
         roots = smooth_trajectory(roots, smoothing)
     return roots if floor is None else stand_on_floor(roots, foot_points, estimator.fps, floor)

@@ -94,13 +94,15 @@ def smooth_trajectory(positions: np.ndarray, sigma: float) -> np.ndarray:
     return np.stack([np.convolve(padded[:, axis], kernel, mode="valid") for axis in range(positions.shape[1])], axis=1)
 
 
-def smooth_steps(positions: np.ndarray, strength: float) -> np.ndarray:
-    """``positions`` (T, 3) rebuilt from the steps ``v`` that minimise ``|v - steps|² +
+def smooth_steps(positions: np.ndarray, strength: float, weights: np.ndarray | None = None) -> np.ndarray:
+    """``positions`` (T, 3) rebuilt from the steps ``v`` that minimise ``|v - steps|²_W +
     strength |D v|²``, D the second difference (the path's third: what jitter measures):
-    Whittaker's smoother on the velocities, ``(I + strength D'D) v = steps``, one banded
+    Whittaker's smoother on the velocities, ``(W + strength D'D) v = W steps``, a banded
     solve. Its response falls off more sharply than a Gaussian's, so the stance foot's
-    steps keep their shape while the vibration goes; the path's start and its whole
-    displacement are kept exactly (the constant step is in D's null space)."""
+    steps keep their shape while the vibration goes; the path's start is kept exactly, and
+    with no ``weights`` its whole displacement too (the constant step is in D's null space).
+    ``weights`` (T-1,): how closely each step's horizontal part is kept (the vertical's: 1),
+    so that a planted foot's steps stay and the vibration is taken from the others."""
     steps = np.diff(positions, axis=0)
     count = len(steps)
     if strength <= 0 or count < 3:
@@ -113,13 +115,21 @@ def smooth_steps(positions: np.ndarray, strength: float) -> np.ndarray:
         for k in range(3 - offset):
             bands[2 - offset, k + offset: count - 2 + k + offset] += second[k] * second[k + offset]
     bands *= strength
-    bands[2] += 1.0
     smoothed = positions.copy()
-    smoothed[1:] = positions[0] + np.cumsum(solveh_banded(bands, steps), axis=0)
+    if weights is None:
+        bands[2] += 1.0
+        smoothed[1:] = positions[0] + np.cumsum(solveh_banded(bands, steps), axis=0)
+        return smoothed
+    weighted = bands.copy()
+    weighted[2] += weights
+    bands[2] += 1.0
+    smoothed[1:, HORIZONTAL] = positions[0, HORIZONTAL] + np.cumsum(solveh_banded(weighted, weights[:, None] * steps[:, HORIZONTAL]), axis=0)
+    smoothed[1:, 1] = positions[0, 1] + np.cumsum(solveh_banded(bands, steps[:, 1]))
     return smoothed
 
 
-ROOT_TO_BODY_JITTER = 0.62  # how much a captured root vibrates against the joints around it
+ROOT_TO_BODY_JITTER = 0.61  # how much a captured root vibrates against the joints around it
+STANCE_FIDELITY = 300.0  # a fully planted step's weight in the smoother, against 1 for a step in the air
 STRENGTH_RANGE = (1e-3, 1e4)  # smooth_steps' strengths searched: from next to nothing to a near-straight line
 
 
@@ -130,11 +140,14 @@ def body_jitter(relative: np.ndarray) -> np.ndarray:
     return np.concatenate([np.full(min(3, len(relative)), np.nan), third])
 
 
-def smooth_like_body(positions: np.ndarray, jitter: float, tolerance: float = 0.02) -> np.ndarray:
+def smooth_like_body(positions: np.ndarray, jitter: float, planted: np.ndarray | None = None,
+                     tolerance: float = 0.02) -> np.ndarray:
     """``positions`` (T, 3) through the :func:`smooth_steps` whose strength brings their
     vibration to ``ROOT_TO_BODY_JITTER`` times ``jitter``, the body's own (:func:`body_jitter`,
     averaged over the clip), or just under it (by at most ``tolerance``, relative); left as
-    they are where they are calmer already.
+    they are where they are calmer already. ``planted`` (T-1,), 0 to 1: how surely each step
+    holds a planted foot (:func:`.contacts.stance_confidence`); those steps are kept
+    ``STANCE_FIDELITY`` times as closely, so that the smoothing does not slide the feet.
 
     Why: capture vibrates by studio (the ground truth's root jitter is 254 m/s³ on
     Bandai-Namco val, 104 on HDM05, 1,277 on CMU at 60 fps), one fixed amount cannot match
@@ -148,9 +161,18 @@ def smooth_like_body(positions: np.ndarray, jitter: float, tolerance: float = 0.
     exactly (regula falsi on the logarithms of strength and vibration, the Illinois way: 4-8
     banded solves) and not picked from a grid: with the grid's weakest strength under the
     bound (13 strengths, 0-500) the root vibrated 0.75 / 0.89 / 0.91 times the truth's at
-    0.65; found exactly, 0.73 / 0.86 / 1.04 at 0.55, 0.79 / 0.94 / 1.14 at 0.6, **0.81 / 0.96
-    / 1.18 at 0.62**, 0.85 / 1.01 / 1.24 at 0.65, MSE and sliding the same to 0.05 cm² and
+    0.65; found exactly, 0.73 / 0.86 / 1.04 at 0.55, 0.79 / 0.94 / 1.14 at 0.6, 0.81 / 0.96
+    / 1.18 at 0.62, 0.85 / 1.01 / 1.24 at 0.65, MSE and sliding the same to 0.05 cm² and
     0.02 times the truth's.
+
+    The planted steps kept (with the fusion on flat ground; Bandai-Namco val / test / HDM05
+    val / CMU): foot sliding 0.84 / 0.82 / 1.09 / 1.41 times the truth's with every step
+    alike, 0.75 / - / 1.06 / 1.34 at a weight of 3, 0.69 / - / 1.04 / 1.29 at 10, 0.65 / - /
+    1.03 / 1.24 at 30, 0.63 / 0.61 / 1.03 / 1.20 at 100, **0.62 / 0.59 / 1.02 / 1.18 at 300**
+    (with the bound 0.61, jitter 0.81 / 0.82 / 0.98 / 1.18 times the truth's), 0.61 / - /
+    1.02 / 1.17 at 1,000; MSE 5.83 / 6.76 / 83.7 / 355 cm² with every step alike, 6.10 / 7.12
+    / 83.8 / 365 at 300: CMU's sliding comes within 1.2 times its capture's own for 3-5 %
+    more MSE.
     """
     if not np.isfinite(jitter) or jitter <= 0 or len(positions) < 4:
         return positions
@@ -160,12 +182,13 @@ def smooth_like_body(positions: np.ndarray, jitter: float, tolerance: float = 0.
     too_rough = excess(positions)  # as good as the weakest strength's
     if too_rough <= 0:
         return positions
-    best = smooth_steps(positions, STRENGTH_RANGE[1])
+    weights = None if planted is None else 1.0 + STANCE_FIDELITY * planted
+    best = smooth_steps(positions, STRENGTH_RANGE[1], weights)
     calm = best_excess = excess(best)
     kept = 0  # which end the last step moved: the other end's value is halved if it moves again (Illinois)
     while best_excess < -tolerance and calm_at - too_rough_at > 1e-3:
         middle = (too_rough_at * calm - calm_at * too_rough) / (calm - too_rough)
-        smoothed = smooth_steps(positions, float(np.exp(middle)))
+        smoothed = smooth_steps(positions, float(np.exp(middle)), weights)
         value = excess(smoothed)
         if value <= 0:
             calm_at, calm, best, best_excess = middle, value, smoothed, value
