@@ -242,7 +242,7 @@ def test_a_root_on_the_floor_under_the_hips_gets_the_hips_estimate(tmp_path):
     expected = estimate(clip, model, precision="float32").global_positions()[:, hips]
     got = estimate(unreal, model, precision="float32")
     np.testing.assert_allclose(got.global_positions()[:, hips], expected, atol=1e-2)  # float32 features from other sums
-    assert np.abs(got.root_positions[:, 1]).max() < 10  # near the floor (off by the estimate's error), not at hip height
+    assert np.abs(got.root_positions[:, 1]).max() < 20  # near the floor (off by the estimate's error and the rigs' floors), not at hip height (90)
     unreal.save(tmp_path / "unreal.bvh")
     streamed = estimate_file(tmp_path / "unreal.bvh", tmp_path / "unreal-root.bvh", model, block_bytes=1 << 14, precision="float32")
     assert streamed.root == "joint_Root"

@@ -91,20 +91,26 @@ def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts:
     Each step t -> t+1 blends the stance-foot step (the root moved opposite to the stance
     point's motion, :func:`stance_points`) with the network's step by that point's
     :func:`contact_confidence`. Heights likewise: where the stance point is down, the root
-    stands on it at ``floor`` (cm; flat ground, the floor the model's training data stood on),
-    or, with ``floor`` None, at the level the network puts it (a Gaussian-weighted mean over
+    stands on it at the level the network puts it (a Gaussian-weighted mean over
     ``LEVEL_REACH_S`` of where the network puts the confidently planted point: stairs and
-    slopes followed, but also the network's errors of level on capture it never saw).
+    slopes followed, but also the network's errors of level on capture it never saw), and
+    where no foot is down the root follows the network's height; with ``floor`` (cm; flat
+    ground, the floor the model's training data stood on) the whole path is then moved, the
+    feet in the air with it, so that that level is the floor.
 
-    Flat ground against the network's level (stage 5, Bandai-Namco val / HDM05 val / CMU, MSE
-    cm²): 5.83 / 83.7 / 355 against 5.90 / 100.0 / 349; HDM05's exercises 3.3 against 9.1
-    (squats: the network's level 4-6 cm low), sports 18.2 against 27.9, everyday 61.6 against
-    87.1 (sitting and lying down); Bandai-Namco's raised hands 0.1 against 0.2-0.5. The network's
-    level kept where it is far from the floor (from none at 5-10 cm off to all from 10-20
-    cm) lost most of that on HDM05 (94.8-97.5): none of the three sets has stairs, and where
-    the network's level departs it is mostly wrong. CMU's own floor is 8 cm higher (its
-    rig's feet, as the solver measures them: 12.2 cm against 4.4), which the network's level
-    half follows.
+    Flat ground against the network's level (stage 5, the planted steps kept in the
+    smoothing; Bandai-Namco val / HDM05 val / CMU, MSE cm²): 6.21 / 85.9 / 382 against 6.18 /
+    100.3 / 358; HDM05's exercises 3.3 against 9.1 (squats: the network's level 4-6 cm low),
+    sports 17.1 against 26.9, everyday 65.5 against 87.5; Bandai-Namco's raised hands 0.10
+    against 0.50. Moving the path 0.8 / 0.7 / 0.6 / 0.5 of the way to the floor: HDM05 83.9 /
+    83.8 / 84.4 / 85.5 and CMU 375 / 372 / 369 / 366, but its exercises 3.3 / 3.5 / 3.9 / 4.4
+    and the raised hands 0.11-0.20 (the solver's 0.11). Standing only the planted frames on
+    the floor and leaving the rest at the network's height measured 83.8 on HDM05 and 365 on
+    CMU, but where the two disagree (CMU: its rig's feet stand 8 cm higher, 12.2 against 4.4
+    cm as the solver measures them) the hips jumped between them at every step (a 10-cm bob
+    on the demo's walk, its planted feet moving 44 cm/s against 22). Keeping the network's
+    level where it departs from the floor by more than 5-10 cm lost most of the gain on
+    HDM05 (94.8-97.5): none of the sets has stairs, and where it departs it is mostly wrong.
 
     Measured on the three validation sets, Bandai-Namco val / HDM05 val / CMU, MSE cm² (the
     stage 4 model, Gaussian smoothing, gate 0.5-0.9): 5.55 / 100 / 601 for this fusion, against
@@ -128,9 +134,6 @@ def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts:
     point = feet[np.arange(len(roots)), stance]  # (T, 3)
     fused = roots.copy()
     fused[1:, [0, 2]] = roots[0, [0, 2]] + np.cumsum(steps[:, [0, 2]], axis=0)
-    if floor is not None:
-        fused[:, 1] = weight * (floor - point[:, 1]) + (1.0 - weight) * roots[:, 1]
-        return fused
     planted = (weight > 0.5) * 1.0
     if planted.any():
         standing = roots[:, 1] + point[:, 1]  # where the network puts the stance point
@@ -139,4 +142,8 @@ def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts:
         level = np.where(total > 1e-3, gaussian_filter1d(standing * planted, reach, mode="nearest") / np.maximum(total, 1e-3),
                          np.median(standing[planted > 0]))
         fused[:, 1] = weight * (level - point[:, 1]) + (1.0 - weight) * roots[:, 1]
+        if floor is not None:  # the whole path moved to stand on the floor, the feet in the air with it
+            fused[:, 1] += floor - level
+    elif floor is not None:
+        fused[:, 1] += floor - np.median(roots[:, 1] + point[:, 1])
     return fused

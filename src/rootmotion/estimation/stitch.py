@@ -171,8 +171,9 @@ def smooth_like_body(positions: np.ndarray, jitter: float, planted: np.ndarray |
     1.03 / 1.24 at 30, 0.63 / 0.61 / 1.03 / 1.20 at 100, **0.62 / 0.59 / 1.02 / 1.18 at 300**
     (with the bound 0.61, jitter 0.81 / 0.82 / 0.98 / 1.18 times the truth's), 0.61 / - /
     1.02 / 1.17 at 1,000; MSE 5.83 / 6.76 / 83.7 / 355 cm² with every step alike, 6.10 / 7.12
-    / 83.8 / 365 at 300: CMU's sliding comes within 1.2 times its capture's own for 3-5 %
-    more MSE.
+    / 83.8 / 365 at 300 (both with only the planted frames on the floor, an earlier flat
+    ground: :func:`.contacts.plant_on_contacts`): CMU's sliding comes within 1.2 times its
+    capture's own for 3-5 % more MSE.
     """
     if not np.isfinite(jitter) or jitter <= 0 or len(positions) < 4:
         return positions
