@@ -82,11 +82,11 @@ LEVEL_REACH_S = 3.0  # the level the stance foot stands on: averaged over about 
 
 
 def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts: np.ndarray,
-                      floor: float | None = None) -> np.ndarray:
+                      floor: float | None = None, stance: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Root positions (T, 3) fused from the network's path ``roots`` (T, 3) and its contact
     probabilities ``contacts`` (T, F) for the foot points ``feet`` (T, F, 3, relative to the
     root), read from the pose and not from the path (a path that is far off cannot tell
-    which foot is down).
+    which foot is down); ``stance``: their :func:`stance_confidence`, where the caller has it.
 
     Each step t -> t+1 blends the stance-foot step (the root moved opposite to the stance
     point's motion, :func:`stance_points`) with the network's step by that point's
@@ -126,7 +126,7 @@ def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts:
     from scipy.ndimage import gaussian_filter1d
 
     steps_at = np.arange(len(roots) - 1)
-    stance, weight = stance_confidence(feet, contacts)  # (T-1,) each
+    stance, weight = stance_confidence(feet, contacts) if stance is None else stance  # (T-1,) each
     stance_steps = -(feet[steps_at + 1, stance] - feet[steps_at, stance])  # the root's step that holds the point still
     steps = np.diff(roots, axis=0)
     steps[:, [0, 2]] = weight[:, None] * stance_steps[:, [0, 2]] + (1.0 - weight[:, None]) * steps[:, [0, 2]]

@@ -166,18 +166,19 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
         parts["feet"] = lambda block: split_features(block, joints)[1][:, feet]
     if smoothing == "auto":
         parts["body_jitter"] = lambda block: body_jitter(split_features(block, joints)[1])
-    if plant:
+    in_legs = getattr(estimator, "floor_in_legs", None) if options.ground == "flat" else None  # the model's floor
+    if plant and (in_legs is not None or not from_contacts):  # the leg scales the floor, or the rule's speeds
         legs = leg_chains(estimator.joint_names, estimator.parents)
         parts["leg"] = lambda block: leg_length(split_features(block, joints)[1][:, None], legs)  # per frame
     features = _Recorded(features, parts)
     stitched = stitch_windows(predict, features, length, hop, batch_size)
     roots, foot_points = stitched[:, :3], features.recorded.get("feet")
-    leg = float(np.median(features.recorded["leg"])) if plant else None
+    leg = float(np.median(features.recorded["leg"])) if "leg" in features.recorded else None
     planted = None  # how surely each step holds a planted foot, for the smoothing
     if plant and from_contacts:
-        in_legs = getattr(estimator, "floor_in_legs", None) if options.ground == "flat" else None  # the model's floor
-        roots = plant_on_contacts(roots, foot_points, estimator.fps, stitched[:, 3:], None if in_legs is None else in_legs * leg)
-        planted = stance_confidence(foot_points, stitched[:, 3:])[1]
+        stance = stance_confidence(foot_points, stitched[:, 3:])
+        roots = plant_on_contacts(roots, foot_points, estimator.fps, stitched[:, 3:], None if in_legs is None else in_legs * leg, stance)
+        planted = stance[1]
     elif plant:
         roots = plant_feet(roots, foot_points, estimator.fps, leg)
     if smoothing == "auto":
