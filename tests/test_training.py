@@ -268,3 +268,38 @@ def test_generalisation_report_has_every_row_per_set(tiny_dataset, tmp_path):
 def test_mirror_augmentation_trains(tiny_dataset, tmp_path):
     run = train(tiny_config(tiny_dataset, tmp_path / "run", epochs=1, representation="heading", augment_mirror=True), progress=False)
     assert json.loads((run / "config.json").read_text())["augment_mirror"] is True
+
+
+def test_data_shares_draw_each_set_by_its_share():
+    import numpy as np
+
+    from rootmotion.training.loop import SetShares
+
+    shares = SetShares([np.arange(90), np.arange(90, 100)], [1.0, 1.0])
+    drawn = shares.draw(100, torch.Generator().manual_seed(3))
+    assert len(drawn) == 100 and sum(i >= 90 for i in drawn) == 50  # the small set half the epoch
+    assert sorted(set(i for i in drawn if i >= 90)) == list(range(90, 100))  # each of its windows, 5 times
+    assert all(drawn.count(i) == 5 for i in range(90, 100))
+    assert len(set(i for i in drawn if i < 90)) == 50  # the large one cut short, no window twice
+    assert drawn == shares.draw(100, torch.Generator().manual_seed(3))
+    assert sum(i >= 90 for i in SetShares([np.arange(90), np.arange(90, 100)], [3.0, 0.0]).draw(100, torch.Generator())) == 0
+    with pytest.raises(ValueError, match="one share"):
+        TrainConfig(data=["a", "b"], data_shares=[1.0])
+
+
+def test_training_with_data_shares_balances_two_sets(tmp_path):
+    from conftest import write_tiny_dataset
+
+    from rootmotion.training.loop import SetShares
+
+    large, small = write_tiny_dataset(tmp_path / "large", clips=8), write_tiny_dataset(tmp_path / "small", clips=4)
+    import dataclasses
+
+    config = dataclasses.replace(tiny_config(large, tmp_path / "run", epochs=1), data=[str(large), str(small)], data_shares=[1, 1])
+    run = train(config, progress=False)
+    assert json.loads((run / "config.json").read_text())["data_shares"] == [1.0, 1.0]
+    windows = WindowDataset(preprocess(resolve([str(large), str(small)], "train"), 60.0, progress=False), 32, 8)
+    shares = SetShares.of(windows, [resolve([str(large)], "train"), resolve([str(small)], "train")], [1, 1])
+    assert [len(m) for m in shares.members] == [len(WindowDataset(preprocess(resolve([str(d)], "train"), 60.0, progress=False), 32, 8))
+                                                for d in (large, small)]
+    assert sum(len(m) for m in shares.members) == len(windows)

@@ -101,6 +101,7 @@ def _train_config(args: argparse.Namespace):
     overrides["data"] = args.data
     overrides["augment_yaw"] = args.augment_yaw
     overrides["augment_mirror"] = args.augment_mirror
+    overrides["data_shares"] = args.data_shares
     if args.model_option:
         overrides["model_options"] = dict(_parse_option(o) for o in args.model_option)
     config_file = args.config
@@ -446,6 +447,9 @@ def build_parser() -> argparse.ArgumentParser:
     for flag, (field, kind, text) in _TRAIN_FLAGS.items():
         choices = ["train", "val", "test"] if flag.endswith("-split") else None
         train.add_argument(flag, dest=field, type=kind, help=text, choices=choices)
+    train.add_argument("--data-shares", nargs="+", type=float, metavar="SHARE",
+                       help="each --data set's share of an epoch's windows, in their order (e.g. 2 1 1: half the first; "
+                            "smaller sets are drawn again): the studios balanced (not in the paper)")
     train.add_argument("--model-option", action="append", metavar="KEY=VALUE", help="a model constructor option, e.g. heads=4")
     train.add_argument("--augment-yaw", dest="augment_yaw", action="store_true", default=None,
                        help="turn each window by a random angle about the vertical (not in the paper)")

@@ -50,6 +50,7 @@ class TrainConfig:
     augment_proportions: float = 0.0  # scale legs, hip width, spine and arms by exp(U(-a, a)) each (not the paper's)
     foot_sliding_weight: float = 0.0  # adds this times the feet's mean squared step (cm^2) in ground-truth contact (not the paper's)
     contact_weight: float = 0.0  # ours: weight of a BCE loss on per-foot-point contact outputs (0: no contact outputs)
+    data_shares: list[float] | None = None  # ours: each of `data`'s share of an epoch's windows (None: every window once)
     init_from: str | None = None  # a checkpoint, run folder or "default" to fine-tune: its network, normalisation, window and fps
     seed: int = 0
     device: str = "auto"
@@ -64,6 +65,10 @@ class TrainConfig:
             self.data = [self.data]
         if self.lr_schedule not in LR_SCHEDULES:
             raise ValueError(f"unknown lr_schedule {self.lr_schedule!r}; known: {', '.join(LR_SCHEDULES)}")
+        if self.data_shares is not None:
+            if len(self.data_shares) != len(self.data) or min(self.data_shares) < 0 or sum(self.data_shares) <= 0:
+                raise ValueError(f"data_shares needs one share (0 or more) for each of the {len(self.data)} data sets, got {self.data_shares}")
+            self.data_shares = [float(share) for share in self.data_shares]
         if self.grad_clip is None and self.model == "gru":
             self.grad_clip = 5.0
 

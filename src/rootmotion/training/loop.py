@@ -119,13 +119,50 @@ def pick_device(name: str) -> torch.device:
     return device
 
 
-def epoch_batches(windows: int, epoch: int, seed: int, batch_size: int, ranks: _Ranks) -> list[list[int]]:
-    """This rank's batches of window indices for one epoch: a fixed shuffle per (seed, epoch)."""
-    order = torch.randperm(windows, generator=torch.Generator().manual_seed(seed * 100_003 + epoch)).tolist()
+def epoch_batches(windows: int, epoch: int, seed: int, batch_size: int, ranks: _Ranks,
+                  shares: "SetShares | None" = None) -> list[list[int]]:
+    """This rank's batches of window indices for one epoch: a fixed shuffle per (seed, epoch);
+    with ``shares``, the epoch's windows drawn from each data set by its share."""
+    generator = torch.Generator().manual_seed(seed * 100_003 + epoch)
+    order = torch.randperm(windows, generator=generator).tolist() if shares is None else shares.draw(windows, generator)
     per_rank = math.ceil(windows / ranks.world)
     order += order[: per_rank * ranks.world - windows]  # every rank gets as many as the others
     mine = order[ranks.rank :: ranks.world]
     return [mine[i : i + batch_size] for i in range(0, len(mine), batch_size)]
+
+
+class SetShares:
+    """Each data set's share of an epoch: its windows ``members[d]`` (indices into the
+    training windows) drawn ``shares[d]`` of the time, a set smaller than its share drawn
+    again (a fresh shuffle each time round), one larger cut short: so that a small studio
+    (HDM05: 350 of the default's 14,972 windows) is not drowned by a large one."""
+
+    def __init__(self, members: list[np.ndarray], shares: list[float]):
+        if any(share > 0 and len(windows) == 0 for windows, share in zip(members, shares)):
+            raise InputError("a data set given a share has no training windows")
+        self.members, self.shares = members, np.asarray(shares, dtype=np.float64) / sum(shares)
+
+    @classmethod
+    def of(cls, dataset: WindowDataset, sets: list[list[pathlib.Path]], shares: list[float]) -> "SetShares":
+        """The shares of a dataset's windows by which of the file lists ``sets`` (one per
+        data set) each window's clip is in (the first that has it)."""
+        set_of = {}
+        for number, files in reversed(list(enumerate(sets))):
+            set_of.update((str(file), number) for file in files)
+        set_of_clip = np.array([set_of.get(str(file), -1) for file in dataset.clips.files])
+        set_of_window = set_of_clip[dataset.index[:, 0]]
+        return cls([np.flatnonzero(set_of_window == number) for number in range(len(sets))], shares)
+
+    def draw(self, windows: int, generator: torch.Generator) -> list[int]:
+        counts = np.floor(self.shares * windows).astype(int)
+        counts[np.argmax(self.shares)] += windows - counts.sum()  # the rounding's remainder to the largest share
+        drawn = []
+        for members, count in zip(self.members, counts):
+            rounds = -(-count // len(members)) if count else 0
+            picks = torch.cat([torch.randperm(len(members), generator=generator) for _ in range(rounds)])[:count] if rounds else []
+            drawn.append(members[np.asarray(picks, dtype=np.int64)])
+        order = np.concatenate(drawn)
+        return order[torch.randperm(len(order), generator=generator).numpy()].tolist()
 
 
 def augment(features: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor, config: TrainConfig, parents: list[int],
@@ -331,6 +368,9 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
     if config.contact_weight and not estimator.contact_points:
         estimator = estimator.with_contacts([j + 1 for j in feet]).to(device)
     estimator.floor_in_legs = floor_in_legs(train_set.clips)  # the floor its answers stand on
+    shares = None
+    if config.data_shares is not None:
+        shares = SetShares.of(train_set, [resolve([spec], config.train_split) for spec in config.data], config.data_shares)
     optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
     step, elapsed, epoch_loss, windows_seen = 0, 0.0, [0.0, 0], 0
     best_val_loss = math.inf
@@ -413,7 +453,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
     try:
         while step < total_steps and status == "running":
             epoch, first = divmod(step, steps_per_epoch)
-            batches = epoch_batches(len(train_set), epoch, config.seed, config.batch_size, ranks)[first:]
+            batches = epoch_batches(len(train_set), epoch, config.seed, config.batch_size, ranks, shares)[first:]
             loader = torch.utils.data.DataLoader(train_set, batch_sampler=batches, num_workers=config.workers)
             last = time.monotonic()
             for features, target, mask in loader:
