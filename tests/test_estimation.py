@@ -350,3 +350,22 @@ def test_smoothing_follows_the_bodys_own_jitter():
         assert 0.98 * ROOT_TO_BODY_JITTER * jitter <= third(smoothed) <= ROOT_TO_BODY_JITTER * jitter
     assert third(calm) < third(jittery)
     np.testing.assert_array_equal(smooth_like_body(truth, 10 * third(truth)), truth)
+
+
+def test_step_features_mean_the_same_on_any_body_and_follow_the_stance_point():
+    from rootmotion.estimation.contacts import STEP_FEATURES, step_features
+
+    generator = np.random.default_rng(0)
+    frames = 90
+    roots = np.cumsum(generator.normal(0, 1.0, (frames, 3)), axis=0)
+    feet = generator.normal(0, 5.0, (frames, 4, 3)) + [0.0, -80.0, 0.0]
+    contacts = generator.uniform(0, 1, (frames, 4))
+    features = step_features(roots, feet, 60.0, contacts, 80.0)
+    assert features.shape == (frames - 1, STEP_FEATURES) and np.isfinite(features).all()
+    np.testing.assert_allclose(step_features(roots * 2.5, feet * 2.5, 60.0, contacts, 200.0), features, atol=1e-9)  # a giant
+    feet[:, 3, 1] = -100.0  # the right toe far below the rest: the stance point of every step
+    features = step_features(roots, feet, 60.0, contacts, 80.0)
+    np.testing.assert_allclose(features[:, 0], contacts[:-1, 3])  # its probability
+    np.testing.assert_allclose(features[:, 1], contacts[:-1, 2])  # its foot's other point's
+    np.testing.assert_allclose(features[:, 2], contacts[:-1, :2].max(axis=1))  # the other foot's surest
+    assert (features[:, 3] > 0.1).all()  # the other foot well above it, in legs

@@ -254,10 +254,11 @@ def test_generalisation_report_has_every_row_per_set(tiny_dataset, tmp_path):
     results = generalisation(str(run), {"again": str(run)}, sets=[("tiny val", str(tiny_dataset), "val"),
                                                                    ("nowhere", str(tmp_path / "none"), "val")], progress=False)
     rows = results["tiny val"]["rows"]
-    assert list(rows) == ["fused with its contacts (default)", "fused, told the floor (as the solver)",
+    assert list(rows) == ["fused, learned (default)", "fused by the contact rule (before the learned fusion)",
+                          "fused, told the floor (as the solver)",
                           "fused, at the network's ground level", "feet planted by the rule",
                           "network only", "earlier default (rule, 1-frame Gaussian)", "stance-foot solver", "again"]
-    assert rows["again"]["overall"]["mse_cm2"] == rows["fused with its contacts (default)"]["overall"]["mse_cm2"]
+    assert rows["again"]["overall"]["mse_cm2"] == rows["fused, learned (default)"]["overall"]["mse_cm2"]
     assert rows["feet planted by the rule"]["overall"]["mse_cm2"] != rows["again"]["overall"]["mse_cm2"]
     assert 0 <= results["tiny val"]["contacts"]["contact_precision"] <= 1
     assert "missing" in results["nowhere"]
@@ -303,3 +304,40 @@ def test_training_with_data_shares_balances_two_sets(tmp_path):
     assert [len(m) for m in shares.members] == [len(WindowDataset(preprocess(resolve([str(d)], "train"), 60.0, progress=False), 32, 8))
                                                 for d in (large, small)]
     assert sum(len(m) for m in shares.members) == len(windows)
+
+
+def test_learned_fusion_is_fitted_kept_in_the_checkpoint_and_used(tiny_dataset, tmp_path):
+    import numpy as np
+
+    from rootmotion.cli import main
+    from rootmotion.estimation import stitched_trajectory
+    from rootmotion.estimation.contacts import STEP_FEATURES
+    from rootmotion.models.estimator import load_estimator
+    from rootmotion.training.blend import blend_data, fit_blend
+
+    run = train(tiny_config(tiny_dataset, tmp_path / "run", epochs=1, representation="heading", contact_weight=1.0), progress=False)
+    estimator = load_estimator(run)
+    files = resolve([str(tiny_dataset)], "train")
+    chunks = blend_data(estimator, files, estimator.fps)
+    assert chunks and chunks[0][0].shape == (60, STEP_FEATURES) and chunks[0][3].shape == (60, 2)
+    estimator.blend = fit_blend(estimator, [str(tiny_dataset)], epochs=200)
+    features, stance, network, truth = (torch.tensor(np.stack([c[i] for c in chunks]), dtype=torch.float32) for i in range(4))
+    drift = lambda share: float((((share * stance + (1 - share) * network - truth).cumsum(1)) ** 2).sum(-1).mean())
+    with torch.no_grad():
+        learned = estimator.blend(features)[..., None]
+    assert 0 <= float(learned.min()) and float(learned.max()) <= 1
+    assert drift(learned) < min(drift(torch.zeros_like(learned)), drift(torch.ones_like(learned)), drift(torch.full_like(learned, 0.5)))
+    path = tmp_path / "blended.pt"
+    torch.save(estimator.checkpoint(), path)
+    loaded = load_estimator(path)
+    assert loaded.blend is not None and loaded.blend.config() == estimator.blend.config()
+    clip = preprocess(resolve([str(tiny_dataset)], "val"), 60.0, progress=False).clip(0)[0]
+    learned_path = stitched_trajectory(clip, loaded)
+    np.testing.assert_allclose(learned_path, stitched_trajectory(clip, estimator))
+    assert not np.allclose(learned_path, stitched_trajectory(clip, loaded, blend=False))  # the rule's ramp instead
+    # the command writes the fitted model, the run's own keys kept; a model without contacts is refused
+    assert main(["fit-blend", str(run / "best.pt"), "--data", str(tiny_dataset), "--out", str(tmp_path / "cli.pt")]) == 0
+    written = torch.load(tmp_path / "cli.pt", weights_only=True)
+    assert "blend" in written["estimator"] and "val_loss" in written
+    plain = train(tiny_config(tiny_dataset, tmp_path / "plain", epochs=1), progress=False)
+    assert main(["fit-blend", str(plain)]) == 2

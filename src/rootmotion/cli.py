@@ -193,6 +193,30 @@ def _generalisation(args: argparse.Namespace) -> int:
     return 0
 
 
+def _fit_blend(args: argparse.Namespace) -> int:
+    import io
+    import os
+
+    import torch
+
+    from .errors import InputError
+    from .formats import atomic_write
+    from .models.estimator import load_estimator
+    from .training.blend import fit_blend
+
+    path = os.path.join(args.model, "checkpoint.pt") if os.path.isdir(args.model) else args.model
+    estimator = load_estimator(path)
+    if not estimator.contact_points:
+        raise InputError("the model has no contact outputs, so there is nothing to fuse: train it with --contact-weight", path)
+    estimator.blend = fit_blend(estimator, args.data or ["bandai-namco"], clips_per_set=args.clips_per_set, seed=args.seed)
+    saved = torch.load(path, map_location="cpu", weights_only=True)
+    buffer = io.BytesIO()
+    torch.save({**saved, **estimator.checkpoint()}, buffer)  # a run's epoch, step and validation loss kept
+    atomic_write(args.out or path, buffer.getvalue())
+    print(f"{path} -> {args.out or path}: the learned fusion fitted on {', '.join(args.data or ['bandai-namco'])}")
+    return 0
+
+
 def _generate(args: argparse.Namespace) -> int:
     from . import procedural
 
@@ -486,6 +510,13 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--quiet", action="store_true", help="no progress bars")
     reproduce.set_defaults(run=_reproduce)
 
+    blend = commands.add_parser("fit-blend", help="fit a trained model's learned fusion of the stance foot's steps with its network's (ours)")
+    blend.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a model with contact outputs (train --contact-weight)")
+    blend.add_argument("--data", nargs="+", metavar="SPEC", help="its training data (default bandai-namco); each set counts alike")
+    blend.add_argument("--clips-per-set", type=_positive_int, default=500, metavar="N", help="clips of each set's train split, evenly spread (default 500)")
+    blend.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    blend.add_argument("--out", metavar="CHECKPOINT", help="where to write the model with its fusion (default: over the input)")
+    blend.set_defaults(run=_fit_blend)
     report = commands.add_parser("generalisation", help="a model on every validation set (Bandai-Namco, HDM05, CMU) against the stance-foot solver")
     report.add_argument("model", nargs="?", default="default", metavar="RUN_OR_CHECKPOINT", help="default: the shipped model")
     report.add_argument("--compare", nargs="+", metavar="LABEL=CHECKPOINT", help="other models in the same tables")

@@ -78,6 +78,57 @@ def stance_confidence(feet: np.ndarray, contacts: np.ndarray) -> tuple[np.ndarra
     return stance, contact_confidence(contacts[np.arange(len(stance)), stance])
 
 
+STEP_CONTEXT_S = 0.15  # the step features' context: means, minima and maxima over this many seconds either side
+STEP_FEATURES = 19
+
+
+def step_features(roots: np.ndarray, feet: np.ndarray, fps: float, contacts: np.ndarray, leg: float) -> np.ndarray:
+    """(T-1, ``STEP_FEATURES``) what the learned fusion (:class:`~rootmotion.models.blend.StepBlend`)
+    reads of each step t -> t+1, from the network's path ``roots`` (T, 3), the foot points
+    ``feet`` (T, F, 3, relative to the root; two per foot, the left foot's first), their
+    contact probabilities ``contacts`` (T, F) and the leg length: lengths in legs and
+    speeds in legs per second, so that they mean the same on any body and at any rate.
+
+    Per step: the stance point's probability, its foot's other point's, the other foot's
+    highest; how far the other foot's lowest point is above the stance point; the stance
+    point's speed under the root and its vertical speed; how fast the two feet move apart;
+    how far the stance foot's step and the network's disagree; the network's speed; whether
+    the stance point changed. Then means of five of them, minima of two and maxima of two
+    over ``STEP_CONTEXT_S`` either side."""
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
+
+    steps_at = np.arange(len(roots) - 1)
+    stance = stance_points(feet)
+    foot_of = np.arange(feet.shape[1]) // 2
+    partner = np.arange(feet.shape[1]) ^ 1  # the same foot's other point
+    lows = (feet[:-1, :, 1] + feet[1:, :, 1]) / 2
+    other_foot = foot_of[None, :] != foot_of[stance][:, None]
+    margin = (np.where(other_foot, lows, np.inf).min(axis=1) - lows[steps_at, stance]) / leg
+    stance_steps = -(feet[steps_at + 1, stance] - feet[steps_at, stance])
+    network_steps = np.diff(roots, axis=0)
+    per_second = fps / leg
+    lowest = lambda points: points[np.arange(len(points)), points[..., 1].argmin(axis=1)]
+    apart = np.diff(lowest(feet[:, 0:2]) - lowest(feet[:, 2:4]), axis=0)
+    horizontal = lambda vectors: np.linalg.norm(vectors[..., [0, 2]], axis=-1)
+    base = np.stack([
+        contacts[steps_at, stance],
+        contacts[steps_at, partner[stance]],
+        np.where(other_foot, contacts[:-1], -1.0).max(axis=1),
+        margin,
+        horizontal(stance_steps) * per_second,
+        horizontal(apart) * per_second,
+        -stance_steps[:, 1] * per_second,
+        horizontal(stance_steps - network_steps) * per_second,
+        horizontal(network_steps) * per_second,
+        np.concatenate([[0.0], (stance[1:] != stance[:-1]) * 1.0]),
+    ], axis=1)
+    size = 2 * max(int(round(STEP_CONTEXT_S * fps)), 1) + 1
+    context = [uniform_filter1d(base[:, [0, 2, 4, 5, 7]], size, axis=0, mode="nearest"),
+               minimum_filter1d(base[:, [0, 3]], size, axis=0, mode="nearest"),
+               maximum_filter1d(base[:, [0, 4]], size, axis=0, mode="nearest")]
+    return np.clip(np.nan_to_num(np.concatenate([base, *context], axis=1), posinf=20.0, neginf=-20.0), -20.0, 20.0)
+
+
 LEVEL_REACH_S = 3.0  # the level the stance foot stands on: averaged over about this many seconds
 
 

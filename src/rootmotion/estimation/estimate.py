@@ -10,7 +10,7 @@ from __future__ import annotations
 import functools
 import os
 import weakref
-from typing import Any, Callable
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 import torch
@@ -24,7 +24,7 @@ from ..kinematics import resample, resample_arrays
 from ..models.estimator import RootEstimator, check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
 from ..units import cm_per_unit, scaled
-from .contacts import plant_feet, plant_on_contacts, stance_confidence, stand_on_floor
+from .contacts import plant_feet, plant_on_contacts, stance_confidence, stance_points, stand_on_floor, step_features
 from .options import PRECISIONS, EstimateOptions, JointMap, options_from
 from .rootbone import to_root_motion
 from .stitch import body_jitter, default_hop, smooth_like_body, smooth_trajectory, stitch_windows
@@ -121,13 +121,85 @@ def network_for(estimator, precision: str = "auto"):
     return _BFLOAT16_COPIES[estimator]
 
 
+class NetworkPass(NamedTuple):
+    """What the windows give of a whole clip at the estimator's rate: the network's stitched
+    root path (T, 3) and contact probabilities (T, P; None for a model without), and what
+    the fusion and smoothing need of the clip's features (None where nothing asked): the
+    foot points relative to the root (T, F, 3), the leg length, the body's jitter (T,)."""
+
+    roots: np.ndarray
+    contacts: np.ndarray | None
+    feet: np.ndarray | None
+    leg: float | None
+    body_jitter: np.ndarray | None
+
+
+def network_pass(features, estimator, options: EstimateOptions, leg: bool = False) -> NetworkPass:
+    """The windows of ``features`` through the estimator's network, stitched
+    (:func:`.stitch.stitch_windows`), with the parts of the features that ``options`` will
+    need (``leg``: the leg length in any case)."""
+    length = estimator.window
+    hop = options.hop or default_hop(length)
+    if length > 1 and not 0 < hop < length:
+        raise InputError(f"the hop between windows must be between 1 and {length - 1} frames, got {hop}")
+    network = network_for(estimator, options.precision)
+    contacts = bool(getattr(estimator, "contact_points", None))  # the network predicts them: stitched with the root
+
+    @torch.inference_mode()
+    def predict(windows: np.ndarray, masks: np.ndarray) -> np.ndarray:
+        inputs = torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks)
+        if not contacts:
+            return network(*inputs).double().numpy()
+        roots, logits = network(*inputs, with_contacts=True)
+        return torch.cat([roots, torch.sigmoid(logits)], dim=-1).double().numpy()  # contact probabilities after the root
+
+    plant, smoothing, _ = _resolved(estimator, options)
+    points = getattr(estimator, "contact_points", None) or foot_joints(estimator.joint_names)  # the contacts' joints, if any
+    joints, feet = len(estimator.joint_names), [j - 1 for j in points]
+    if (plant or options.floor is not None) and getattr(estimator, "parents", None) is None:
+        raise InputError("foot planting and --floor need the model's skeleton (its parents); this model keeps none")
+    parts = {}  # what the windows see anyway, kept for the whole clip where something below needs it
+    if plant or options.floor is not None:
+        parts["feet"] = lambda block: split_features(block, joints)[1][:, feet]
+    if smoothing == "auto":
+        parts["body_jitter"] = lambda block: body_jitter(split_features(block, joints)[1])
+    if leg:
+        legs = leg_chains(estimator.joint_names, estimator.parents)
+        parts["leg"] = lambda block: leg_length(split_features(block, joints)[1][:, None], legs)  # per frame
+    features = _Recorded(features, parts)
+    stitched = stitch_windows(predict, features, length, hop, options.batch_size)
+    recorded = features.recorded
+    return NetworkPass(stitched[:, :3], stitched[:, 3:] if contacts else None, recorded.get("feet"),
+                       float(np.median(recorded["leg"])) if "leg" in recorded else None, recorded.get("body_jitter"))
+
+
+def _resolved(estimator, options: EstimateOptions) -> tuple[bool, float | str, bool]:
+    """``plant``, ``smoothing`` and ``contacts`` of the options, where None the estimator's own."""
+    smoothing = getattr(estimator, "smoothing", 0.0) if options.smoothing is None else options.smoothing
+    plant = getattr(estimator, "plants_feet", False) if options.plant is None else options.plant
+    contacts = bool(getattr(estimator, "contact_points", None))
+    from_contacts = contacts and (getattr(estimator, "plants_from_contacts", False) if options.contacts is None else options.contacts)
+    return plant, smoothing, from_contacts
+
+
+def learned_stance(blend, passed: NetworkPass, fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """The stance point of each step (:func:`.contacts.stance_points`) and the stance foot's
+    share of it as the learned fusion gives it (:class:`~rootmotion.models.blend.StepBlend`
+    of :func:`.contacts.step_features`), each (T-1,)."""
+    steps = step_features(passed.roots, passed.feet, fps, passed.contacts, passed.leg)
+    with torch.inference_mode():
+        share = blend(torch.from_numpy(steps).float()).double().numpy()
+    return stance_points(passed.feet), share
+
+
 def stitched_trajectory(features, estimator, options: EstimateOptions | None = None, **changes) -> np.ndarray:
     """Root positions (T, 3) in cm at the estimator's frame rate from features (T, C) (an
     array or :class:`ClipFeatures`): windows, network, stitching, foot planting, smoothing.
 
     Of the :class:`~.options.EstimateOptions` (or keyword ``changes`` to the defaults): ``plant``
     holds the feet that are down (:mod:`.contacts`: for a model with contact outputs, fused
-    with the stance foot where they say it is down; else the feet the estimate itself shows
+    with the stance foot where they say it is down, by the estimator's learned fusion where
+    it has one and ``blend`` allows; else the feet the estimate itself shows
     low and slow) and ``smoothing`` is the Gaussian's sigma in frames, or "auto" for as much
     as the body's own jitter asks (:func:`.stitch.smooth_like_body`); they default to the
     estimator's own ``plants_feet``, ``plants_from_contacts`` and ``smoothing`` (a trained
@@ -138,54 +210,24 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
     estimates: 5.05 cm² against 4.98 in float32), float32 elsewhere.
     """
     options = options_from(options, changes)
-    hop, batch_size, floor = options.hop, options.batch_size, options.floor
-    smoothing = getattr(estimator, "smoothing", 0.0) if options.smoothing is None else options.smoothing
-    plant = getattr(estimator, "plants_feet", False) if options.plant is None else options.plant
-    length = estimator.window
-    hop = hop or default_hop(length)
-    if length > 1 and not 0 < hop < length:
-        raise InputError(f"the hop between windows must be between 1 and {length - 1} frames, got {hop}")
-    network = network_for(estimator, options.precision)
-    contacts = bool(getattr(estimator, "contact_points", None))  # the network predicts them: stitched with the root
-    from_contacts = contacts and (getattr(estimator, "plants_from_contacts", False) if options.contacts is None else options.contacts)
-
-    @torch.inference_mode()
-    def predict(windows: np.ndarray, masks: np.ndarray) -> np.ndarray:
-        inputs = torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks)
-        if not contacts:
-            return network(*inputs).double().numpy()
-        roots, logits = network(*inputs, with_contacts=True)
-        return torch.cat([roots, torch.sigmoid(logits)], dim=-1).double().numpy()  # contact probabilities after the root
-
-    points = getattr(estimator, "contact_points", None) or foot_joints(estimator.joint_names)  # the contacts' joints, if any
-    joints, feet = len(estimator.joint_names), [j - 1 for j in points]
-    if (plant or floor is not None) and getattr(estimator, "parents", None) is None:
-        raise InputError("foot planting and --floor need the model's skeleton (its parents); this model keeps none")
-    parts = {}  # what the windows see anyway, kept for the whole clip where something below needs it
-    if plant or floor is not None:
-        parts["feet"] = lambda block: split_features(block, joints)[1][:, feet]
-    if smoothing == "auto":
-        parts["body_jitter"] = lambda block: body_jitter(split_features(block, joints)[1])
+    plant, smoothing, from_contacts = _resolved(estimator, options)
     in_legs = getattr(estimator, "floor_in_legs", None) if options.ground == "flat" else None  # the model's floor
-    if plant and (in_legs is not None or not from_contacts):  # the leg scales the floor, or the rule's speeds
-        legs = leg_chains(estimator.joint_names, estimator.parents)
-        parts["leg"] = lambda block: leg_length(split_features(block, joints)[1][:, None], legs)  # per frame
-    features = _Recorded(features, parts)
-    stitched = stitch_windows(predict, features, length, hop, batch_size)
-    roots, foot_points = stitched[:, :3], features.recorded.get("feet")
-    leg = float(np.median(features.recorded["leg"])) if "leg" in features.recorded else None
+    blend = getattr(estimator, "blend", None) if options.blend is not False and plant and from_contacts else None
+    # the leg scales the floor, the learned fusion's features or the rule's speeds
+    passed = network_pass(features, estimator, options, leg=plant and (in_legs is not None or blend is not None or not from_contacts))
+    roots, foot_points = passed.roots, passed.feet
     planted = None  # how surely each step holds a planted foot, for the smoothing
     if plant and from_contacts:
-        stance = stance_confidence(foot_points, stitched[:, 3:])
-        roots = plant_on_contacts(roots, foot_points, estimator.fps, stitched[:, 3:], None if in_legs is None else in_legs * leg, stance)
+        stance = stance_confidence(foot_points, passed.contacts) if blend is None else learned_stance(blend, passed, estimator.fps)
+        roots = plant_on_contacts(roots, foot_points, estimator.fps, passed.contacts, None if in_legs is None else in_legs * passed.leg, stance)
         planted = stance[1]
     elif plant:
-        roots = plant_feet(roots, foot_points, estimator.fps, leg)
+        roots = plant_feet(roots, foot_points, estimator.fps, passed.leg)
     if smoothing == "auto":
-        roots = smooth_like_body(roots, float(np.nanmean(features.recorded["body_jitter"])), planted)
+        roots = smooth_like_body(roots, float(np.nanmean(passed.body_jitter)), planted)
     else:
         roots = smooth_trajectory(roots, smoothing)
-    return roots if floor is None else stand_on_floor(roots, foot_points, estimator.fps, floor)
+    return roots if options.floor is None else stand_on_floor(roots, foot_points, estimator.fps, options.floor)
 
 
 class _Recorded:

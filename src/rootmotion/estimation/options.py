@@ -23,6 +23,8 @@ class EstimateOptions:
     down (None: the estimator's own choice). ``contacts``: fuse with the stance foot where the
     network's contact outputs say it is down, instead of planting the feet the estimate shows
     low and slow (None: the estimator's own choice, on for a model with contact outputs).
+    ``blend``: how surely each step's stance foot is down, by the estimator's learned fusion
+    where it has one (None or True) or by the contact rule's ramp (False).
     ``ground``: where those planted feet stand, "flat" (on the floor the model's training
     data stood on; a model that kept none: as "network") or "network" (at the level the network
     puts them: stairs and slopes).
@@ -42,6 +44,7 @@ class EstimateOptions:
     precision: str = "auto"
     plant: bool | None = None
     contacts: bool | None = None
+    blend: bool | None = None
     ground: str = "flat"
     floor: float | None = None
     joint_map: JointMap = None

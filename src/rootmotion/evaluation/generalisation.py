@@ -9,8 +9,9 @@ onto the model's skeleton (:mod:`rootmotion.features.rigs`), at its true frame r
 centimetres (its ``labels.csv``), estimated whole as ``rootmotion estimate`` does, and
 scored on the paper's windows (256 frames at 60 fps, every 16).
 
-Rows: the shipped estimate (the network fused with the stance foot where its contact
-outputs say it is down, on flat ground, smoothed as the body's jitter asks); the same told
+Rows: the shipped estimate (the network fused with the stance foot, each step's share
+given by its learned fusion, on flat ground, smoothed as the body's jitter asks); the same
+with the share from the contact rule's ramp instead (as shipped before the learned fusion); the same told
 each set's floor, as the solver is; the same with its planted feet at the level the network
 puts them (``--ground network``); the feet the estimate itself shows low and slow planted instead (the rule,
 for a model without contact outputs); the network alone (no planting); the earlier default
@@ -61,7 +62,8 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
         solver = KinematicBaseline.fit(clips, estimator.window)
         told = {"floor": solver.contact_height}
         rows = {
-            "fused with its contacts (default)": evaluate(estimator, windows, whole_clips=True),
+            "fused, learned (default)": evaluate(estimator, windows, whole_clips=True),
+            "fused by the contact rule (before the learned fusion)": evaluate(estimator, windows, whole_clips=True, blend=False),
             "fused, told the floor (as the solver)": evaluate(estimator, windows, whole_clips=True, **told),
             "fused, at the network's ground level": evaluate(estimator, windows, whole_clips=True, ground="network"),
             "feet planted by the rule": evaluate(estimator, windows, whole_clips=True, contacts=False),

@@ -21,6 +21,7 @@ from torch import Tensor, nn
 from ..errors import InputError
 from ..features.representations import make_representation
 from . import build
+from .blend import StepBlend
 
 
 class RootEstimator(nn.Module):
@@ -43,12 +44,16 @@ class RootEstimator(nn.Module):
         contact_points: list[int] | None = None,
         licence: str | None = None,
         floor_in_legs: float | None = None,
+        blend: dict[str, int] | None = None,
     ):
         super().__init__()
         self.licence = licence  # one line: the training data's terms, which the weights inherit
         # ours: where the training data's feet stood, in leg lengths (models.baselines.floor_in_legs),
         # the floor that planted feet are put on (rootmotion.estimation.contacts.plant_on_contacts)
         self.floor_in_legs = None if floor_in_legs is None else float(floor_in_legs)
+        # ours: the learned fusion of the stance foot's steps with the network's (rootmotion.models.blend),
+        # fitted after the network (rootmotion.training.blend); None: the contact rule's confidence
+        self.blend = None if blend is None else StepBlend(**blend)
         self.model_name = model_name
         self.model = build(model_name, **model_config)
         self.joint_names = list(joint_names)
@@ -128,6 +133,7 @@ class RootEstimator(nn.Module):
             **({"contact_points": self.contact_points} if self.contact_points else {}),
             **({"licence": self.licence} if self.licence else {}),
             **({"floor_in_legs": self.floor_in_legs} if self.floor_in_legs is not None else {}),
+            **({"blend": self.blend.config()} if self.blend is not None else {}),
         }
 
     def checkpoint(self) -> dict[str, Any]:
