@@ -85,6 +85,10 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
         *([f"- Floor: where a foot is down, its lowest point stands {estimator.floor_in_legs:.4f} leg lengths (hip to ankle) up, "
            "as its training data's did (the median over their frames); `--ground network` puts it where the network does instead."]
           if estimator.floor_in_legs is not None else []),
+        *(["- Fusion: each step's share of the stance foot against the network's own comes from a learned fusion "
+           f"({estimator.blend.config()['hidden']}-unit perceptron, `rootmotion/models/blend.py`), fitted after the network "
+           "by `rootmotion fit-blend` on the training sets' train splits, each set alike."]
+          if getattr(estimator, "blend", None) is not None else []),
         "",
         "## How it was trained",
         "",
