@@ -4,7 +4,10 @@ A network's root path is right on average but lets planted feet drift a little e
 and on capture it never saw (other studios and rigs) by a lot; the stance-foot solver holds
 a planted foot exactly and is lost whenever no foot is down (runs, jumps). A model with
 contact outputs reads from the pose which foot point is down, so the two are fused where
-they say so (:func:`plant_on_contacts`): the TransPose/WHAM way. A model without them plants
+they say so (:func:`plant_on_contacts`): the TransPose/WHAM way; how much of each step is
+the stance foot's comes from the model's learned fusion where it has one
+(:func:`step_features`, :mod:`rootmotion.models.blend`), else from the stance point's contact
+probability (:func:`stance_confidence`). A model without them plants
 the points its own path shows low and slow (:func:`plant_feet`), which cannot see a
 contact where the path itself is off.
 

@@ -134,10 +134,10 @@ class NetworkPass(NamedTuple):
     body_jitter: np.ndarray | None
 
 
-def network_pass(features, estimator, options: EstimateOptions, leg: bool = False) -> NetworkPass:
+def network_pass(features, estimator, options: EstimateOptions, with_leg: bool = False) -> NetworkPass:
     """The windows of ``features`` through the estimator's network, stitched
     (:func:`.stitch.stitch_windows`), with the parts of the features that ``options`` will
-    need (``leg``: the leg length in any case)."""
+    need (``with_leg``: the leg length in any case)."""
     length = estimator.window
     hop = options.hop or default_hop(length)
     if length > 1 and not 0 < hop < length:
@@ -163,7 +163,7 @@ def network_pass(features, estimator, options: EstimateOptions, leg: bool = Fals
         parts["feet"] = lambda block: split_features(block, joints)[1][:, feet]
     if smoothing == "auto":
         parts["body_jitter"] = lambda block: body_jitter(split_features(block, joints)[1])
-    if leg:
+    if with_leg:
         legs = leg_chains(estimator.joint_names, estimator.parents)
         parts["leg"] = lambda block: leg_length(split_features(block, joints)[1][:, None], legs)  # per frame
     features = _Recorded(features, parts)
@@ -214,7 +214,7 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
     in_legs = getattr(estimator, "floor_in_legs", None) if options.ground == "flat" else None  # the model's floor
     blend = getattr(estimator, "blend", None) if options.blend is not False and plant and from_contacts else None
     # the leg scales the floor, the learned fusion's features or the rule's speeds
-    passed = network_pass(features, estimator, options, leg=plant and (in_legs is not None or blend is not None or not from_contacts))
+    passed = network_pass(features, estimator, options, with_leg=plant and (in_legs is not None or blend is not None or not from_contacts))
     roots, foot_points = passed.roots, passed.feet
     planted = None  # how surely each step holds a planted foot, for the smoothing
     if plant and from_contacts:

@@ -42,7 +42,7 @@ def blend_data(estimator, files: list, fps: float) -> list[tuple[np.ndarray, ...
         features, truth = clips.clip(clip)
         if len(features) <= length:
             continue
-        passed = network_pass(features, estimator, options, leg=True)
+        passed = network_pass(features, estimator, options, with_leg=True)
         steps = step_features(passed.roots, passed.feet, fps, passed.contacts, passed.leg)
         at = np.arange(len(steps))
         stance = stance_points(passed.feet)
