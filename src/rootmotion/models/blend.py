@@ -20,16 +20,23 @@ from torch import Tensor, nn
 
 class StepBlend(nn.Module):
     """Step features (S, F), standardised by the training data's ``mean`` and ``std``, ->
-    (S,) weights in [0, 1]: the stance foot's share of each step."""
+    (S,) weights in [0, 1]: the stance foot's share of each step, the mean of ``members``
+    perceptrons fitted alike from other seeds (one alone moved HDM05's MSE by 10 %)."""
 
-    def __init__(self, features: int, hidden: int = 32):
+    def __init__(self, features: int, hidden: int = 32, members: int = 1):
         super().__init__()
-        self.layers = nn.Sequential(nn.Linear(features, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, 1))
+        self.members = nn.ModuleList(
+            nn.Sequential(nn.Linear(features, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, 1))
+            for _ in range(members))
         self.register_buffer("mean", torch.zeros(features))
         self.register_buffer("std", torch.ones(features))
 
+    def member(self, index: int, features: Tensor) -> Tensor:
+        return torch.sigmoid(self.members[index]((features - self.mean) / self.std))[..., 0]
+
     def forward(self, features: Tensor) -> Tensor:
-        return torch.sigmoid(self.layers((features - self.mean) / self.std))[..., 0]
+        return torch.stack([self.member(index, features) for index in range(len(self.members))]).mean(dim=0)
 
     def config(self) -> dict[str, int]:
-        return {"features": self.layers[0].in_features, "hidden": self.layers[0].out_features}
+        first = self.members[0][0]
+        return {"features": first.in_features, "hidden": first.out_features, "members": len(self.members)}
