@@ -74,6 +74,13 @@ def stance_points(feet: np.ndarray) -> np.ndarray:
     return (feet[:-1, :, 1] + feet[1:, :, 1]).argmin(axis=-1)
 
 
+def stance_steps(feet: np.ndarray, stance: np.ndarray) -> np.ndarray:
+    """(T-1, 3) the root's step t -> t+1 that holds the stance point ``stance`` (T-1,) of the
+    foot points ``feet`` (T, F, 3, relative to the root) still: the opposite of its motion."""
+    steps_at = np.arange(len(stance))
+    return -(feet[steps_at + 1, stance] - feet[steps_at, stance])
+
+
 def stance_confidence(feet: np.ndarray, contacts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The stance point of each step t -> t+1 (:func:`stance_points`) and how surely it is
     planted (:func:`contact_confidence` of its probability), each (T-1,)."""
@@ -85,12 +92,14 @@ STEP_CONTEXT_S = 0.15  # the step features' context: means, minima and maxima ov
 STEP_FEATURES = 19
 
 
-def step_features(roots: np.ndarray, feet: np.ndarray, fps: float, contacts: np.ndarray, leg: float) -> np.ndarray:
+def step_features(roots: np.ndarray, feet: np.ndarray, fps: float, contacts: np.ndarray, leg: float,
+                  stance: np.ndarray | None = None) -> np.ndarray:
     """(T-1, ``STEP_FEATURES``) what the learned fusion (:class:`~rootmotion.models.blend.StepBlend`)
     reads of each step t -> t+1, from the network's path ``roots`` (T, 3), the foot points
     ``feet`` (T, F, 3, relative to the root; two per foot, the left foot's first), their
-    contact probabilities ``contacts`` (T, F) and the leg length: lengths in legs and
-    speeds in legs per second, so that they mean the same on any body and at any rate.
+    contact probabilities ``contacts`` (T, F) and the leg length (``stance``: their
+    :func:`stance_points`, where the caller has them): lengths in legs and speeds in legs
+    per second, so that they mean the same on any body and at any rate.
 
     Per step: the stance point's probability, its foot's other point's, the other foot's
     highest; how far the other foot's lowest point is above the stance point; the stance
@@ -101,13 +110,13 @@ def step_features(roots: np.ndarray, feet: np.ndarray, fps: float, contacts: np.
     from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 
     steps_at = np.arange(len(roots) - 1)
-    stance = stance_points(feet)
+    stance = stance_points(feet) if stance is None else stance
     foot_of = np.arange(feet.shape[1]) // 2
     partner = np.arange(feet.shape[1]) ^ 1  # the same foot's other point
     lows = (feet[:-1, :, 1] + feet[1:, :, 1]) / 2
     other_foot = foot_of[None, :] != foot_of[stance][:, None]
     margin = (np.where(other_foot, lows, np.inf).min(axis=1) - lows[steps_at, stance]) / leg
-    stance_steps = -(feet[steps_at + 1, stance] - feet[steps_at, stance])
+    held = stance_steps(feet, stance)
     network_steps = np.diff(roots, axis=0)
     per_second = fps / leg
     lowest = lambda points: points[np.arange(len(points)), points[..., 1].argmin(axis=1)]
@@ -118,10 +127,10 @@ def step_features(roots: np.ndarray, feet: np.ndarray, fps: float, contacts: np.
         contacts[steps_at, partner[stance]],
         np.where(other_foot, contacts[:-1], -1.0).max(axis=1),
         margin,
-        horizontal(stance_steps) * per_second,
+        horizontal(held) * per_second,
         horizontal(apart) * per_second,
-        -stance_steps[:, 1] * per_second,
-        horizontal(stance_steps - network_steps) * per_second,
+        -held[:, 1] * per_second,
+        horizontal(held - network_steps) * per_second,
         horizontal(network_steps) * per_second,
         np.concatenate([[0.0], (stance[1:] != stance[:-1]) * 1.0]),
     ], axis=1)
@@ -179,11 +188,10 @@ def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts:
         return roots
     from scipy.ndimage import gaussian_filter1d
 
-    steps_at = np.arange(len(roots) - 1)
     stance, weight = stance_confidence(feet, contacts) if stance is None else stance  # (T-1,) each
-    stance_steps = -(feet[steps_at + 1, stance] - feet[steps_at, stance])  # the root's step that holds the point still
+    held = stance_steps(feet, stance)
     steps = np.diff(roots, axis=0)
-    steps[:, [0, 2]] = weight[:, None] * stance_steps[:, [0, 2]] + (1.0 - weight[:, None]) * steps[:, [0, 2]]
+    steps[:, [0, 2]] = weight[:, None] * held[:, [0, 2]] + (1.0 - weight[:, None]) * steps[:, [0, 2]]
     stance, weight = np.append(stance, stance[-1]), np.append(weight, weight[-1])  # per frame: the last keeps the last step's
     point = feet[np.arange(len(roots)), stance]  # (T, 3)
     fused = roots.copy()

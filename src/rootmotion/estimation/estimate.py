@@ -186,10 +186,11 @@ def learned_stance(blend, passed: NetworkPass, fps: float) -> tuple[np.ndarray, 
     """The stance point of each step (:func:`.contacts.stance_points`) and the stance foot's
     share of it as the learned fusion gives it (:class:`~rootmotion.models.blend.StepBlend`
     of :func:`.contacts.step_features`), each (T-1,)."""
-    steps = step_features(passed.roots, passed.feet, fps, passed.contacts, passed.leg)
+    stance = stance_points(passed.feet)
+    steps = step_features(passed.roots, passed.feet, fps, passed.contacts, passed.leg, stance)
     with torch.inference_mode():
         share = blend(torch.from_numpy(steps).float()).double().numpy()
-    return stance_points(passed.feet), share
+    return stance, share
 
 
 def stitched_trajectory(features, estimator, options: EstimateOptions | None = None, **changes) -> np.ndarray:

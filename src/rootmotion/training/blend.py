@@ -25,7 +25,7 @@ import numpy as np
 import torch
 
 from ..datasets import preprocess, resolve
-from ..estimation.contacts import STEP_FEATURES, stance_points, step_features
+from ..estimation.contacts import STEP_FEATURES, stance_points, stance_steps, step_features
 from ..estimation.estimate import network_pass
 from ..estimation.options import EstimateOptions
 from ..features.rigs import rig_of
@@ -47,15 +47,14 @@ def blend_data(estimator, files: list, fps: float) -> list[tuple[np.ndarray, ...
         if len(features) <= length:
             continue
         passed = network_pass(features, estimator, options, with_leg=True)
-        steps = step_features(passed.roots, passed.feet, fps, passed.contacts, passed.leg)
-        at = np.arange(len(steps))
         stance = stance_points(passed.feet)
-        stance_steps = -(passed.feet[at + 1, stance] - passed.feet[at, stance])[:, [0, 2]]
+        steps = step_features(passed.roots, passed.feet, fps, passed.contacts, passed.leg, stance)
+        held = stance_steps(passed.feet, stance)[:, [0, 2]]
         network_steps = np.diff(passed.roots, axis=0)[:, [0, 2]]
         true_steps = np.diff(np.asarray(truth, np.float64), axis=0)[:, [0, 2]]
         for first in range(0, len(steps) - length + 1, max(int(round(CHUNK_HOP_S * fps)), 1)):
             part = slice(first, first + length)
-            chunks.append((steps[part], stance_steps[part], network_steps[part], true_steps[part]))
+            chunks.append((steps[part], held[part], network_steps[part], true_steps[part]))
     return chunks
 
 
