@@ -225,3 +225,22 @@ def test_overfits_a_tiny_batch(name: str, options: dict) -> None:
         optimizer.step()
         losses.append(loss.item())
     assert losses[-1] < 0.5 * losses[0], losses
+
+
+@pytest.mark.parametrize("kernel", [1, 15])
+def test_step_blend_reads_its_kernel_of_steps_and_rebuilds_from_its_config(kernel: int) -> None:
+    from rootmotion.models.blend import StepBlend
+
+    torch.manual_seed(0)
+    blend = StepBlend(19, 8, members=2, kernel=kernel).eval()
+    features = torch.randn(80, 19)
+    changed = features.clone()
+    changed[40] += 3.0
+    with torch.no_grad():
+        moved = (blend(changed) - blend(features)).abs() > 1e-7
+        assert moved[40] and not moved[:40 - kernel // 2].any() and not moved[41 + kernel // 2:].any()
+        assert moved[40 - kernel // 2:41 + kernel // 2].all()  # every step whose kernel holds the change
+        assert torch.allclose(blend(features[None, :])[0], blend(features))  # batched chunks alike
+        rebuilt = StepBlend(**blend.config())
+        rebuilt.load_state_dict(blend.state_dict())
+        assert torch.allclose(rebuilt(features), blend(features))

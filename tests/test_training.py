@@ -318,13 +318,14 @@ def test_learned_fusion_is_fitted_kept_in_the_checkpoint_and_used(tiny_dataset, 
     run = train(tiny_config(tiny_dataset, tmp_path / "run", epochs=1, representation="heading", contact_weight=1.0), progress=False)
     estimator = load_estimator(run)
     files = resolve([str(tiny_dataset)], "train")
-    chunks = blend_data(estimator, files, estimator.fps)
-    assert chunks and chunks[0][0].shape == (60, STEP_FEATURES) and chunks[0][3].shape == (60, 2)
+    chunks = blend_data(estimator, files, estimator.fps, margin=7)  # the steps either side its 15-step kernel reads
+    assert chunks and chunks[0][0].shape == (74, STEP_FEATURES) and chunks[0][3].shape == (60, 2)
     estimator.blend = fit_blend(estimator, [str(tiny_dataset)], epochs=200)
+    assert estimator.blend.config()["kernel"] == 15
     features, stance, network, truth = (torch.tensor(np.stack([c[i] for c in chunks]), dtype=torch.float32) for i in range(4))
     drift = lambda share: float((((share * stance + (1 - share) * network - truth).cumsum(1)) ** 2).sum(-1).mean())
     with torch.no_grad():
-        learned = estimator.blend(features)[..., None]
+        learned = estimator.blend(features)[:, 7:67, None]
     assert 0 <= float(learned.min()) and float(learned.max()) <= 1
     assert drift(learned) < min(drift(torch.zeros_like(learned)), drift(torch.ones_like(learned)), drift(torch.full_like(learned, 0.5)))
     path = tmp_path / "blended.pt"
@@ -341,3 +342,5 @@ def test_learned_fusion_is_fitted_kept_in_the_checkpoint_and_used(tiny_dataset, 
     assert "blend" in written["estimator"] and "val_loss" in written
     plain = train(tiny_config(tiny_dataset, tmp_path / "plain", epochs=1), progress=False)
     assert main(["fit-blend", str(plain)]) == 2
+    with pytest.raises(SystemExit):  # a kernel without a middle step
+        main(["fit-blend", str(run / "best.pt"), "--kernel", "4"])

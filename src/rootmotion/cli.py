@@ -208,7 +208,8 @@ def _fit_blend(args: argparse.Namespace) -> int:
     estimator = load_estimator(path)
     if not estimator.contact_points:
         raise InputError("the model has no contact outputs, so there is nothing to fuse: train it with --contact-weight", path)
-    estimator.blend = fit_blend(estimator, args.data or ["bandai-namco"], clips_per_set=args.clips_per_set, seed=args.seed)
+    estimator.blend = fit_blend(estimator, args.data or ["bandai-namco"], clips_per_set=args.clips_per_set, seed=args.seed,
+                                kernel=args.kernel)
     saved = torch.load(path, map_location="cpu", weights_only=True)
     buffer = io.BytesIO()
     torch.save({**saved, **estimator.checkpoint()}, buffer)  # a run's epoch, step and validation loss kept
@@ -348,6 +349,13 @@ def _positive_int(text: str) -> int:
         value = 0
     if value <= 0:
         raise argparse.ArgumentTypeError(f"must be a positive whole number, got {text}")
+    return value
+
+
+def _odd_int(text: str) -> int:
+    value = _positive_int(text)
+    if value % 2 == 0:
+        raise argparse.ArgumentTypeError(f"must be odd (as many steps either side), got {text}")
     return value
 
 
@@ -514,6 +522,8 @@ def build_parser() -> argparse.ArgumentParser:
     blend.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a model with contact outputs (train --contact-weight)")
     blend.add_argument("--data", nargs="+", metavar="SPEC", help="its training data (default bandai-namco); each set counts alike")
     blend.add_argument("--clips-per-set", type=_positive_int, default=500, metavar="N", help="clips of each set's train split, evenly spread (default 500)")
+    blend.add_argument("--kernel", type=_odd_int, default=15, metavar="STEPS",
+                       help="steps each step's share is read from, odd (default 15, a quarter second at 60 fps; 1: each step alone)")
     blend.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
     blend.add_argument("--out", metavar="CHECKPOINT", help="where to write the model with its fusion (default: over the input)")
     blend.set_defaults(run=_fit_blend)

@@ -6,10 +6,12 @@ The fixed rule (the network's contact probability of the stance point, ramped) t
 network exactly where it is wrong: in HDM05's kicks it gives a foot stepping off at 2 m/s
 a probability of 0.9 and the foot that lands and stays 0.3-0.8, and on runs the rules a
 person writes from the pose (the stance point low, or slow under the root) fail, because
-a landing foot is low and moves with the body. This small perceptron reads both, the
+a landing foot is low and moves with the body. This small network reads both, the
 network's probabilities and what the pose shows (:func:`~rootmotion.estimation.contacts.step_features`),
-and is fitted after the network on the training clips so that the blended path stays on
-the ground truth's (:mod:`rootmotion.training.blend`). Ours, not the paper's.
+over a quarter of a second of steps around each (a foot that has stayed down through a
+kick, or one about to land), and is fitted after the network on the training clips so that
+the blended path stays on the ground truth's (:mod:`rootmotion.training.blend`). Ours, not
+the paper's.
 """
 
 from __future__ import annotations
@@ -18,16 +20,35 @@ import torch
 from torch import Tensor, nn
 
 
-class StepBlend(nn.Module):
-    """Step features (S, F), standardised by the training data's ``mean`` and ``std``, ->
-    (S,) weights in [0, 1]: the stance foot's share of each step, the mean of ``members``
-    perceptrons fitted alike from other seeds (one alone moved HDM05's MSE by 10 %)."""
+class _OverSteps(nn.Module):
+    """A 1D convolution over the steps of (..., S, F) features: each step's first layer reads
+    ``kernel`` steps around it (edges repeated)."""
 
-    def __init__(self, features: int, hidden: int = 32, members: int = 1):
+    def __init__(self, features: int, hidden: int, kernel: int):
         super().__init__()
+        self.conv = nn.Conv1d(features, hidden, kernel, padding=kernel // 2, padding_mode="replicate")
+
+    def forward(self, features: Tensor) -> Tensor:
+        flat = features.reshape(-1, *features.shape[-2:]).transpose(1, 2)
+        return self.conv(flat).transpose(1, 2).reshape(*features.shape[:-1], -1)
+
+
+class StepBlend(nn.Module):
+    """Step features (..., S, F), standardised by the training data's ``mean`` and ``std``,
+    -> (..., S) weights in [0, 1]: the stance foot's share of each step, the mean of
+    ``members`` small networks fitted alike from other seeds (one alone moved HDM05's MSE by
+    10 %). Each one's first layer reads ``kernel`` steps centred on the step (1: that step
+    alone, a perceptron), the rest that step's own."""
+
+    def __init__(self, features: int, hidden: int = 32, members: int = 1, kernel: int = 1):
+        super().__init__()
+        if kernel < 1 or kernel % 2 == 0:
+            raise ValueError(f"the blend's kernel must be a positive odd number of steps, got {kernel}")
+        first = (lambda: nn.Linear(features, hidden)) if kernel == 1 else (lambda: _OverSteps(features, hidden, kernel))
         self.members = nn.ModuleList(
-            nn.Sequential(nn.Linear(features, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, 1))
+            nn.Sequential(first(), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, 1))
             for _ in range(members))
+        self.kernel = kernel
         self.register_buffer("mean", torch.zeros(features))
         self.register_buffer("std", torch.ones(features))
 
@@ -38,5 +59,6 @@ class StepBlend(nn.Module):
         return torch.stack([self.member(index, features) for index in range(len(self.members))]).mean(dim=0)
 
     def config(self) -> dict[str, int]:
-        first = self.members[0][0]
-        return {"features": first.in_features, "hidden": first.out_features, "members": len(self.members)}
+        second = self.members[0][2]
+        return {"features": int(self.mean.numel()), "hidden": second.in_features, "members": len(self.members),
+                **({"kernel": self.kernel} if self.kernel > 1 else {})}

@@ -86,7 +86,8 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
            "as its training data's did (the median over their frames); `--ground network` puts it where the network does instead."]
           if estimator.floor_in_legs is not None else []),
         *(["- Fusion: each step's share of the stance foot against the network's own comes from a learned fusion "
-           f"(the mean of {estimator.blend.config()['members']} perceptrons of {estimator.blend.config()['hidden']} units, "
+           f"(the mean of {estimator.blend.config()['members']} small networks of {estimator.blend.config()['hidden']} units, "
+           f"each reading {estimator.blend.config().get('kernel', 1)} steps around the step, "
            "`rootmotion/models/blend.py`), fitted after the network "
            "by `rootmotion fit-blend` on the training sets' train splits, each set alike."]
           if getattr(estimator, "blend", None) is not None else []),

@@ -15,8 +15,21 @@ with the drift through 1-s chunks laid end to end 4.61 / 38.2 / 337 (seed 0), 3.
 329 (seed 1); 0.67-s chunks 4.63 / 41.2 / 326; 2-s and 4-s chunks leave out most of HDM05's
 clips (1-2 s long), 62.7 and 99.6 on it; 1-s chunks every 0.5 s 3.41 / 42.3 / 351, every
 0.25 s 2.59-3.11 / 34.9-41.3 / 328-360 over three seeds, 64 units 3.15 / 40.5 / 362. The mean
-of three (seeds 1-3, chunks every 0.25 s, the default): 2.98 / 36.5 / 360, HDM05's sports 16.0
-against one's 15.7-19.4.
+of three (seeds 1-3, chunks every 0.25 s): 2.98 / 36.5 / 360, HDM05's sports 16.0 against
+one's 15.7-19.4; seeds 4-6 3.24 / 34.5 / 352, sports 16.1; nine (seeds 1-9) 3.06 / 34.6 /
+351, sports 15.7.
+
+Each share read from the 15 steps around its step (a quarter second, ``kernel``; each
+chunk's features carry the 7 steps either side, so that the fit sees what use sees), the
+default: seeds 1-3 3.03 / 33.9 / 354, HDM05's sports 13.4 (the solver's 14.0) and exercises
+1.5 (3.1); seeds 4-6 2.68 / 32.7 / 365, sports 13.8. Without the steps either side (the chunk's edges repeated) 2.94
+/ 34.0 / 357, seeds 4-6 2.95 / 34.2 / 335, sports 13.2 and 17.0; 31 steps 3.03 / 35.7 /
+373. Not kept: the network's path made wrong by a slowly varying error of up to 0.6 legs
+per second in a copy of each clip, so that the fusion learns not to trust the network where
+the stance foot says otherwise (what it meets on other studios' capture): 4.09 / 36.4 / 399,
+sports 14.1, seeds 4-6 3.35 / 38.5 / 380, sports 17.7 (0.3 and 1.0 legs per second, and two
+copies, no better); the network's own step and its disagreement with the stance foot's left
+out: 4.02 / 43.2 / 380.
 """
 
 from __future__ import annotations
@@ -35,9 +48,11 @@ CHUNK_S = 1.0
 CHUNK_HOP_S = 0.25  # between chunk starts: each step in four chunks
 
 
-def blend_data(estimator, files: list, fps: float) -> list[tuple[np.ndarray, ...]]:
-    """Per chunk of every clip of ``files``: its steps' features (L, F), the stance foot's
-    steps, the network's and the truth's (L, 2 each, horizontal)."""
+def blend_data(estimator, files: list, fps: float, margin: int = 0) -> list[tuple[np.ndarray, ...]]:
+    """Per chunk of every clip of ``files``: its steps' features (L + 2 ``margin``, F: the
+    steps either side that a blend reading several steps sees, repeated at the clip's ends
+    as it pads them in use), the stance foot's steps, the network's and the truth's (L, 2
+    each, horizontal)."""
     clips = preprocess(files, fps, progress=False, rig=rig_of(estimator))
     length = max(int(round(CHUNK_S * fps)), 2)
     options = EstimateOptions(smoothing=0, plant=True)
@@ -49,17 +64,18 @@ def blend_data(estimator, files: list, fps: float) -> list[tuple[np.ndarray, ...
         passed = network_pass(features, estimator, options, with_leg=True)
         stance = stance_points(passed.feet)
         steps = step_features(passed.roots, passed.feet, fps, passed.contacts, passed.leg, stance)
+        padded = np.pad(steps, ((margin, margin), (0, 0)), mode="edge")
         held = stance_steps(passed.feet, stance)[:, [0, 2]]
         network_steps = np.diff(passed.roots, axis=0)[:, [0, 2]]
         true_steps = np.diff(np.asarray(truth, np.float64), axis=0)[:, [0, 2]]
         for first in range(0, len(steps) - length + 1, max(int(round(CHUNK_HOP_S * fps)), 1)):
             part = slice(first, first + length)
-            chunks.append((steps[part], held[part], network_steps[part], true_steps[part]))
+            chunks.append((padded[first:first + length + 2 * margin], held[part], network_steps[part], true_steps[part]))
     return chunks
 
 
 def fit_blend(estimator, data: list[str], split: str = "train", clips_per_set: int = 500, epochs: int = 60,
-              hidden: int = 32, members: int = 3, seed: int = 1) -> StepBlend:
+              hidden: int = 32, members: int = 3, seed: int = 1, kernel: int = 15) -> StepBlend:
     """A :class:`StepBlend` of ``members`` perceptrons (seeds ``seed``, ``seed + 1``, ...) for
     ``estimator``, fitted on up to ``clips_per_set`` clips (evenly spread) of each of the
     ``data`` sets' ``split``."""
@@ -68,7 +84,7 @@ def fit_blend(estimator, data: list[str], split: str = "train", clips_per_set: i
         files = resolve([spec], split)
         if files:
             files = files[:: max(len(files) // clips_per_set, 1)][:clips_per_set]
-            per_set.append(blend_data(estimator, files, estimator.fps))
+            per_set.append(blend_data(estimator, files, estimator.fps, kernel // 2))
     per_set = [chunks for chunks in per_set if chunks]
     if not per_set:
         raise ValueError("no training clips long enough to fit the fusion on")
@@ -76,20 +92,20 @@ def fit_blend(estimator, data: list[str], split: str = "train", clips_per_set: i
                                         for i in range(4))
     weights = torch.cat([torch.full((len(chunks),), 1.0 / len(chunks)) for chunks in per_set])
     weights /= weights.mean()  # every set alike
-    blend = StepBlend(STEP_FEATURES, hidden, members)
-    flat = features.reshape(-1, STEP_FEATURES)
+    blend = StepBlend(STEP_FEATURES, hidden, members, kernel)
+    length, margin = truth.shape[1], kernel // 2
+    flat = features[:, margin:margin + length].reshape(-1, STEP_FEATURES)
     blend.mean.copy_(flat.mean(dim=0))
     blend.std.copy_(flat.std(dim=0).clamp_min(1e-6))
-    length = features.shape[1]
     for index in range(members):
         torch.manual_seed(seed + index)
-        for layer in blend.members[index]:
-            if isinstance(layer, torch.nn.Linear):
+        for layer in blend.members[index].modules():
+            if isinstance(layer, (torch.nn.Linear, torch.nn.Conv1d)):
                 layer.reset_parameters()
         optimizer = torch.optim.Adam(blend.members[index].parameters(), 3e-3)
         for _ in range(epochs):
             for batch in torch.randperm(len(features)).split(256):
-                share = blend.member(index, features[batch])[..., None]
+                share = blend.member(index, features[batch])[:, margin:margin + length, None]
                 error = share * stance[batch] + (1 - share) * network[batch] - truth[batch]  # (B, L, 2)
                 drift = (error.cumsum(dim=1) ** 2).sum(dim=-1).mean(dim=1) / length
                 loss = ((drift + (error ** 2).sum(dim=-1).mean(dim=1)) * weights[batch]).mean()
