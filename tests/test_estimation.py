@@ -369,3 +369,19 @@ def test_step_features_mean_the_same_on_any_body_and_follow_the_stance_point():
     np.testing.assert_allclose(features[:, 1], contacts[:-1, 2])  # its foot's other point's
     np.testing.assert_allclose(features[:, 2], contacts[:-1, :2].max(axis=1))  # the other foot's surest
     assert (features[:, 3] > 0.1).all()  # the other foot well above it, in legs
+
+
+def test_a_body_standing_still_gets_the_stance_foot_whole_whatever_the_learned_fusion_says():
+    from rootmotion.estimation.contacts import STANDING
+    from rootmotion.estimation.estimate import NetworkPass, learned_stance
+
+    frames = 40
+    feet = np.tile([[-10.0, -80.0, 0.0], [-10.0, -84.0, 12.0], [10.0, -80.0, 0.0], [10.0, -84.0, 12.0]], (frames, 1, 1))
+    feet[:, :, 0] += np.sin(np.arange(frames) / 6.0)[:, None] * 0.5  # the hips sway over still feet
+    roots = np.zeros((frames, 3))
+    unsure = lambda steps: torch.full(steps.shape[:-1], 0.3)  # a fusion that trusts the network
+    for probability, moving, whole in ((0.95, 0.0, True), (STANDING[0] - 0.1, 0.0, False), (0.95, 1.0, False)):
+        moved = feet.copy()
+        moved[:, :, 2] -= np.arange(frames)[:, None] * moving  # 60 cm/s under the root: walking
+        stance, share = learned_stance(unsure, NetworkPass(roots, np.full((frames, 4), probability), moved, 80.0, None), 60.0)
+        assert len(share) == frames - 1 and np.allclose(share, 1.0 if whole else 0.3)

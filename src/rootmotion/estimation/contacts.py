@@ -141,6 +141,20 @@ def step_features(roots: np.ndarray, feet: np.ndarray, fps: float, contacts: np.
     return np.clip(np.nan_to_num(np.concatenate([base, *context], axis=1), posinf=20.0, neginf=-20.0), -20.0, 20.0)
 
 
+STANDING = (0.8, 0.3)  # both feet's contact probabilities above the first, the stance point under the root slower than the second (legs/s)
+
+
+def standing_still(steps: np.ndarray) -> np.ndarray:
+    """(S,) which steps of the features ``steps`` (:func:`step_features`) stand still: both
+    feet surely down and the stance point hardly moving under the root. The learned fusion
+    gives these the stance foot's step whole, as the solver does; left to the fusion, a
+    standing gesture drifted a millimetre (Bandai-Namco val's bye 0.020 cm² against the
+    solver's 0.0025; held: 0.0071, the rest its floor). Probabilities over 0.9 and speeds
+    under 0.2 held bye but not byebye; over 0.7 and under 0.5 cost HDM05 37.2 against 33.9."""
+    sure, slow = STANDING
+    return (steps[:, 0] > sure) & (steps[:, 2] > sure) & (steps[:, 4] < slow)
+
+
 LEVEL_REACH_S = 3.0  # the level the stance foot stands on: averaged over about this many seconds
 
 

@@ -24,7 +24,8 @@ from ..kinematics import resample, resample_arrays
 from ..models.estimator import RootEstimator, check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
 from ..units import cm_per_unit, scaled
-from .contacts import plant_feet, plant_on_contacts, stance_confidence, stance_points, stand_on_floor, step_features
+from .contacts import (plant_feet, plant_on_contacts, stance_confidence, stance_points, stand_on_floor, standing_still,
+                       step_features)
 from .options import PRECISIONS, EstimateOptions, JointMap, options_from
 from .rootbone import to_root_motion
 from .stitch import body_jitter, default_hop, smooth_like_body, smooth_trajectory, stitch_windows
@@ -185,12 +186,13 @@ def _resolved(estimator, options: EstimateOptions) -> tuple[bool, float | str, b
 def learned_stance(blend, passed: NetworkPass, fps: float) -> tuple[np.ndarray, np.ndarray]:
     """The stance point of each step (:func:`.contacts.stance_points`) and the stance foot's
     share of it as the learned fusion gives it (:class:`~rootmotion.models.blend.StepBlend`
-    of :func:`.contacts.step_features`), each (T-1,)."""
+    of :func:`.contacts.step_features`; all of it where the body stands still,
+    :func:`.contacts.standing_still`), each (T-1,)."""
     stance = stance_points(passed.feet)
     steps = step_features(passed.roots, passed.feet, fps, passed.contacts, passed.leg, stance)
     with torch.inference_mode():
         share = blend(torch.from_numpy(steps).float()).double().numpy()
-    return stance, share
+    return stance, np.where(standing_still(steps), 1.0, share)
 
 
 def stitched_trajectory(features, estimator, options: EstimateOptions | None = None, **changes) -> np.ndarray:
