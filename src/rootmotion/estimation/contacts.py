@@ -152,7 +152,8 @@ def standing_still(steps: np.ndarray) -> np.ndarray:
     solver's 0.0025; held: 0.0071, the rest its floor). Probabilities over 0.9 and speeds
     under 0.2 held bye but not byebye; over 0.7 and under 0.5 cost HDM05 37.2 against 33.9."""
     sure, slow = STANDING
-    return (steps[:, 0] > sure) & (steps[:, 2] > sure) & (steps[:, 4] < slow)
+    stance_point, other_foot, stance_speed = steps[:, 0], steps[:, 2], steps[:, 4]  # as step_features lays them out
+    return (stance_point > sure) & (other_foot > sure) & (stance_speed < slow)
 
 
 LEVEL_REACH_S = 3.0  # the level the stance foot stands on: averaged over about this many seconds

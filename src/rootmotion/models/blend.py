@@ -48,7 +48,7 @@ class StepBlend(nn.Module):
         self.members = nn.ModuleList(
             nn.Sequential(first(), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, 1))
             for _ in range(members))
-        self.kernel = kernel
+        self.hidden, self.kernel = hidden, kernel
         self.register_buffer("mean", torch.zeros(features))
         self.register_buffer("std", torch.ones(features))
 
@@ -59,6 +59,5 @@ class StepBlend(nn.Module):
         return torch.stack([self.member(index, features) for index in range(len(self.members))]).mean(dim=0)
 
     def config(self) -> dict[str, int]:
-        second = self.members[0][2]
-        return {"features": int(self.mean.numel()), "hidden": second.in_features, "members": len(self.members),
+        return {"features": int(self.mean.numel()), "hidden": self.hidden, "members": len(self.members),
                 **({"kernel": self.kernel} if self.kernel > 1 else {})}
