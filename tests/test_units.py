@@ -55,13 +55,11 @@ def test_a_clip_in_metres_comes_back_in_metres_with_the_centimetre_estimate(walk
     np.testing.assert_allclose(estimate(metres, model, precision="float32", floor=5.0).root_positions * 100, in_cm.root_positions, atol=1e-6)
     metres.save(tmp_path / "metres.bvh")
     written = estimate_file(tmp_path / "metres.bvh", tmp_path / "metres-root.bvh", model, block_bytes=4000, precision="float32", floor=5.0)
-    # against the clip as the file holds it: its text differs from the clip in float32's last digits (5e-9 in the
-    # rotations), which the learned fusion turns into up to 1 cm after the walk's 5.5 m (it reads which point is lowest)
+    # against the clip as the file holds it, which differs from it in float32's last digits (5e-9 in the rotations)
     read_in_cm = estimate(read_bvh(tmp_path / "metres.bvh"), model, precision="float32", floor=5.0).root_positions * 100
     np.testing.assert_allclose(read_bvh(tmp_path / "metres-root.bvh").root_positions * 100, read_in_cm, atol=1e-3)
     np.testing.assert_allclose(written.root_positions, read_in_cm, atol=1e-3)  # reported in cm
-    walked = np.linalg.norm(np.diff(in_cm.root_positions[:, [0, 2]], axis=0), axis=1).sum()
-    assert np.abs(read_in_cm - in_cm.root_positions).max() < 0.003 * walked
+    np.testing.assert_allclose(read_in_cm, in_cm.root_positions, atol=1e-3)  # heel and toe standing level stay a tie
     wrong = estimate(metres, model, precision="float32", floor=5.0, units="inch").root_positions
     assert np.abs(np.median(wrong[:, 1] * 100 - in_cm.root_positions[:, 1]) - 5.0 * (100 / 2.54 - 1)) < 0.1
 
