@@ -22,14 +22,14 @@ one's 15.7-19.4; seeds 4-6 3.24 / 34.5 / 352, sports 16.1; nine (seeds 1-9) 3.06
 Each share read from the 15 steps around its step (a quarter second, ``kernel``; each
 chunk's features carry the 7 steps either side, so that the fit sees what use sees), the
 default: seeds 1-3 3.03 / 33.9 / 354, HDM05's sports 13.4 (the solver's 14.0) and exercises
-1.5 (3.1); seeds 4-6 2.68 / 32.7 / 365, sports 13.8. Without the steps either side (the chunk's edges repeated) 2.94
-/ 34.0 / 357, seeds 4-6 2.95 / 34.2 / 335, sports 13.2 and 17.0; 31 steps 3.03 / 35.7 /
-373. Not kept: the network's path made wrong by a slowly varying error of up to 0.6 legs
-per second in a copy of each clip, so that the fusion learns not to trust the network where
-the stance foot says otherwise (what it meets on other studios' capture): 4.09 / 36.4 / 399,
-sports 14.1, seeds 4-6 3.35 / 38.5 / 380, sports 17.7 (0.3 and 1.0 legs per second, and two
-copies, no better); the network's own step and its disagreement with the stance foot's left
-out: 4.02 / 43.2 / 380.
+1.5 (3.1); seeds 4-6 2.68 / 32.7 / 365, sports 13.8. Without the steps either side (the
+chunk's edges repeated) 2.94 / 34.0 / 357, seeds 4-6 2.95 / 34.2 / 335, sports 13.2 and
+17.0; 31 steps 3.03 / 35.7 / 373. Not kept: the network's path made wrong by a slowly
+varying error of up to 0.6 legs per second in a copy of each clip, so that the fusion learns
+not to trust the network where the stance foot says otherwise (what it meets on other
+studios' capture): 4.09 / 36.4 / 399, sports 14.1, seeds 4-6 3.35 / 38.5 / 380, sports 17.7
+(0.3 and 1.0 legs per second, and two copies, no better); the network's own step and its
+disagreement with the stance foot's left out: 4.02 / 43.2 / 380.
 """
 
 from __future__ import annotations
@@ -76,9 +76,9 @@ def blend_data(estimator, files: list, fps: float, margin: int = 0) -> list[tupl
 
 def fit_blend(estimator, data: list[str], split: str = "train", clips_per_set: int = 500, epochs: int = 60,
               hidden: int = 32, members: int = 3, seed: int = 1, kernel: int = 15) -> StepBlend:
-    """A :class:`StepBlend` of ``members`` perceptrons (seeds ``seed``, ``seed + 1``, ...) for
-    ``estimator``, fitted on up to ``clips_per_set`` clips (evenly spread) of each of the
-    ``data`` sets' ``split``."""
+    """A :class:`StepBlend` of ``members`` small networks (seeds ``seed``, ``seed + 1``, ...),
+    each reading ``kernel`` steps, for ``estimator``, fitted on up to ``clips_per_set`` clips
+    (evenly spread) of each of the ``data`` sets' ``split``."""
     per_set = []
     for spec in data:
         files = resolve([spec], split)
