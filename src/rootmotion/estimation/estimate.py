@@ -183,13 +183,19 @@ def _resolved(estimator, options: EstimateOptions) -> tuple[bool, float | str, b
     return plant, smoothing, from_contacts
 
 
-def learned_stance(blend, passed: NetworkPass, fps: float) -> tuple[np.ndarray, np.ndarray]:
-    """The stance point of each step (:func:`.contacts.stance_points`) and the stance foot's
-    share of it as the learned fusion gives it (:class:`~rootmotion.models.blend.StepBlend`
-    of :func:`.contacts.step_features`; all of it where the body stands still,
-    :func:`.contacts.standing_still`), each (T-1,)."""
+def fusion_inputs(passed: NetworkPass, fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """The stance point of each step (:func:`.contacts.stance_points`, (T-1,)) and what the
+    learned fusion reads of it (:func:`.contacts.step_features`, (T-1, F)): one place for its
+    use and its fitting (:mod:`rootmotion.training.blend`), so that the fit sees what use sees."""
     stance = stance_points(passed.feet)
-    steps = step_features(passed.roots, passed.feet, fps, passed.contacts, passed.leg, stance)
+    return stance, step_features(passed.roots, passed.feet, fps, passed.contacts, passed.leg, stance)
+
+
+def learned_stance(blend, passed: NetworkPass, fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """The stance point of each step (:func:`fusion_inputs`) and the stance foot's share of
+    it as the learned fusion gives it (:class:`~rootmotion.models.blend.StepBlend`; all of it
+    where the body stands still, :func:`.contacts.standing_still`), each (T-1,)."""
+    stance, steps = fusion_inputs(passed, fps)
     with torch.inference_mode():
         share = blend(torch.from_numpy(steps).float()).double().numpy()
     return stance, np.where(standing_still(steps), 1.0, share)

@@ -38,8 +38,8 @@ import numpy as np
 import torch
 
 from ..datasets import preprocess, resolve
-from ..estimation.contacts import STEP_FEATURES, stance_points, stance_steps, step_features
-from ..estimation.estimate import network_pass
+from ..estimation.contacts import STEP_FEATURES, stance_steps
+from ..estimation.estimate import fusion_inputs, network_pass
 from ..estimation.options import EstimateOptions
 from ..features.rigs import rig_of
 from ..models.blend import StepBlend
@@ -62,8 +62,7 @@ def blend_data(estimator, files: list, fps: float, margin: int = 0) -> list[tupl
         if len(features) <= length:
             continue
         passed = network_pass(features, estimator, options, with_leg=True)
-        stance = stance_points(passed.feet)
-        steps = step_features(passed.roots, passed.feet, fps, passed.contacts, passed.leg, stance)
+        stance, steps = fusion_inputs(passed, fps)
         padded = np.pad(steps, ((margin, margin), (0, 0)), mode="edge")
         held = stance_steps(passed.feet, stance)[:, [0, 2]]
         network_steps = np.diff(passed.roots, axis=0)[:, [0, 2]]
