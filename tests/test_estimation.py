@@ -49,7 +49,7 @@ def test_stitched_windows_have_no_seams():
 
 
 @pytest.fixture(scope="module")
-def kinematic():
+def walk_clips():
     clip = procedural.walk(seconds=2.0)
     from rootmotion.features import motion_features
 
@@ -60,7 +60,21 @@ def kinematic():
         fps = clip.fps
 
     Clips.features, Clips.root_positions = features, roots
-    return KinematicBaseline.fit(Clips, window=128)
+    return Clips
+
+
+@pytest.fixture(scope="module")
+def kinematic(walk_clips):
+    return KinematicBaseline.fit(walk_clips, window=128)
+
+
+def test_the_solver_told_a_models_floor_stands_on_it_and_not_on_the_clips_own(walk_clips, kinematic):
+    from rootmotion.models.baselines import floor_in_legs, median_leg
+
+    own = floor_in_legs(walk_clips)
+    assert KinematicBaseline.fit(walk_clips, 128, own).contact_height == pytest.approx(kinematic.contact_height)
+    lower = KinematicBaseline.fit(walk_clips, 128, own - 0.01)
+    assert lower.contact_height == pytest.approx(kinematic.contact_height - 0.01 * median_leg(walk_clips))
 
 
 @pytest.mark.parametrize("seconds", [0.5, 12.0])  # one padded window; many stitched windows

@@ -257,13 +257,17 @@ def test_generalisation_report_has_every_row_per_set(tiny_dataset, tmp_path):
     assert list(rows) == ["fused, learned (default)", "fused by the contact rule (before the learned fusion)",
                           "fused, told the floor (as the solver)",
                           "fused, at the network's ground level", "feet planted by the rule",
-                          "network only", "earlier default (rule, 1-frame Gaussian)", "stance-foot solver", "again"]
+                          "network only", "earlier default (rule, 1-frame Gaussian)", "stance-foot solver",
+                          "stance-foot solver at the model's floor", "again"]
     assert rows["again"]["overall"]["mse_cm2"] == rows["fused, learned (default)"]["overall"]["mse_cm2"]
     assert rows["feet planted by the rule"]["overall"]["mse_cm2"] != rows["again"]["overall"]["mse_cm2"]
     assert 0 <= results["tiny val"]["contacts"]["contact_precision"] <= 1
     assert "missing" in results["nowhere"]
     text = format_report(results, "rootmotion generalisation x")
     assert "## tiny val" in text and "| stance-foot solver |" in text and "Not on this machine" in text
+    from rootmotion.evaluation.generalisation import _cell
+
+    assert [_cell(v) for v in (0.00251, 4.7321, 14323.52)] == ["0.00251", "4.73", "14,323.5"]  # a gesture's digits kept
 
 
 def test_mirror_augmentation_trains(tiny_dataset, tmp_path):

@@ -147,7 +147,7 @@ def step_features(roots: np.ndarray, feet: np.ndarray, fps: float, contacts: np.
     return np.clip(np.nan_to_num(np.concatenate([base, *context], axis=1), posinf=20.0, neginf=-20.0), -20.0, 20.0)
 
 
-STANDING = (0.8, 0.3)  # both feet's contact probabilities above the first, the stance point under the root slower than the second (legs/s)
+STANDING = (0.8, 0.35)  # both feet's contact probabilities above the first, the stance point under the root slower than the second (legs/s)
 
 
 def standing_still(steps: np.ndarray) -> np.ndarray:
@@ -156,7 +156,10 @@ def standing_still(steps: np.ndarray) -> np.ndarray:
     gives these the stance foot's step whole, as the solver does; left to the fusion, a
     standing gesture drifted a millimetre (Bandai-Namco val's bye 0.020 cm² against the
     solver's 0.0025; held: 0.0071, the rest its floor). Probabilities over 0.9 and speeds
-    under 0.2 held bye but not byebye; over 0.7 and under 0.5 cost HDM05 37.2 against 33.9."""
+    under 0.2 held bye but not byebye; over 0.7 and under 0.5 cost HDM05 37.2 against 33.9;
+    under 0.3 left byebye three steps of the fusion's at 0.31-0.33 legs/s (0.0029 cm²
+    horizontal against the solver's 0.0025), under 0.35 and 0.4 take them whole and move
+    HDM05 by 0.01 and 0.09 (33.95, 34.03)."""
     sure, slow = STANDING
     stance_point, other_foot, stance_speed = steps[:, 0], steps[:, 2], steps[:, 4]  # as step_features lays them out
     return (stance_point > sure) & (other_foot > sure) & (stance_speed < slow)

@@ -128,7 +128,7 @@ def smooth_steps(positions: np.ndarray, strength: float, weights: np.ndarray | N
     return smoothed
 
 
-ROOT_TO_BODY_JITTER = 0.61  # how much a captured root vibrates against the joints around it
+ROOT_TO_BODY_JITTER = 0.62  # how much a captured root vibrates against the joints around it
 STANCE_FIDELITY = 300.0  # a fully planted step's weight in the smoother, against 1 for a step in the air
 STRENGTH_RANGE = (1e-3, 1e4)  # smooth_steps' strengths searched: from next to nothing to a near-straight line
 
@@ -163,7 +163,9 @@ def smooth_like_body(positions: np.ndarray, jitter: float, planted: np.ndarray |
     bound (13 strengths, 0-500) the root vibrated 0.75 / 0.89 / 0.91 times the truth's at
     0.65; found exactly, 0.73 / 0.86 / 1.04 at 0.55, 0.79 / 0.94 / 1.14 at 0.6, 0.81 / 0.96
     / 1.18 at 0.62, 0.85 / 1.01 / 1.24 at 0.65, MSE and sliding the same to 0.05 cm² and
-    0.02 times the truth's.
+    0.02 times the truth's. With the learned fusion over 15 steps, 0.61 left Bandai-Namco val
+    at the bound's edge (0.801 / - / 0.96 / 1.16); 0.62 gives 0.81 / - / 0.98 / 1.18 and MSE
+    3.02 / 33.9 / 354 against 3.03 / 34.0 / 354.
 
     The planted steps kept (with the fusion on flat ground; Bandai-Namco val / test / HDM05
     val / CMU): foot sliding 0.84 / 0.82 / 1.09 / 1.41 times the truth's with every step

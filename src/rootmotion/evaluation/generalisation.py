@@ -17,7 +17,8 @@ puts them (``--ground network``); the feet the estimate itself shows low and slo
 for a model without contact outputs); the network alone (no planting); the earlier default
 (the rule and a fixed one-frame Gaussian, as shipped before the fusion); the stance-foot
 solver (the kinematic baseline, told each set's floor: the median height of its lowest foot
-point); and any other model given.
+point); the same solver at the model's floor instead (the training data's, in leg lengths:
+told no more than the fused default is); and any other model given.
 """
 
 from __future__ import annotations
@@ -70,6 +71,9 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
             "network only": evaluate(estimator, windows, whole_clips=True, plant=False),
             "earlier default (rule, 1-frame Gaussian)": evaluate(estimator, windows, whole_clips=True, contacts=False, smoothing=1.0),
             "stance-foot solver": evaluate(solver, windows, whole_clips=True),
+            **({"stance-foot solver at the model's floor": evaluate(
+                KinematicBaseline.fit(clips, estimator.window, estimator.floor_in_legs), windows, whole_clips=True)}
+               if getattr(estimator, "floor_in_legs", None) is not None else {}),
             **{label: evaluate(other, windows, whole_clips=True) for label, other in compared.items()},
         }
         results[name] = {"clips": len(clips), "windows": len(windows), "rows": rows, "contacts": contact_scores(estimator, windows)}
@@ -100,10 +104,15 @@ def format_report(results: dict[str, Any], command: str) -> str:
                   "|---|---:|" + "---:|" * len(rows)]
         for content in contents:
             windows = next(row["per_content"][content]["windows"] for row in rows.values() if content in row["per_content"])
-            cells = [format(row["per_content"].get(content, {}).get("mse_cm2", float("nan")), ",.1f") for row in rows.values()]
+            cells = [_cell(row["per_content"].get(content, {}).get("mse_cm2", float("nan"))) for row in rows.values()]
             lines.append(f"| {content} | {windows} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
+
+
+def _cell(mse: float) -> str:
+    """An MSE to 0.1 cm², or to three digits under 10 (a standing gesture's 0.0025 against 0.0069)."""
+    return format(mse, ",.1f") if abs(mse) >= 10 else format(mse, ".3g")
 
 
 def write_report(model: str, out: str | os.PathLike, others: dict[str, str] | None = None, command: str = "",

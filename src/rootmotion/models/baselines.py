@@ -46,14 +46,18 @@ def floor_height(clips) -> float:
     return float(np.median((relative[:, feet, 1] + clips.root_positions[:, 1:2]).min(axis=1)))
 
 
+def median_leg(clips) -> float:
+    """cm: the clips' median leg length (hip to ankle, the unit of the networks' answers,
+    :mod:`rootmotion.features.representations`), over their first 100,000 frames."""
+    _, relative = split_features(clips.features[:100_000], len(clips.joint_names))
+    return float(np.median(leg_length(relative[:, None], leg_chains(clips.joint_names, clips.parents))))
+
+
 def floor_in_legs(clips) -> float:
-    """:func:`floor_height` in leg lengths (hip to ankle, the unit of the networks' answers,
-    :mod:`rootmotion.features.representations`): what a trained model keeps of its training
+    """:func:`floor_height` in leg lengths: what a trained model keeps of its training
     data's floor, so that a smaller body's feet stand proportionally lower
     (:func:`rootmotion.estimation.contacts.plant_on_contacts`)."""
-    _, relative = split_features(clips.features[:100_000], len(clips.joint_names))
-    leg = leg_length(relative[:, None], leg_chains(clips.joint_names, clips.parents))
-    return floor_height(clips) / float(np.median(leg))
+    return floor_height(clips) / median_leg(clips)
 
 
 class KinematicBaseline(nn.Module):
@@ -67,9 +71,12 @@ class KinematicBaseline(nn.Module):
         self.feet = [j - 1 for j in foot_joints(self.joint_names)]  # into the relative positions
 
     @classmethod
-    def fit(cls, clips, window: int = 256) -> "KinematicBaseline":
-        """Calibrate the one number it needs: the height of the lowest foot point in contact."""
-        return cls(clips.joint_names, clips.fps, window, floor_height(clips), list(clips.parents))
+    def fit(cls, clips, window: int = 256, floor_in_legs: float | None = None) -> "KinematicBaseline":
+        """Calibrate the one number it needs: the height of the lowest foot point in contact,
+        the clips' own, or ``floor_in_legs`` leg lengths of theirs (a model's floor, kept from
+        its training data: the solver told no more than the model is)."""
+        floor = floor_height(clips) if floor_in_legs is None else floor_in_legs * median_leg(clips)
+        return cls(clips.joint_names, clips.fps, window, floor, list(clips.parents))
 
     def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
         _, relative = split_features(features, len(self.joint_names))
