@@ -265,6 +265,8 @@ def test_generalisation_report_has_every_row_per_set(tiny_dataset, tmp_path):
     assert "missing" in results["nowhere"]
     text = format_report(results, "rootmotion generalisation x")
     assert "## tiny val" in text and "| stance-foot solver |" in text and "Not on this machine" in text
+    content = next(iter(rows["network only"]["per_content"]))
+    assert f"| {content} | network only | " in text and f"| {content} | stance-foot solver | " in text  # every measure per content
     from rootmotion.evaluation.generalisation import _cell
 
     assert [_cell(v) for v in (0.00251, 4.7321, 14323.52)] == ["0.00251", "4.73", "14,323.5"]  # a gesture's digits kept

@@ -44,6 +44,8 @@ COLUMNS = (("mse_cm2", "MSE (cm²)", ",.2f"), ("horizontal_error_cm", "horizonta
            ("vertical_error_cm", "vertical (cm)", ".2f"), ("jitter_m_s3", "jitter (m/s³)", ",.0f"),
            ("jitter_true_m_s3", "ground truth's", ",.0f"), ("foot_sliding_cm", "foot sliding (cm/frame)", ".3f"),
            ("foot_sliding_true_cm", "ground truth's", ".3f"))
+# the estimates the generalisation issue compares, every measure per content
+PER_CONTENT = ("fused, learned (default)", "network only", "stance-foot solver", "earlier default (rule, 1-frame Gaussian)")
 
 
 def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, progress: bool = True) -> dict[str, Any]:
@@ -106,6 +108,16 @@ def format_report(results: dict[str, Any], command: str) -> str:
             windows = next(row["per_content"][content]["windows"] for row in rows.values() if content in row["per_content"])
             cells = [_cell(row["per_content"].get(content, {}).get("mse_cm2", float("nan"))) for row in rows.values()]
             lines.append(f"| {content} | {windows} | " + " | ".join(cells) + " |")
+        compared = [label for label in PER_CONTENT if label in rows]
+        lines += ["", f"Every measure per content ({', '.join(compared)}):", "",
+                  "| content | estimate | " + " | ".join(title for _, title, _ in COLUMNS) + " |",
+                  "|---|---|" + "---:|" * len(COLUMNS)]
+        for content in contents:
+            for label in compared:
+                if content in rows[label]["per_content"]:
+                    scores = rows[label]["per_content"][content]
+                    cells = [_cell(scores[key]) if key == "mse_cm2" else format(scores[key], spec) for key, _, spec in COLUMNS]
+                    lines.append(f"| {content} | {label} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
 
