@@ -397,6 +397,41 @@ def test_writing_refuses_what_an_amc_cannot_hold(tiny_files, tmp_path):
     np.testing.assert_allclose(rootmotion.load(tmp_path / "tiny.bvh").global_positions(), motion.global_positions(), atol=1e-4)
 
 
+def test_an_amc_written_elsewhere_takes_its_asf_along(tiny_files, tmp_path):
+    motion = rootmotion.load(tiny_files)
+    moved = motion.replace(root_positions=motion.root_positions + [10, 0, 0])
+    out = tmp_path / "out" / "tiny_01-root.amc.gz"
+    out.parent.mkdir()
+    moved.save(out)
+    assert (out.parent / "tiny.asf").read_bytes() == TINY_ASF.encode()  # copied as it is, under its own name
+    np.testing.assert_allclose(rootmotion.load(out).root_positions, moved.root_positions, atol=1e-5)  # reads back alone
+    moved.save(out.parent / "tiny_02.amc")  # the copy is found: nothing more written
+    assert sorted(p.name for p in out.parent.iterdir()) == ["tiny.asf", "tiny_01-root.amc.gz", "tiny_02.amc"]
+    (tmp_path / "subject").mkdir()
+    (tmp_path / "subject" / "other.asf").write_text(TINY_ASF.replace("length 9\r\n", "length 8\r\n"))
+    other_subject = rootmotion.load(tiny_files, asf=tmp_path / "subject" / "other.asf")
+    other_subject.save(out.parent / "other_01.amc")  # another subject's beside it, each found by its name
+    assert (out.parent / "other.asf").exists() and not np.allclose(rootmotion.load(out.parent / "other_01.amc").offsets, motion.offsets)
+    np.testing.assert_array_equal(rootmotion.load(out.parent / "tiny_02.amc").offsets, motion.offsets)
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "tiny.asf").write_text(TINY_ASF.replace("length 9\r\n", "length 8\r\n"))  # another body, found first
+    with pytest.raises(InputError, match="another skeleton") as error:
+        moved.save(other / "tiny_01.amc")
+    assert str(error.value).startswith(str(other / "tiny_01.amc")) and not (other / "tiny_01.amc").exists()
+
+
+def test_in_place_writes_back_as_amc(tiny_files, tmp_path):
+    from rootmotion.estimation.rootbone import to_in_place
+
+    motion = rootmotion.load(tiny_files)
+    still = to_in_place(motion.replace(root_positions=motion.root_positions + np.arange(3)[:, None] * [5.0, 1.0, 0.0]))
+    still.save(tmp_path / "still.amc")
+    again = rootmotion.load(tmp_path / "still.amc")
+    np.testing.assert_allclose(again.root_positions[:, [0, 2]], motion.root_positions[:1, [0, 2]].repeat(3, 0), atol=1e-5)
+    np.testing.assert_allclose(again.root_positions[:, 1], motion.root_positions[:, 1] + np.arange(3), atol=1e-5)  # heights kept
+
+
 def test_interrupted_write_leaves_nothing(tiny_files, tmp_path, monkeypatch):
     motion = rootmotion.load(tiny_files)
     folder = tmp_path / "out"

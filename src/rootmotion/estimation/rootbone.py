@@ -74,9 +74,10 @@ def _translation(motion: Motion, joint: int) -> np.ndarray:
 
 
 def _with_translation(motion: Motion, joint: int, translation: np.ndarray) -> Motion:
-    """The clip with the joint's translation (T, 3): the root's positions, or its offsets per frame."""
+    """The clip with the joint's translation (T, 3): the root's positions, which keep the
+    file's own layout (an AMC writes back), or its offsets per frame, which need a new one."""
     if joint == motion.root:
-        return motion.replace(root_positions=np.array(translation), source=None)
+        return motion.replace(root_positions=np.array(translation))
     offsets = np.array(np.broadcast_to(motion.offsets, (motion.num_frames, motion.num_joints, 3)))
     offsets[:, joint] = translation
     return motion.replace(offsets=offsets, source=None)

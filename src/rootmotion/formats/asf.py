@@ -219,9 +219,10 @@ def read_amc(path: str | os.PathLike, asf: str | os.PathLike | ASFSkeleton | Non
     return motion
 
 
-def find_asf(amc_path: str | os.PathLike) -> str:
+def find_asf(amc_path: str | os.PathLike, assumed: str | None = None) -> str:
     """The ASF of an AMC file (see the module notes), or an :class:`InputError` naming the
-    AMC and the names looked for."""
+    AMC and the names looked for; ``assumed``: an ASF path taken to be there too (what
+    writing one would change)."""
     amc_path = os.fspath(amc_path)
     folder = os.path.dirname(os.path.abspath(amc_path))
     names = subject_names(os.path.basename(amc_path))
@@ -235,6 +236,8 @@ def find_asf(amc_path: str | os.PathLike) -> str:
     listings: dict[str, dict[str, str]] = {}
     for place in dict.fromkeys(folders):
         listing = _asf_files(place)
+        if assumed is not None and os.path.dirname(os.path.abspath(assumed)) == place:
+            listing = dict(sorted({**listing, os.path.basename(assumed).lower(): os.path.basename(assumed)}.items()))
         listings[place] = listing
         for name in names:
             for suffix in (".asf", ".asf.gz"):
@@ -247,6 +250,13 @@ def find_asf(amc_path: str | os.PathLike) -> str:
     looked = ", ".join(f"{n}.asf" for n in names)
     raise InputError(f"no ASF skeleton found: looked for {looked} (or .asf.gz) beside the AMC, in ../asf/ and in "
                      "asf/ folders above it, and for a lone ASF beside it; name it with asf=", amc_path)
+
+
+def _found_asf(amc_path: str, assumed: str | None = None) -> str | None:
+    try:
+        return find_asf(amc_path, assumed)
+    except InputError:
+        return None
 
 
 def subject_names(amc_name: str) -> list[str]:
@@ -939,13 +949,36 @@ def _format_frames(layout: AMCLayout, values: np.ndarray) -> bytes:
 
 def write_amc(motion: Motion, path: str | os.PathLike, compresslevel: int = 6) -> None:
     """Write ``motion`` (read from ASF/AMC) as AMC; a path ending in ``.gz`` is gzip-compressed.
-    Only the AMC is written: the motion's ASF stays as it is. Atomic, as every writer here."""
+    The motion's ASF is never rewritten; where the AMC would not find it (written to another
+    folder), a copy goes beside it under its own name, since an AMC holds no skeleton and a
+    folder of them without one opens nowhere. Atomic, as every writer here."""
     from . import atomic_write
 
     try:
         data = amc_bytes(motion)
+        skeleton = _skeleton_to_place(motion, os.fspath(path))
     except InputError as error:
         raise error.at(path) from None
     if os.fspath(path).lower().endswith(".gz"):
         data = gzip.compress(data, compresslevel=compresslevel, mtime=0)
     atomic_write(path, data)
+    if skeleton is not None:
+        atomic_write(*skeleton)
+
+
+def _skeleton_to_place(motion: Motion, amc_path: str) -> tuple[str, bytes] | None:
+    """Where the motion's ASF must be copied for an AMC at ``amc_path`` to read back with it,
+    and its bytes; None where :func:`find_asf` finds it (or an identical copy) already."""
+    source = getattr(motion.source, "asf_path", None)
+    if source is None:  # parsed from a skeleton given in memory: nothing to copy
+        return None
+    skeleton = _read_bytes(source, "ASF file")  # its text, for the comparison
+    found = _found_asf(amc_path)
+    if found is not None and (os.path.samefile(found, source) or _read_bytes(found, "ASF file") == skeleton):
+        return None
+    target = os.path.join(os.path.dirname(os.path.abspath(amc_path)), os.path.basename(source))
+    if os.path.exists(target) or _found_asf(amc_path, target) != target:
+        raise InputError(f"the ASF {os.path.basename(found or target)} there is another skeleton, which this AMC would be "
+                         f"read with: write it to a folder without one, or beside {os.path.basename(source)}")
+    with open(source, "rb") as file:  # as it is, compressed or not
+        return target, file.read()
