@@ -1,5 +1,7 @@
 """plot and render: pictures and videos that are written whole (or not at all) and show something."""
 
+import os
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -69,6 +71,12 @@ def gif_frames(path):
         return image.n_frames, image.size
 
 
+def umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 @pytest.mark.parametrize("layout", ["overlay", "side"])
 def test_render_gif_and_mp4(walk, tmp_path, layout):
     import imageio_ffmpeg
@@ -82,6 +90,7 @@ def test_render_gif_and_mp4(walk, tmp_path, layout):
     frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(mp4))
     assert abs(frames - walk.num_frames) <= 1 and abs(seconds - walk.num_frames / 30) < 0.1
     assert leftovers(tmp_path) == []
+    assert mp4.stat().st_mode & 0o777 == gif.stat().st_mode & 0o777 == 0o666 & ~umask()  # not a temporary file's 0600
 
 
 def test_render_frame_rate_is_capped_and_the_longest_clip_sets_the_length(tmp_path):

@@ -11,8 +11,8 @@ buffer goes straight to the encoder: ffmpeg (the one bundled with imageio-ffmpeg
 .mp4, Pillow for .gif. The first motion is the reference: a foot of another motion that
 moves while the reference plants it (slower than 20 cm/s) gets a red marker.
 
-Writes are atomic: the video goes to a temporary file next to ``out``, renamed over it
-only when complete; an error or Ctrl-C removes the temporary file.
+Writes are atomic (:func:`rootmotion.formats.atomic_files`): the video is made in a temporary
+folder next to ``out`` and moved over it only when complete; an error or Ctrl-C removes it.
 """
 
 from __future__ import annotations
@@ -23,7 +23,6 @@ import math
 import os
 import pathlib
 import sys
-import tempfile
 
 import numpy as np
 
@@ -418,26 +417,19 @@ def _frames(scene: _Scene, trail_seconds: float, bar):
 def _write_mp4(frames, out: pathlib.Path, size: tuple[int, int], fps: float) -> None:
     import imageio_ffmpeg
 
-    descriptor, temporary = tempfile.mkstemp(prefix=".rootmotion-", suffix=".part.mp4", dir=out.parent)
-    os.close(descriptor)
-    writer = None
-    try:
+    from ..formats import atomic_files
+
+    with atomic_files(out) as temporary:  # ffmpeg writes by name; the file moves to ``out`` when done
         writer = imageio_ffmpeg.write_frames(
             temporary, size, fps=fps, quality=7, macro_block_size=2, ffmpeg_log_level="error",
             output_params=["-movflags", "+faststart"],
         )  # fmt: skip
-        writer.send(None)
-        for frame in frames:
-            writer.send(frame)
-        writer.close()  # waits for ffmpeg to finish the file
-        writer = None
-        os.replace(temporary, out)
-    except BaseException:  # KeyboardInterrupt included: never leave the part file behind
-        if writer is not None:
-            writer.close()
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
+        try:
+            writer.send(None)
+            for frame in frames:
+                writer.send(frame)
+        finally:
+            writer.close()  # waits for ffmpeg to finish the file (or stops it)
 
 
 def _write_gif(frames, out: pathlib.Path, fps: float) -> None:
