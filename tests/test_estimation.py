@@ -140,6 +140,14 @@ def test_the_shipped_default_model_estimates_a_walk_it_never_saw():
     assert metrics["horizontal_error_cm"] < 60 and metrics["vertical_error_cm"] < 15
 
 
+@pytest.mark.parametrize("frames", [1, 2, 3])
+def test_the_default_model_estimates_a_clip_of_a_few_frames(frames):
+    clip = procedural.walk_clip(seconds=1.0).motion.frames(0, frames)  # at 60 fps, the model's rate
+    estimated = estimate(clip)  # one frame has no step to plant: the network's root, on its floor
+    assert estimated.num_frames == frames and np.isfinite(estimated.root_positions).all()
+    assert 50 < estimated.root_positions[0, 1] < 150  # hips at a body's height, not at the floor or NaN
+
+
 def test_smoothing_removes_vibration_and_keeps_the_path():
     from rootmotion.estimation.stitch import smooth_trajectory
 

@@ -226,6 +226,7 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
     passed = network_pass(features, estimator, options, with_leg=plant and (in_legs is not None or blend is not None or not from_contacts))
     roots, foot_points = passed.roots, passed.feet
     planted = None  # how surely each step holds a planted foot, for the smoothing
+    plant = plant and len(roots) > 1  # a single frame has no step to hold
     if plant and from_contacts:
         stance = stance_confidence(foot_points, passed.contacts) if blend is None else learned_stance(blend, passed, estimator.fps)
         roots = plant_on_contacts(roots, foot_points, estimator.fps, passed.contacts, None if in_legs is None else in_legs * passed.leg, stance)
@@ -233,7 +234,8 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
     elif plant:
         roots = plant_feet(roots, foot_points, estimator.fps, passed.leg)
     if smoothing == "auto":
-        roots = smooth_like_body(roots, float(np.nanmean(passed.body_jitter)), planted)
+        jitter = passed.body_jitter[np.isfinite(passed.body_jitter)]  # none on a clip too short to tell
+        roots = smooth_like_body(roots, float(jitter.mean()) if jitter.size else float("nan"), planted)
     else:
         roots = smooth_trajectory(roots, smoothing)
     return roots if options.floor is None else stand_on_floor(roots, foot_points, estimator.fps, options.floor)
