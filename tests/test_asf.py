@@ -432,6 +432,17 @@ def test_in_place_writes_back_as_amc(tiny_files, tmp_path):
     np.testing.assert_allclose(again.root_positions[:, 1], motion.root_positions[:, 1] + np.arange(3), atol=1e-5)  # heights kept
 
 
+def test_a_clip_the_estimate_refuses_is_named_by_its_file(tiny_files, tmp_path, capsys):
+    from rootmotion.cli import main
+    from rootmotion.estimation.rootbone import to_root_motion
+
+    assert main(["estimate", str(tiny_files), "-o", str(tmp_path / "out.bvh")]) == 2  # no arms: not the model's skeleton
+    message = capsys.readouterr().err.strip().splitlines()[-1]
+    assert message.startswith(f"{tiny_files}: skeleton is not the model's") and not (tmp_path / "out.bvh").exists()
+    with pytest.raises(InputError, match="the clip's joint 'root' is the hips themselves: .*--root-bone NAME"):
+        to_root_motion(rootmotion.load(tiny_files), "root")  # ASF's hips are called root
+
+
 def test_interrupted_write_leaves_nothing(tiny_files, tmp_path, monkeypatch):
     motion = rootmotion.load(tiny_files)
     folder = tmp_path / "out"

@@ -11,7 +11,7 @@ import json
 import sys
 from typing import Callable, Sequence
 
-from .errors import RootmotionError
+from .errors import InputError, RootmotionError
 
 EXIT_BAD_INPUT = 2
 
@@ -177,7 +177,6 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _generalisation(args: argparse.Namespace) -> int:
-    from .errors import InputError
     from .evaluation.generalisation import write_report
     from .pretrained import default_model_path
 
@@ -199,7 +198,6 @@ def _fit_blend(args: argparse.Namespace) -> int:
 
     import torch
 
-    from .errors import InputError
     from .formats import atomic_write
     from .models.estimator import load_estimator
     from .training.blend import fit_blend
@@ -239,7 +237,6 @@ def _inputs_and_targets(args: argparse.Namespace, suffix: str) -> list[tuple[str
 
     from .datasets import collect_files
     from .datasets.sources import is_motion_file
-    from .errors import InputError
     from .formats import strip_motion_suffix
 
     inputs = [p for p in collect_files(args.inputs) if not strip_motion_suffix(str(p)).endswith(suffix) or p.name in args.inputs]
@@ -307,7 +304,7 @@ def _in_place(args: argparse.Namespace) -> int:
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
             to_in_place(load(source), args.root_bone).save(target)
         except RootmotionError as error:
-            print(error, file=sys.stderr)
+            print(error.about_file(source) if isinstance(error, InputError) else error, file=sys.stderr)
             failed += 1
             continue
         print(f"{source} -> {target}")
@@ -402,7 +399,6 @@ def _plot(args: argparse.Namespace) -> int:
 def _render(args: argparse.Namespace) -> int:
     import math
 
-    from .errors import InputError
     from .visualisation.render import joint_differences, render_clips
 
     if args.fps is not None and not (args.fps > 0 and math.isfinite(args.fps)):

@@ -29,6 +29,14 @@ class InputError(RootmotionError, ValueError):
         """The same error, naming the file (for errors raised before the path was known)."""
         return InputError(self.problem, path, self.line)
 
+    def about_file(self, path: str | os.PathLike) -> "InputError":
+        """The same error naming the file ``path`` where it named the clip read from it (by
+        its name, the file's without folder and suffix) or nothing: the library speaks of
+        clips, the command line of files."""
+        from .formats import strip_motion_suffix
+
+        return self.at(path) if self.path in (None, strip_motion_suffix(os.path.basename(path))) else self
+
 
 class InputWarning(UserWarning):
     """Input read with a repair the user should know of (a Frames count that disagrees with

@@ -38,7 +38,8 @@ def to_root_motion(motion: Motion, name: str = "root", joint: int | None = None)
         raise InputError(f"the hips ({motion.joint_names[joint]}) hang from {motion.joint_names[parent]}: a root bone must be "
                          f"their parent at the top of the hierarchy; name it with --root-bone {motion.joint_names[parent]}", motion.name or None)
     if parent < 0 and name in motion.joint_names:
-        raise InputError(f"the clip has a joint {name!r} that is not above the hips: name the root bone otherwise", motion.name or None)
+        where = "is the hips themselves" if motion.joint_names.index(name) == joint else "is not above the hips"
+        raise InputError(f"the clip's joint {name!r} {where}: name the root bone otherwise (--root-bone NAME)", motion.name or None)
     rotations, positions = motion.forward_kinematics([joint])
     hips_rotation, hips_position = rotations[:, 0], positions[:, 0]
     bone_rotation = quat.about_axis("Y", facing(motion))

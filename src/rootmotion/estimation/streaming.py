@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..errors import InputError
 from ..formats import load
 from ..formats.bvh import BVHFrames
 from ..kinematics.resample import resample_at, sample_times
@@ -56,6 +57,13 @@ def estimate_file(source: str | os.PathLike, target: str | os.PathLike, model: A
     options = options_from(options, changes)
     estimator = resolve_estimator(model)
     source, target = os.fspath(source), os.fspath(target)
+    try:
+        return _estimate_file(source, target, estimator, block_bytes, options)
+    except InputError as error:
+        raise error.about_file(source) from None
+
+
+def _estimate_file(source: str, target: str, estimator, block_bytes: int, options: EstimateOptions) -> Estimated:
     bvh = lambda path: path.lower().endswith((".bvh", ".bvh.gz"))
     if bvh(source) and bvh(target) and options.root_bone is None:  # a root bone changes the hierarchy: in memory
         try:
