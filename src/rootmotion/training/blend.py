@@ -29,7 +29,9 @@ varying error of up to 0.6 legs per second in a copy of each clip, so that the f
 not to trust the network where the stance foot says otherwise (what it meets on other
 studios' capture): 4.09 / 36.4 / 399, sports 14.1, seeds 4-6 3.35 / 38.5 / 380, sports 17.7
 (0.3 and 1.0 legs per second, and two copies, no better); the network's own step and its
-disagreement with the stance foot's left out: 4.02 / 43.2 / 380.
+disagreement with the stance foot's left out: 4.02 / 43.2 / 380; the standing rule
+(:func:`rootmotion.estimation.contacts.standing_still`) applied in the fit as in use: 2.81 /
+33.6 / 388, sports 13.8 and exercises 2.4 (with it in use only: 3.02 / 33.9 / 354, 13.6, 1.5).
 """
 
 from __future__ import annotations
