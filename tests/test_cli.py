@@ -18,6 +18,21 @@ def test_inspect_text_and_json(sample_bvh, capsys):
     assert abs(row["distance_travelled_cm"] - 2 * 2**0.5) < 0.01
 
 
+def test_inspect_shows_centimetres_whatever_the_files_unit(tmp_path, capsys):
+    from rootmotion import procedural
+    from rootmotion.units import scaled
+
+    walk = procedural.walk(seconds=1.0)
+    walk.save(tmp_path / "cm.bvh")
+    scaled(walk, 0.01).save(tmp_path / "m.bvh")
+    assert main(["inspect", "--json", str(tmp_path / "cm.bvh"), str(tmp_path / "m.bvh")]) == 0
+    in_cm, in_m = json.loads(capsys.readouterr().out)
+    assert (in_cm["units"], in_m["units"]) == ("cm", "m")
+    assert abs(in_m["skeleton_height_cm"] - in_cm["skeleton_height_cm"]) < 0.1 and in_cm["skeleton_height_cm"] > 100
+    assert main(["inspect", str(tmp_path / "m.bvh"), "--units", "cm"]) == 0  # told otherwise: a 1.7-cm body
+    assert "(the file in" not in (out := capsys.readouterr().out) and " cm, travelled" in out and "height 1." in out
+
+
 def test_bad_file_is_one_line_exit_2_and_the_rest_go_on(sample_bvh, tmp_path, capsys):
     bad = tmp_path / "broken.bvh"
     bad.write_text(sample_bvh.read_text().replace("2 91 3", "2 nan 3"))

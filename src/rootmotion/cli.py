@@ -27,14 +27,16 @@ def threading_is_main() -> bool:
 
 def _inspect(args: argparse.Namespace) -> int:
     from .formats import load
+    from .units import UNITS, cm_per_unit
 
     failed = 0
     rows = []
     for path in args.files:
         try:
             motion = load(path)
+            scale = cm_per_unit(motion, args.units)  # the file's unit, told from its skeleton unless given
         except RootmotionError as error:
-            print(error, file=sys.stderr)
+            print(error.about_file(path) if isinstance(error, InputError) else error, file=sys.stderr)
             failed += 1
             continue
         rows.append(
@@ -45,8 +47,9 @@ def _inspect(args: argparse.Namespace) -> int:
                 "duration_s": round(motion.duration, 4),
                 "joints": motion.num_joints,
                 "root": motion.joint_names[motion.root],
-                "skeleton_height_cm": round(motion.skeleton_height(), 2),
-                "distance_travelled_cm": round(motion.distance_travelled(), 2),
+                "units": next((name for name, factor in UNITS.items() if factor == scale), f"{scale:g} cm"),
+                "skeleton_height_cm": round(motion.skeleton_height() * scale, 2),
+                "distance_travelled_cm": round(motion.distance_travelled() * scale, 2),
             }
         )
     if args.json:
@@ -56,9 +59,15 @@ def _inspect(args: argparse.Namespace) -> int:
             print(
                 f"{row['file']}: {row['frames']} frames at {row['fps']:g} fps ({row['duration_s']:.2f} s), "
                 f"{row['joints']} joints, root {row['root']}, skeleton height {row['skeleton_height_cm']:.1f} cm, "
-                f"travelled {row['distance_travelled_cm']:.1f} cm"
+                f"travelled {row['distance_travelled_cm']:.1f} cm" + _unit_note(row["units"])
             )
     return EXIT_BAD_INPUT if failed else 0
+
+
+def _unit_note(units: str) -> str:
+    from .units import UNITS
+
+    return "" if units == "cm" else f" (the file in {units})" if units in UNITS else f" (the file in units of {units})"
 
 
 _TRAIN_FLAGS = {
@@ -439,6 +448,8 @@ def build_parser() -> argparse.ArgumentParser:
     inspect = commands.add_parser("inspect", help="summarise motion files (frames, fps, root, height, distance)")
     inspect.add_argument("files", nargs="+", metavar="FILE", help=".bvh, .bvh.gz, .amc, .amc.gz (its .asf found beside it) or AMASS .npz")
     inspect.add_argument("--json", action="store_true", help="print JSON for machines")
+    inspect.add_argument("--units", metavar="cm|m|mm|inch|cgspeed|CM_PER_UNIT",
+                         help="the files' length unit (default: told from the skeleton's leg length); lengths are shown in cm")
     inspect.set_defaults(run=_inspect)
 
     generate = commands.add_parser("generate", help="write a procedural walk or run with a known root")
