@@ -31,6 +31,10 @@ def test_inspect_shows_centimetres_whatever_the_files_unit(tmp_path, capsys):
     assert abs(in_m["skeleton_height_cm"] - in_cm["skeleton_height_cm"]) < 0.1 and in_cm["skeleton_height_cm"] > 100
     assert main(["inspect", str(tmp_path / "m.bvh"), "--units", "cm"]) == 0  # told otherwise: a 1.7-cm body
     assert "(the file in" not in (out := capsys.readouterr().out) and " cm, travelled" in out and "height 1." in out
+    from rootmotion.cli import _load_compared
+
+    reference, _, others = _load_compared(str(tmp_path / "cm.bvh"), [str(tmp_path / "m.bvh")])  # what plot and render draw
+    np.testing.assert_allclose(others["m.bvh"][1].global_positions(), reference.global_positions(), atol=1e-3)
 
 
 def test_bad_file_is_one_line_exit_2_and_the_rest_go_on(sample_bvh, tmp_path, capsys):

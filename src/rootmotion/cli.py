@@ -14,6 +14,7 @@ from typing import Callable, Sequence
 from .errors import InputError, RootmotionError
 
 EXIT_BAD_INPUT = 2
+UNITS_METAVAR = "cm|m|mm|inch|cgspeed|CM_PER_UNIT"
 
 # optional modules -> the extra that installs them (pyproject.toml)
 _EXTRAS = {"matplotlib": "plot", "imageio_ffmpeg": "plot", "PIL": "plot", "tensorboard": "train", "bpy": "blender"}
@@ -376,12 +377,21 @@ def _add_data_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", nargs="+", metavar="SPEC", help="bandai-namco (default; its standard split), a folder with splits/, or files, folders and .txt lists")
 
 
-def _load_compared(clip: str, compare: Sequence[str] | None):
+def _load_compared(clip: str, compare: Sequence[str] | None, units: str | None = None):
     """The reference motion with its label, and {label: (path, motion)} of the compared ones
-    (labels are file names, or the paths as given where two files share a name)."""
+    (labels are file names, or the paths as given where two files share a name), each in
+    centimetres (its unit told from its skeleton unless ``units`` says it), as drawn."""
     import os
 
     from .formats import load
+    from .units import cm_per_unit, scaled
+
+    def in_cm(path: str):
+        motion = load(path)
+        try:
+            return scaled(motion, cm_per_unit(motion, units))
+        except InputError as error:
+            raise error.about_file(path) from None
 
     paths = [clip, *(compare or [])]
     names = [os.path.basename(p) for p in paths]
@@ -391,7 +401,7 @@ def _load_compared(clip: str, compare: Sequence[str] | None):
         while label in labels:
             label += "'"
         labels.append(label)
-    motions = [load(path) for path in paths]
+    motions = [in_cm(path) for path in paths]
     others = {label: (path, motion) for label, path, motion in zip(labels[1:], paths[1:], motions[1:])}
     return motions[0], labels[0], others
 
@@ -399,7 +409,7 @@ def _load_compared(clip: str, compare: Sequence[str] | None):
 def _plot(args: argparse.Namespace) -> int:
     from .visualisation.plot import plot_clips
 
-    reference, label, others = _load_compared(args.clip, args.compare)
+    reference, label, others = _load_compared(args.clip, args.compare, args.units)
     out = plot_clips(reference, {name: motion for name, (_, motion) in others.items()}, args.out, args.title, label)
     print(out)
     return 0
@@ -412,7 +422,7 @@ def _render(args: argparse.Namespace) -> int:
 
     if args.fps is not None and not (args.fps > 0 and math.isfinite(args.fps)):
         raise InputError(f"--fps must be a positive number, got {args.fps:g}")
-    reference, label, others = _load_compared(args.clip, args.compare)
+    reference, label, others = _load_compared(args.clip, args.compare, args.units)
     for path, motion in others.values():
         difference = joint_differences(reference, motion)
         if difference:
@@ -448,7 +458,7 @@ def build_parser() -> argparse.ArgumentParser:
     inspect = commands.add_parser("inspect", help="summarise motion files (frames, fps, root, height, distance)")
     inspect.add_argument("files", nargs="+", metavar="FILE", help=".bvh, .bvh.gz, .amc, .amc.gz (its .asf found beside it) or AMASS .npz")
     inspect.add_argument("--json", action="store_true", help="print JSON for machines")
-    inspect.add_argument("--units", metavar="cm|m|mm|inch|cgspeed|CM_PER_UNIT",
+    inspect.add_argument("--units", metavar=UNITS_METAVAR,
                          help="the files' length unit (default: told from the skeleton's leg length); lengths are shown in cm")
     inspect.set_defaults(run=_inspect)
 
@@ -467,7 +477,7 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("--keep-height", action="store_true", help="keep the clip's own root height; estimate the path only")
     estimate.add_argument("--origin", action="store_true", help="start the path above the origin instead of where the clip starts")
     estimate.add_argument("--fps", type=_positive, help="the clips' true frame rate, where a header lies (the files keep their own)")
-    estimate.add_argument("--units", metavar="cm|m|mm|inch|cgspeed|CM_PER_UNIT",
+    estimate.add_argument("--units", metavar=UNITS_METAVAR,
                           help="the files' length unit (default: told from the skeleton's leg length; results are written in it)")
     estimate.add_argument("--jobs", type=_positive_int, metavar="N",
                           help="files estimated at once, in worker processes (default: the cores; 1: in this process)")
@@ -553,6 +563,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--compare", nargs="+", metavar="OTHER", help="clips to draw against it, e.g. estimates")
     plot.add_argument("-o", "--out", required=True, help="image file: .png, .pdf, .svg, ...")
     plot.add_argument("--title", help="title above the panels")
+    plot.add_argument("--units", metavar=UNITS_METAVAR, help="the files' length unit (default: told from each skeleton); drawn in cm")
     plot.set_defaults(run=_plot)
 
     render = commands.add_parser("render", help="skeleton video of a clip and others on a floor, in a following camera")
@@ -562,6 +573,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--layout", choices=["overlay", "side"], default="overlay", help="one scene (default) or side by side")
     render.add_argument("--fps", type=float, help="video frame rate (default: the clip's, at most 30)")
     render.add_argument("--quiet", action="store_true", help="no progress bar")
+    render.add_argument("--units", metavar=UNITS_METAVAR, help="the files' length unit (default: told from each skeleton); drawn in cm")
     render.set_defaults(run=_render)
     return parser
 
