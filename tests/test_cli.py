@@ -1,4 +1,5 @@
 import json
+import pathlib
 import subprocess
 import sys
 
@@ -226,6 +227,22 @@ def test_estimate_refuses_clashing_outputs(tmp_path, capsys):
     assert "same output" in capsys.readouterr().err
     assert main(["estimate", str(tmp_path / "a"), str(tmp_path / "b"), "-o", str(tmp_path / "out.bvh"), "--model", "x"]) == 2
     assert "output folder" in capsys.readouterr().err
+
+
+def test_a_folder_of_folders_keeps_its_subfolders_under_the_output(tmp_path):
+    import argparse
+
+    from rootmotion import procedural
+    from rootmotion.cli import _inputs_and_targets
+
+    for performer in ("p1", "p2"):  # a take of one name per performer
+        (tmp_path / "takes" / performer).mkdir(parents=True)
+        procedural.walk(seconds=0.5, fps=30.0).save(tmp_path / "takes" / performer / "take.bvh")
+    procedural.walk(seconds=0.5, fps=30.0).save(tmp_path / "takes" / "top.bvh")
+    args = argparse.Namespace(inputs=[str(tmp_path / "takes")], out=str(tmp_path / "out"), overwrite=False)
+    targets = {pathlib.Path(source).relative_to(tmp_path / "takes"): pathlib.Path(target).relative_to(tmp_path / "out")
+               for source, target in _inputs_and_targets(args, "-root")}
+    assert targets == {pathlib.Path(p): pathlib.Path(p) for p in ("p1/take.bvh", "p2/take.bvh", "top.bvh")}
 
 
 def test_estimate_refuses_floor_with_keep_height(tmp_path, capsys):

@@ -241,24 +241,29 @@ def _generate(args: argparse.Namespace) -> int:
 
 def _inputs_and_targets(args: argparse.Namespace, suffix: str) -> list[tuple[str, str]]:
     """(input, output) pairs of a command that writes one file per motion file it is given:
-    OUT itself for one file, else OUT/NAME; without OUT, NAME``suffix``.EXT beside the input
-    (files already so named are skipped when a folder is given)."""
+    OUT itself for one file, else OUT/NAME (OUT/SUBFOLDER/NAME for a file in a subfolder of
+    a folder given, so that takes of one name in several folders stay apart); without OUT,
+    NAME``suffix``.EXT beside the input (files already so named are skipped when a folder is
+    given)."""
     import os
 
     from .datasets import collect_files
     from .datasets.sources import is_motion_file
     from .formats import strip_motion_suffix
 
-    inputs = [p for p in collect_files(args.inputs) if not strip_motion_suffix(str(p)).endswith(suffix) or p.name in args.inputs]
-    if not inputs:
+    found = [(path, os.path.relpath(path, given) if os.path.isdir(given) else path.name)  # (input, its place under OUT)
+             for given in args.inputs for path in collect_files([given])]
+    found = [(p, under) for p, under in found if not strip_motion_suffix(str(p)).endswith(suffix) or p.name in args.inputs]
+    if not found:
         raise InputError("no motion files here", " ".join(args.inputs))
+    inputs = [path for path, _ in found]
     single_file = len(inputs) == 1 and not os.path.isdir(args.inputs[0])
     if args.out and not single_file and is_motion_file(args.out):
         raise InputError("several inputs need an output folder, not a file name", args.out)
-    targets = [_target(path, args.out, single_file, suffix) for path in inputs]
+    targets = [_target(path, args.out, single_file, suffix, under) for path, under in found]
     clashes = sorted({t for t in targets if targets.count(t) > 1})
     if clashes:
-        raise InputError("two inputs would be written to the same output (same file name in different folders)", clashes[0])
+        raise InputError("two inputs would be written to the same output (the same name in two folders given)", clashes[0])
     replaced = [str(p) for p, t in zip(inputs, targets) if os.path.exists(t) and os.path.samefile(p, t)]
     if replaced and not args.overwrite:
         raise InputError("the output would replace this input, and its original root with it: "
@@ -321,8 +326,8 @@ def _in_place(args: argparse.Namespace) -> int:
     return EXIT_BAD_INPUT if failed else 0
 
 
-def _target(path, out: str | None, single_file: bool, suffix: str) -> str:
-    """Where the output for ``path`` goes (see :func:`_inputs_and_targets`)."""
+def _target(path, out: str | None, single_file: bool, suffix: str, under: str) -> str:
+    """Where the output for ``path`` goes, ``under`` being its place in OUT (see :func:`_inputs_and_targets`)."""
     import os
 
     from .datasets.sources import is_motion_file
@@ -334,7 +339,7 @@ def _target(path, out: str | None, single_file: bool, suffix: str) -> str:
         return stem + suffix + path[len(stem):]
     if single_file and is_motion_file(out):
         return out
-    return os.path.join(out, os.path.basename(path))
+    return os.path.join(out, under)
 
 
 def _smoothing(text: str) -> float | str:
