@@ -60,6 +60,14 @@ def test_estimate_changes_only_the_roots_translation(clips, suffix, capsys):
     assert np.abs(after.root_positions - before.root_positions).max() > 1.0  # it did change
 
 
+def test_in_place_writes_the_fbx_back(clips, tmp_path, capsys):
+    _, folder = clips
+    assert main(["in-place", str(folder / "walk.fbx"), "-o", str(tmp_path / "still.fbx")]) == 0
+    before, still = rootmotion.load(folder / "walk.fbx"), rootmotion.load(tmp_path / "still.fbx")
+    np.testing.assert_allclose(still.root_positions[:, [0, 2]], before.root_positions[:1, [0, 2]].repeat(len(before.root_positions), 0), atol=0.01)
+    np.testing.assert_allclose(still.root_positions[:, 1], before.root_positions[:, 1], atol=0.01)  # heights kept
+
+
 def test_a_separate_gltf_lands_with_its_buffer_and_nothing_else(clips, tmp_path, capsys):
     """glTF's separate form is two files, the .gltf naming its .bin: both land under the
     output's name, readable as any other output, and no temporary file is left."""
