@@ -77,3 +77,12 @@ def test_estimate_writes_root_motion_and_in_place_takes_it_away(walk, tmp_path, 
     assert np.ptp(hips[:, [0, 2]], axis=0).max() < 0.2 * np.ptp(world[:, bone, [0, 2]], axis=0).max()  # the pelvis's sway only
     assert main(["estimate", str(tmp_path / "still.bvh"), "-o", str(tmp_path / "bad.bvh"), "--root-bone", "root"]) == 2
     assert "--root-bone joint_Root" in capsys.readouterr().err and not (tmp_path / "bad.bvh").exists()
+
+
+def test_in_place_of_a_bvh_changes_only_the_roots_translation_text(walk, tmp_path):
+    hips_on_top(walk).save(tmp_path / "walk.bvh")  # the root's translation the first three numbers of a frame
+    assert main(["in-place", str(tmp_path / "walk.bvh")]) == 0
+    frames = lambda path: [line.split() for line in path.read_text().split("MOTION")[1].strip().splitlines()[2:]]
+    before, after = frames(tmp_path / "walk.bvh"), frames(tmp_path / "walk-inplace.bvh")
+    assert [line[3:] for line in after] == [line[3:] for line in before]  # every other channel as written
+    assert [line[0] for line in after] == [before[0][0]] * len(before) != [line[0] for line in before]
