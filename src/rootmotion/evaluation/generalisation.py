@@ -108,12 +108,11 @@ def format_report(results: dict[str, Any], command: str) -> str:
             windows = next(row["per_content"][content]["windows"] for row in rows.values() if content in row["per_content"])
             cells = [_cell(row["per_content"].get(content, {}).get("mse_cm2", float("nan"))) for row in rows.values()]
             lines.append(f"| {content} | {windows} | " + " | ".join(cells) + " |")
-        compared = [label for label in PER_CONTENT if label in rows]
-        lines += ["", f"Every measure per content ({', '.join(compared)}):", "",
+        lines += ["", f"Every measure per content ({', '.join(PER_CONTENT)}):", "",
                   "| content | estimate | " + " | ".join(title for _, title, _ in COLUMNS) + " |",
                   "|---|---|" + "---:|" * len(COLUMNS)]
         for content in contents:
-            for label in compared:
+            for label in PER_CONTENT:  # rows every report has
                 if content in rows[label]["per_content"]:
                     scores = rows[label]["per_content"][content]
                     cells = [_cell(scores[key]) if key == "mse_cm2" else format(scores[key], spec) for key, _, spec in COLUMNS]

@@ -972,9 +972,10 @@ def _skeleton_to_place(motion: Motion, amc_path: str) -> tuple[str, bytes] | Non
     source = getattr(motion.source, "asf_path", None)
     if source is None:  # parsed from a skeleton given in memory: nothing to copy
         return None
-    skeleton = _read_bytes(source, "ASF file")  # its text, for the comparison
     found = _found_asf(amc_path)
-    if found is not None and (os.path.samefile(found, source) or _read_bytes(found, "ASF file") == skeleton):
+    if found is not None and os.path.samefile(found, source):  # written beside its own: nothing to read
+        return None
+    if found is not None and _read_bytes(found, "ASF file") == _read_bytes(source, "ASF file"):  # an identical copy
         return None
     target = os.path.join(os.path.dirname(os.path.abspath(amc_path)), os.path.basename(source))
     if os.path.exists(target) or _found_asf(amc_path, target) != target:
