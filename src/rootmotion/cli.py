@@ -229,14 +229,23 @@ def _fit_blend(args: argparse.Namespace) -> int:
 def _generate(args: argparse.Namespace) -> int:
     from . import procedural
 
+    if args.kind == "set":
+        print(f"{procedural.write_set(args.out, args.clips, seed=args.seed, fps=args.fps, **_length(args))}: "
+              f"{args.clips} procedural clips with a train split and labels.csv")
+        return 0
     if args.kind == "demo":
+        if args.seconds is not None:
+            raise InputError("generate demo has a fixed length (9.5 s); --seconds is for walk, run and set", args.out)
         motion = procedural.demo_clip(fps=args.fps).motion
     else:
-        length = {} if args.seconds is None else {"seconds": args.seconds}
-        motion = getattr(procedural, args.kind)(fps=args.fps, **length)
+        motion = getattr(procedural, args.kind)(fps=args.fps, **_length(args))
     motion.save(args.out)
     print(f"{args.out}: {motion.name}, {motion.num_frames} frames at {motion.fps:g} fps")
     return 0
+
+
+def _length(args: argparse.Namespace) -> dict:
+    return {} if args.seconds is None else {"seconds": args.seconds}
 
 
 def _inputs_and_targets(args: argparse.Namespace, suffix: str) -> list[tuple[str, str]]:
@@ -468,9 +477,12 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.set_defaults(run=_inspect)
 
     generate = commands.add_parser("generate", help="write a procedural walk or run with a known root")
-    generate.add_argument("kind", choices=["walk", "run", "demo"], help="demo: a walk that turns into a run")
-    generate.add_argument("-o", "--out", required=True, help=".bvh, .bvh.gz or .npz")
-    generate.add_argument("--seconds", type=_positive, help="length (walk 4 s, run 3 s by default; not for demo)")
+    generate.add_argument("kind", choices=["walk", "run", "demo", "set"],
+                          help="demo: a walk that turns into a run; set: a folder of varied walks and runs to train on")
+    generate.add_argument("-o", "--out", required=True, help=".bvh, .bvh.gz or .npz (set: a folder)")
+    generate.add_argument("--seconds", type=_positive, help="length (walk 4 s, run 3 s, set 8 s each by default; not for demo)")
+    generate.add_argument("--clips", type=_positive_int, default=200, help="set: how many clips (default 200)")
+    generate.add_argument("--seed", type=int, default=0, help="set: random seed (default 0)")
     generate.add_argument("--fps", type=_positive, default=60.0, help="frame rate (default 60)")
     generate.set_defaults(run=_generate)
 

@@ -65,6 +65,8 @@ __all__ = [
     "walk_clip",
     "run_clip",
     "demo_clip",
+    "variety",
+    "write_set",
 ]
 
 SKELETON_NAMES: tuple[str, ...] = (
@@ -270,6 +272,71 @@ def demo_clip(fps: float = 60.0) -> ProceduralClip:
     walk_style = _walk_style(65.0, 130.0)
     run_style = _run_style(130.0, 350.0, 0.3)
     return _generate("procedural-walk-run", start + length + 3.0, fps, 165.0, walk_style, run_style, mix, 0.0, None)
+
+
+def variety(count: int, seed: int = 0, seconds: float = 8.0, fps: float = 60.0) -> list[ProceduralClip]:
+    """``count`` walks, runs and walks turning into runs of varied speed, cadence, body
+    height and curvature: locomotion with a known root that is the project's own, for
+    training a model on data whose terms allow any use (the captured sets hold little of it).
+
+    Ranges (ours): walks 70-190 cm/s at 1.5-2.2 steps/s, runs 250-520 cm/s at 2.5-3.3
+    steps/s with 10-40 % flight (quicker where the hips would sink below 80 % of their
+    standing height), bodies 150-195 cm, paths curving up to 45 degrees/s either
+    way; one clip in six changes gait part-way, like :func:`demo_clip`.
+    """
+    rng = np.random.default_rng(seed)
+    clips = []
+    for index in range(count):
+        height = rng.uniform(150.0, 195.0)
+        scale = height / 165.0
+        walk_speed, walk_cadence = rng.uniform(70.0, 190.0) * scale, rng.uniform(1.5, 2.2)
+        run_speed, run_cadence, flight = rng.uniform(250.0, 520.0) * scale, rng.uniform(2.5, 3.3), rng.uniform(0.1, 0.4)
+        kind = rng.choice(["walk", "walk", "walk", "run", "run", "walk-run"])
+        turn = float(rng.choice([0.0, rng.uniform(-45.0, 45.0)]))
+        start, length = rng.uniform(1.0, seconds - 4.0), rng.uniform(1.5, 3.0)
+        for _ in range(20):  # steps the legs cannot reach are made quicker and shorter
+            walk_style = _walk_style(walk_speed / walk_cadence, walk_speed)
+            run_style = _run_style(run_speed / run_cadence, run_speed, flight)
+            try:
+                if kind == "walk-run":
+                    clip = _generate(f"procedural-walk-run-{index:04d}", seconds, fps, height, walk_style, run_style,
+                                     lambda t: _smoothstep((t - start) / length), 0.0, index)
+                else:
+                    style = walk_style if kind == "walk" else run_style
+                    gait = 0.0 if kind == "walk" else 1.0
+                    clip = _generate(f"procedural-{kind}-{index:04d}", seconds, fps, height, style, style,
+                                     lambda t: np.full_like(t, gait), turn, index)
+                if clip.root_positions[:, 1].min() > 0.8 * _OFFSETS["Hips"][1] * height:  # no deep crouch
+                    break
+            except ValueError:
+                pass
+            walk_cadence, run_cadence = walk_cadence * 1.05, run_cadence * 1.05
+        else:
+            raise RuntimeError(f"no reachable gait for procedural clip {index}")
+        clips.append(clip)
+    return clips
+
+
+def write_set(folder, count: int, seed: int = 0, seconds: float = 8.0, fps: float = 60.0):
+    """:func:`variety` as a data folder rootmotion trains on: ``clips/NAME.bvh.gz``, a
+    ``labels.csv`` (content walk, run or walk-run) and ``splits/`` with every clip in train."""
+    import pathlib
+
+    from .formats import atomic_write_text
+
+    folder = pathlib.Path(folder)
+    (folder / "clips").mkdir(parents=True, exist_ok=True)
+    (folder / "splits").mkdir(exist_ok=True)
+    names = []
+    for clip in variety(count, seed, seconds, fps):
+        clip.motion.save(folder / "clips" / f"{clip.motion.name}.bvh.gz")
+        names.append(f"clips/{clip.motion.name}.bvh.gz")
+    contents = [name.split("/")[1].removeprefix("procedural-").rsplit("-", 1)[0] for name in names]
+    atomic_write_text(folder / "labels.csv", "file,content\n" + "".join(f"{n},{c}\n" for n, c in zip(names, contents)))
+    atomic_write_text(folder / "splits" / "train.txt", "".join(f"{n}\n" for n in names))
+    for split in ("val", "test"):
+        atomic_write_text(folder / "splits" / f"{split}.txt", "")
+    return folder
 
 
 # ---------------------------------------------------------------------------------------
