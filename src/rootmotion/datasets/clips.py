@@ -30,7 +30,7 @@ from ..units import scaled
 from .sources import contents_of, labels_of
 
 # Bump when anything that shapes cached clips changes (readers, resampling, features).
-CACHE_VERSION = 6
+CACHE_VERSION = 7
 
 
 @dataclasses.dataclass
@@ -46,6 +46,10 @@ class Clips:
     features: np.ndarray  # (F, 4J + 3(J-1)) float32
     root_positions: np.ndarray  # (F, 3) float32, world, cm
     starts: np.ndarray  # (clips + 1,) int64
+    # the same roots on each clip's own frames, at its own rate: where derivatives are measured
+    native_fps: np.ndarray  # (clips,) float64
+    native_root_positions: np.ndarray  # (F', 3) float32, world, cm
+    native_starts: np.ndarray  # (clips + 1,) int64
 
     def __len__(self) -> int:
         return len(self.files)
@@ -54,6 +58,10 @@ class Clips:
         """Features and root positions of one clip."""
         frames = slice(self.starts[index], self.starts[index + 1])
         return self.features[frames], self.root_positions[frames]
+
+    def native_roots(self, index: int) -> np.ndarray:
+        """Root positions (T', 3) of one clip on its own frames, at ``native_fps[index]``."""
+        return self.native_root_positions[self.native_starts[index] : self.native_starts[index + 1]]
 
     def lengths(self) -> np.ndarray:
         return np.diff(self.starts)
@@ -132,17 +140,20 @@ def preprocess(
             return _load_cache(cached)
         except (OSError, ValueError, KeyError, zipfile.BadZipFile):
             pass  # unreadable cache: rebuild it
-    features, roots, kept, joint_names, reference = [], [], [], None, None
+    features, roots, native_roots, native_fps, kept, joint_names, reference = [], [], [], [], [], None, None
     from tqdm import tqdm
 
     for file, row in tqdm(list(zip(files, rows)), desc="preprocessing", unit="clip", disable=not progress, file=sys.stderr):
         try:
-            motion = resample(as_labelled(load(file), row), fps)
+            native = as_labelled(load(file), row)
+            motion = resample(native, fps)
             subtree, names, clip_parents = motion.skeleton_below_root()
             if rig is not None and names != rig.joint_names:
                 clip_features, clip_roots = rig_features(motion, rig)
+                clip_native_roots = rig_features(native, rig)[1] if native is not motion else clip_roots
             else:
                 clip_features, clip_roots = motion_features(motion)
+                clip_native_roots = native.global_positions()[:, native.root] if native is not motion else clip_roots
         except RootmotionError as error:
             print(f"skipped: {error}", file=sys.stderr)
             continue
@@ -156,6 +167,8 @@ def preprocess(
             raise InputError(f"skeleton differs from {reference}: joints {', '.join(differ)}", file)
         features.append(clip_features.astype(np.float32))
         roots.append(clip_roots.astype(np.float32))
+        native_roots.append(clip_native_roots.astype(np.float32))
+        native_fps.append(native.fps)
         kept.append(file)
     if not kept:
         raise InputError("every file was unreadable", files[0])
@@ -169,6 +182,9 @@ def preprocess(
         features=np.concatenate(features),
         root_positions=np.concatenate(roots),
         starts=np.cumsum([0] + [len(f) for f in features]).astype(np.int64),
+        native_fps=np.array(native_fps, dtype=np.float64),
+        native_root_positions=np.concatenate(native_roots),
+        native_starts=np.cumsum([0] + [len(r) for r in native_roots]).astype(np.int64),
     )
     if cache:
         try:
@@ -199,6 +215,9 @@ def _load_cache(path: pathlib.Path) -> Clips:
             features=data["features"],
             root_positions=data["root_positions"],
             starts=data["starts"],
+            native_fps=data["native_fps"],
+            native_root_positions=data["native_root_positions"],
+            native_starts=data["native_starts"],
         )
 
 

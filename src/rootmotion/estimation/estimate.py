@@ -20,7 +20,7 @@ from ..features import HORIZONTAL, foot_joints, motion_features, split_features
 from ..features.contacts import leg_chains, leg_length
 from ..features.rigs import match_to_rig, matched_features, reads_positions_only
 from ..kinematics import quaternions as quat
-from ..kinematics import resample, resample_arrays
+from ..kinematics import resample, resample_path
 from ..models.estimator import RootEstimator, check_rest_pose, check_skeleton, load_estimator
 from ..motion import Motion
 from ..units import cm_per_unit, scaled
@@ -274,11 +274,12 @@ def root_trajectory(motion: Motion, estimator, options: EstimateOptions | None =
 
 
 def on_clip_frames(roots: np.ndarray, fps: float, clip_fps: float, clip_frames: int) -> np.ndarray:
-    """Positions (T, 3) at ``fps`` resampled onto a clip's own ``clip_frames`` at ``clip_fps``."""
+    """Positions (T, 3) at ``fps`` resampled onto a clip's own ``clip_frames`` at ``clip_fps``
+    (a cubic spline, :func:`~rootmotion.kinematics.resample.resample_path`: a 120 fps clip's
+    path carries no vibration of the model's 60 fps steps)."""
     if len(roots) == clip_frames and fps == clip_fps:
         return roots
-    _, roots = resample_arrays(quat.identity((len(roots), 1)), roots, fps, clip_fps, clip_frames)
-    return roots
+    return resample_path(roots, fps, clip_fps, clip_frames)
 
 
 def estimate(motion: Motion, model: Any = None, options: EstimateOptions | None = None, **changes) -> Motion:

@@ -18,11 +18,12 @@ import torch
 
 from ..datasets import WindowDataset, preprocess, resolve
 from ..features import foot_joints, split_features
+from ..kinematics import path_at
 from ..features.contacts import contact_labels, leg_chains, leg_length
 from ..models import count_parameters
 from ..models.baselines import BASELINES
 from ..models.estimator import check_skeleton, load_estimator
-from .metrics import window_metrics
+from .metrics import native_jitter, native_span, window_metrics
 
 METRICS = [
     "mse_cm2",
@@ -62,6 +63,7 @@ def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: st
     model_seconds, frames = 0.0, 0
     if whole_clips:
         from ..estimation import stitched_trajectory
+        from ..estimation.estimate import on_clip_frames
         from ..estimation.options import options_from
 
         started = time.perf_counter()
@@ -73,6 +75,9 @@ def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: st
         estimated = WindowDataset(dataclasses.replace(dataset.clips, root_positions=np.concatenate(trajectories).astype(np.float32)),
                                   dataset.length, dataset.stride)
         estimates = (target for _, target, _ in torch.utils.data.DataLoader(estimated, batch_size=batch_size))
+        native_paths = [on_clip_frames(path, dataset.clips.fps, dataset.clips.native_fps[c], len(dataset.clips.native_roots(c)))
+                        for c, path in enumerate(trajectories)]  # what `rootmotion estimate` writes
+    window = 0
     for features, target, mask in torch.utils.data.DataLoader(dataset, batch_size=batch_size):
         if whole_clips:
             estimate = next(estimates)
@@ -84,6 +89,10 @@ def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: st
         _, relative = split_features(features.numpy().astype(np.float64), joints)
         metrics = window_metrics(estimate.numpy().astype(np.float64), target.numpy().astype(np.float64), mask.numpy(), relative[:, :, feet],
                                  dataset.clips.fps, leg_length(relative, legs, mask.numpy()))
+        items = range(window, window + len(mask))
+        metrics["jitter_m_s3"], metrics["jitter_true_m_s3"] = _native_jitters(
+            dataset, items, mask.numpy(), native_paths if whole_clips else estimate.numpy().astype(np.float64))
+        window += len(mask)
         for name, values in metrics.items():
             per_window[name].append(values)
     values = {name: np.concatenate(parts) for name, parts in per_window.items()}
@@ -104,6 +113,27 @@ def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: st
         "overall": summarise(np.ones(len(dataset), dtype=bool)),
         "per_content": {c: summarise(contents == c) for c in sorted(set(contents))},
     }
+
+
+def _native_jitters(dataset: WindowDataset, items: range, mask: np.ndarray, estimates) -> tuple[np.ndarray, np.ndarray]:
+    """Jitter (W,) of the estimate and of the truth on windows ``items``, each on its clip's own
+    frames at its own rate (:func:`.metrics.native_jitter`). ``estimates``: each clip's whole
+    path on its own frames, or the windows' own answers (W, N, 3) at the dataset's rate,
+    brought onto the clip's frames that fall in the window by a cubic spline."""
+    clips, fps = dataset.clips, dataset.clips.fps
+    estimated, true = np.full(len(items), np.nan), np.full(len(items), np.nan)
+    for row, item in enumerate(items):
+        clip, start = (int(v) for v in dataset.index[item])
+        native_fps, valid = float(clips.native_fps[clip]), int(mask[row].sum())
+        span = native_span(start, valid, fps, native_fps)
+        true[row] = native_jitter(clips.native_roots(clip)[span].astype(np.float64), native_fps)
+        if isinstance(estimates, list):
+            path = estimates[clip][span]
+        else:
+            times = np.arange(span.start, span.stop) * fps / native_fps - start  # in the window's frames
+            path = path_at(estimates[row, :valid], np.clip(times, 0, valid - 1))
+        estimated[row] = native_jitter(path, native_fps)
+    return estimated, true
 
 
 @torch.no_grad()

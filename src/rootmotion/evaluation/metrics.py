@@ -4,6 +4,11 @@ Units: positions in cm; MSE in cm^2 over the 3 coordinates (the paper's metric);
 m/s^3; foot sliding in cm per frame at the evaluation frame rate. Every metric is averaged
 over a window's valid frames first, then over windows.
 
+Jitter is a third derivative, so it is taken on the clip's own frames at its own rate
+(:func:`native_jitter`): a 30 fps clip resampled to 60 by linear interpolation has a spike
+in its third difference at every source frame, in the truth and an estimate alike, and at
+60 fps that artefact is most of what is measured.
+
 Foot contact (for sliding) is judged on the ground truth by the one rule of
 :mod:`rootmotion.features.contacts` (in leg lengths and seconds). Sliding is then how far
 the estimate moves a planted point horizontally per frame.
@@ -38,6 +43,22 @@ def jitter(roots: np.ndarray, mask: np.ndarray, fps: float) -> np.ndarray:
     third = np.diff(roots, n=3, axis=1)
     valid = mask[:, 3:] & mask[:, :-3]
     return _mean_over(np.linalg.norm(third, axis=-1) * fps**3 / 100.0, valid)
+
+
+def native_jitter(path: np.ndarray, native_fps: float) -> float:
+    """Mean norm of the third difference times fps^3 (m/s^3) of a path (T, 3) in cm on a
+    clip's own frames at its own rate; NaN under four frames."""
+    if len(path) < 4:
+        return float("nan")
+    return float(np.linalg.norm(np.diff(path, n=3, axis=0), axis=-1).mean() * native_fps**3 / 100.0)
+
+
+def native_span(start: int, frames: int, fps: float, native_fps: float) -> slice:
+    """The clip's own frames (at ``native_fps``) that fall within ``frames`` frames from
+    ``start`` at ``fps``: where a window's derivatives are measured."""
+    first = int(np.ceil(start * native_fps / fps - 1e-6))
+    last = int(np.floor((start + frames - 1) * native_fps / fps + 1e-6))
+    return slice(first, max(last + 1, first))
 
 
 def foot_sliding(feet: np.ndarray, planted: np.ndarray) -> np.ndarray:

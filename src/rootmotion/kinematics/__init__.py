@@ -2,6 +2,6 @@
 
 from . import quaternions
 from .forward import forward_kinematics
-from .resample import resample, resample_arrays
+from .resample import resample, path_at, resample_arrays, resample_path
 
-__all__ = ["quaternions", "forward_kinematics", "resample", "resample_arrays"]
+__all__ = ["quaternions", "forward_kinematics", "resample", "resample_arrays", "resample_path", "path_at"]

@@ -1,4 +1,6 @@
-"""Resampling to another frame rate: slerp for rotations, linear for positions.
+"""Resampling to another frame rate: slerp for rotations, linear for positions, and a
+cubic spline for a path that is to be differentiated (an estimated root trajectory
+brought back onto a clip's own frames).
 
 Frame k of a clip sits at time k / fps. The resampled clip keeps the first frame's time
 and covers the same duration, so 30 -> 60 -> 30 fps gives back the original frames.
@@ -44,6 +46,23 @@ def interpolate_arrays(rotations: np.ndarray, positions: np.ndarray, times: np.n
     new_rotations = quat.slerp(rotations[lower], rotations[upper], np.broadcast_to(frac_r, rotations[lower].shape[:-1]))
     new_positions = positions[lower] * (1.0 - frac_p) + positions[upper] * frac_p
     return new_rotations, new_positions
+
+
+def resample_path(positions: np.ndarray, fps: float, target_fps: float, target_frames: int | None = None) -> np.ndarray:
+    """``positions`` (T, 3) at ``target_fps`` through a cubic spline (:func:`path_at`)."""
+    return path_at(positions, sample_times(len(positions), fps, target_fps, target_frames))
+
+
+def path_at(positions: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """``positions`` (T, 3) at fractional frame indices ``times`` (in [0, T - 1]) through a
+    cubic spline: it passes through every source frame, and on a finer rate its third
+    difference has no spike at each source frame, as linear interpolation's has (a
+    vibration the motion does not have). Linear under four frames."""
+    if len(positions) < 4:
+        return interpolate_arrays(np.tile([1.0, 0.0, 0.0, 0.0], (len(positions), 1)), positions, times)[1]
+    from scipy.interpolate import CubicSpline
+
+    return CubicSpline(np.arange(len(positions)), positions, axis=0)(times)
 
 
 def resample(motion, target_fps: float, target_frames: int | None = None):
