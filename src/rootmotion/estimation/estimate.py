@@ -28,7 +28,7 @@ from .contacts import (plant_feet, plant_on_contacts, stance_confidence, stance_
                        step_features)
 from .options import PRECISIONS, EstimateOptions, JointMap, options_from
 from .rootbone import to_root_motion
-from .stitch import body_jitter, default_hop, smooth_like_body, smooth_trajectory, stitch_windows
+from .stitch import body_jitter, default_hop, jitter_stride, smooth_like_body, smooth_trajectory, stitch_windows
 
 DEFAULT_MODEL = "default"
 
@@ -135,10 +135,11 @@ class NetworkPass(NamedTuple):
     body_jitter: np.ndarray | None
 
 
-def network_pass(features, estimator, options: EstimateOptions, with_leg: bool = False) -> NetworkPass:
+def network_pass(features, estimator, options: EstimateOptions, with_leg: bool = False, stride: int = 1) -> NetworkPass:
     """The windows of ``features`` through the estimator's network, stitched
     (:func:`.stitch.stitch_windows`), with the parts of the features that ``options`` will
-    need (``with_leg``: the leg length in any case)."""
+    need (``with_leg``: the leg length in any case; the body's jitter at ``stride``,
+    :func:`.stitch.jitter_stride`)."""
     length = estimator.window
     hop = options.hop or default_hop(length)
     if length > 1 and not 0 < hop < length:
@@ -163,7 +164,7 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
     if plant or options.floor is not None:
         parts["feet"] = lambda block: split_features(block, joints)[1][:, feet]
     if smoothing == "auto":
-        parts["body_jitter"] = lambda block: body_jitter(split_features(block, joints)[1])
+        parts["body_jitter"] = lambda block: body_jitter(split_features(block, joints)[1], stride)
     if with_leg:
         legs = leg_chains(estimator.joint_names, estimator.parents)
         parts["leg"] = lambda block: leg_length(split_features(block, joints)[1][:, None], legs)  # per frame
@@ -201,16 +202,18 @@ def learned_stance(blend, passed: NetworkPass, fps: float) -> tuple[np.ndarray, 
     return stance, np.where(standing_still(steps), 1.0, share)
 
 
-def stitched_trajectory(features, estimator, options: EstimateOptions | None = None, **changes) -> np.ndarray:
+def stitched_trajectory(features, estimator, options: EstimateOptions | None = None, clip_fps: float | None = None,
+                        **changes) -> np.ndarray:
     """Root positions (T, 3) in cm at the estimator's frame rate from features (T, C) (an
-    array or :class:`ClipFeatures`): windows, network, stitching, foot planting, smoothing.
+    array or :class:`ClipFeatures`) of a clip whose own rate is ``clip_fps`` (None: the
+    estimator's): windows, network, stitching, foot planting, smoothing.
 
     Of the :class:`~.options.EstimateOptions` (or keyword ``changes`` to the defaults): ``plant``
     holds the feet that are down (:mod:`.contacts`: for a model with contact outputs, fused
     with the stance foot where they say it is down, by the estimator's learned fusion where
     it has one and ``blend`` allows; else the feet the estimate itself shows
     low and slow) and ``smoothing`` is the Gaussian's sigma in frames, or "auto" for as much
-    as the body's own jitter asks (:func:`.stitch.smooth_like_body`); they default to the
+    as the body's own jitter asks on the clip's own frames (:func:`.stitch.smooth_like_body`); they default to the
     estimator's own ``plants_feet``, ``plants_from_contacts`` and ``smoothing`` (a trained
     model's; the baselines have none). ``floor`` (cm), if given, is the height
     at which the rig's lowest foot joint stands (:func:`.contacts.stand_on_floor`).
@@ -223,7 +226,9 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
     in_legs = getattr(estimator, "floor_in_legs", None) if options.ground == "flat" else None  # the model's floor
     blend = getattr(estimator, "blend", None) if options.blend is not False and plant and from_contacts else None
     # the leg scales the floor, the learned fusion's features or the rule's speeds
-    passed = network_pass(features, estimator, options, with_leg=plant and (in_legs is not None or blend is not None or not from_contacts))
+    stride = jitter_stride(estimator.fps, clip_fps)
+    passed = network_pass(features, estimator, options, with_leg=plant and (in_legs is not None or blend is not None or not from_contacts),
+                          stride=stride)
     roots, foot_points = passed.roots, passed.feet
     planted = None  # how surely each step holds a planted foot, for the smoothing
     plant = plant and len(roots) > 1  # a single frame has no step to hold
@@ -235,7 +240,7 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
         roots = plant_feet(roots, foot_points, estimator.fps, passed.leg)
     if smoothing == "auto":
         jitter = passed.body_jitter[np.isfinite(passed.body_jitter)]  # none on a clip too short to tell
-        roots = smooth_like_body(roots, float(jitter.mean()) if jitter.size else float("nan"), planted)
+        roots = smooth_like_body(roots, float(jitter.mean()) if jitter.size else float("nan"), planted, stride=stride)
     else:
         roots = smooth_trajectory(roots, smoothing)
     return roots if options.floor is None else stand_on_floor(roots, foot_points, estimator.fps, options.floor)
@@ -269,7 +274,7 @@ def root_trajectory(motion: Motion, estimator, options: EstimateOptions | None =
     or on another rig of the joint the model's root is matched to (:func:`feature_function`)
     (see :func:`stitched_trajectory` for the options, :func:`feature_function` for ``joint_map``)."""
     options = options_from(options, changes)
-    roots = stitched_trajectory(ClipFeatures(motion, estimator, options.joint_map), estimator, options)
+    roots = stitched_trajectory(ClipFeatures(motion, estimator, options.joint_map), estimator, options, motion.fps)
     return on_clip_frames(roots, estimator.fps, motion.fps, motion.num_frames)
 
 
@@ -300,7 +305,7 @@ def estimate(motion: Motion, model: Any = None, options: EstimateOptions | None 
     scale = cm_per_unit(clip, options.units)
     clip = scaled(clip, scale)
     features = ClipFeatures(clip, estimator, options.joint_map)
-    roots = on_clip_frames(stitched_trajectory(features, estimator, options), estimator.fps, clip.fps, clip.num_frames)
+    roots = on_clip_frames(stitched_trajectory(features, estimator, options, clip.fps), estimator.fps, clip.fps, clip.num_frames)
     _, local = place_root(roots, root_track(clip, features.joint), options.keep_start, options.keep_height)
     estimated = motion.replace(root_positions=local / scale)
     return estimated if options.root_bone is None else to_root_motion(estimated, options.root_bone, features.joint)

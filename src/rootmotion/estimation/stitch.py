@@ -128,59 +128,56 @@ def smooth_steps(positions: np.ndarray, strength: float, weights: np.ndarray | N
     return smoothed
 
 
-ROOT_TO_BODY_JITTER = 0.62  # how much a captured root vibrates against the joints around it
+ROOT_TO_BODY_JITTER = 0.87  # how much a root may vibrate against the joints around it, on the clip's own frames
 STANCE_FIDELITY = 300.0  # a fully planted step's weight in the smoother, against 1 for a step in the air
 STRENGTH_RANGE = (1e-3, 1e4)  # smooth_steps' strengths searched: from next to nothing to a near-straight line
 
 
-def body_jitter(relative: np.ndarray) -> np.ndarray:
-    """(T,) per frame, the mean norm of the third difference (cm per frame³) of the joints'
-    positions relative to the root, ``relative`` (T, J, 3); NaN on the first three frames."""
-    third = np.linalg.norm(np.diff(relative, n=3, axis=0), axis=-1).mean(axis=-1)
-    return np.concatenate([np.full(min(3, len(relative)), np.nan), third])
+def third_difference(positions: np.ndarray, stride: int = 1) -> np.ndarray:
+    """``positions`` (T, ...) minus three times the one ``stride`` frames before, plus three
+    times the one 2 ``stride`` before, minus the one 3 ``stride`` before: (T - 3 stride, ...).
+    With ``stride`` the model's frames per source frame, it is the clip's own third
+    difference on its own frames (and between them, the average of its neighbours')."""
+    r = stride
+    return positions[3 * r:] - 3 * positions[2 * r:len(positions) - r] + 3 * positions[r:len(positions) - 2 * r] - positions[:len(positions) - 3 * r]
+
+
+def body_jitter(relative: np.ndarray, stride: int = 1) -> np.ndarray:
+    """(T,) per frame, the mean norm of the third difference (:func:`third_difference`, cm per
+    source frame³) of the joints' positions relative to the root, ``relative`` (T, J, 3);
+    NaN on the first 3 ``stride`` frames."""
+    third = np.linalg.norm(third_difference(relative, stride), axis=-1).mean(axis=-1)
+    return np.concatenate([np.full(min(3 * stride, len(relative)), np.nan), third])
+
+
+def jitter_stride(fps: float, clip_fps: float | None) -> int:
+    """The model's frames per frame of the clip, where the clip's are coarser (a 30 fps clip
+    at 60: 2; 1 for a clip as fine or finer, or of unknown rate): the stride at which the
+    smoothing measures vibration, so that it is the clip's own rate's and not the
+    interpolation's spikes at every source frame."""
+    return max(1, int(round(fps / clip_fps))) if clip_fps else 1
 
 
 def smooth_like_body(positions: np.ndarray, jitter: float, planted: np.ndarray | None = None,
-                     tolerance: float = 0.02) -> np.ndarray:
+                     tolerance: float = 0.02, stride: int = 1) -> np.ndarray:
     """``positions`` (T, 3) through the :func:`smooth_steps` whose strength brings their
     vibration to ``ROOT_TO_BODY_JITTER`` times ``jitter``, the body's own (:func:`body_jitter`,
     averaged over the clip), or just under it (by at most ``tolerance``, relative); left as
     they are where they are calmer already. ``planted`` (T-1,), 0 to 1: how surely each step
     holds a planted foot (:func:`.contacts.stance_confidence`); those steps are kept
     ``STANCE_FIDELITY`` times as closely, so that the smoothing does not slide the feet.
+    ``stride`` (:func:`jitter_stride`): vibration is measured on the clip's own frames, as
+    ``jitter`` was (:func:`body_jitter` at the same stride).
 
-    Why: capture vibrates by studio (the ground truth's root jitter is 254 m/s³ on
-    Bandai-Namco val, 104 on HDM05, 1,277 on CMU at 60 fps), one fixed amount cannot match
-    all three, and the body tells how much: the captured root's third difference is a steady
-    0.53, 0.64 and 0.56 (per-clip medians) of its joints' around it. Fixed at one frame's
-    Gaussian, the fused default vibrated 1.58 times the truth on HDM05 (164 against 104
-    m/s³). Measured on the three validation sets (stage 5, Bandai-Namco val / HDM05 val /
-    CMU, gate 0.5-0.9), this smoother against the narrowest Gaussian that met
-    the same bound: MSE 5.53 / 97.9 / 360 cm² against 5.55 / 101.3 / 365, foot sliding 0.90
-    / 1.20 / 1.47 times the truth's against 0.99 / 1.32 / 1.46. The strength is found
-    exactly (regula falsi on the logarithms of strength and vibration, the Illinois way: 4-8
-    banded solves) and not picked from a grid: with the grid's weakest strength under the
-    bound (13 strengths, 0-500) the root vibrated 0.75 / 0.89 / 0.91 times the truth's at
-    0.65; found exactly, 0.73 / 0.86 / 1.04 at 0.55, 0.79 / 0.94 / 1.14 at 0.6, 0.81 / 0.96
-    / 1.18 at 0.62, 0.85 / 1.01 / 1.24 at 0.65, MSE and sliding the same to 0.05 cm² and
-    0.02 times the truth's. With the learned fusion over 15 steps, 0.61 left Bandai-Namco val
-    at the bound's edge (0.801 / - / 0.96 / 1.16); 0.62 gives 0.81 / - / 0.98 / 1.18 and MSE
-    3.02 / 33.9 / 354 against 3.03 / 34.0 / 354.
-
-    The planted steps kept (with the fusion on flat ground; Bandai-Namco val / test / HDM05
-    val / CMU): foot sliding 0.84 / 0.82 / 1.09 / 1.41 times the truth's with every step
-    alike, 0.75 / - / 1.06 / 1.34 at a weight of 3, 0.69 / - / 1.04 / 1.29 at 10, 0.65 / - /
-    1.03 / 1.24 at 30, 0.63 / 0.61 / 1.03 / 1.20 at 100, **0.62 / 0.59 / 1.02 / 1.18 at 300**
-    (with the bound 0.61, jitter 0.81 / 0.82 / 0.98 / 1.18 times the truth's), 0.61 / - /
-    1.02 / 1.17 at 1,000; MSE 5.83 / 6.76 / 83.7 / 355 cm² with every step alike, 6.10 / 7.12
-    / 83.8 / 365 at 300 (both with only the planted frames on the floor, an earlier flat
-    ground: :func:`.contacts.plant_on_contacts`): CMU's sliding comes within 1.2 times its
-    capture's own for 3-5 % more MSE.
+    Why: capture vibrates by studio, one fixed amount cannot match them all, and the body
+    tells how much (the captured root's third difference is a steady fraction of its joints'
+    around it). How the bound and the weights were chosen: ``docs/measurements.md``,
+    "Jitter on the clip's own frames".
     """
-    if not np.isfinite(jitter) or jitter <= 0 or len(positions) < 4:
+    if not np.isfinite(jitter) or jitter <= 0 or len(positions) < 3 * stride + 1:
         return positions
     target = np.log(ROOT_TO_BODY_JITTER * jitter)
-    excess = lambda path: np.log(np.linalg.norm(np.diff(path, n=3, axis=0), axis=-1).mean() + 1e-12) - target
+    excess = lambda path: np.log(np.linalg.norm(third_difference(path, stride), axis=-1).mean() + 1e-12) - target
     calm_at, too_rough_at = np.log(STRENGTH_RANGE[1]), np.log(STRENGTH_RANGE[0])
     too_rough = excess(positions)  # as good as the weakest strength's
     if too_rough <= 0:

@@ -87,7 +87,7 @@ def _estimate_bvh(source: str, target: str, estimator, block_bytes: int, options
         features = _StreamedFeatures(frames, estimator, options.joint_map, options.units)
         if not frames.root_has_position_channels():
             raise _NotStreamable  # the root gets position channels: the header changes
-        roots = stitched_trajectory(features, estimator, options)
+        roots = stitched_trajectory(features, estimator, options, frames.fps)
         features.read_to_end()
         if not frames.root_holds() or frames.frames_read != frames.frames:
             raise _NotStreamable

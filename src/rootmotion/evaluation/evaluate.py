@@ -68,7 +68,7 @@ def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: st
 
         started = time.perf_counter()
         options = options_from(options, {"batch_size": batch_size, **changes})
-        trajectories = [stitched_trajectory(dataset.clips.clip(c)[0], estimator, options)
+        trajectories = [stitched_trajectory(dataset.clips.clip(c)[0], estimator, options, float(dataset.clips.native_fps[c]))
                         for c in range(len(dataset.clips))]
         model_seconds = time.perf_counter() - started
         frames = int(dataset.clips.lengths().sum())
