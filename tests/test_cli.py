@@ -251,3 +251,12 @@ def test_estimate_refuses_floor_with_keep_height(tmp_path, capsys):
     procedural.walk(seconds=0.5, fps=30.0).save(tmp_path / "walk.bvh")
     assert main(["estimate", str(tmp_path / "walk.bvh"), "--keep-height", "--floor", "0", "-o", str(tmp_path / "out.bvh")]) == 2
     assert "--floor" in capsys.readouterr().err and not (tmp_path / "out.bvh").exists()
+
+
+def test_a_shipped_model_is_named_and_an_unknown_name_is_one_line(sample_bvh, capsys):
+    from rootmotion.pretrained import SHIPPED
+
+    assert {"default", "open"} <= set(SHIPPED) and SHIPPED["open"].commercial and not SHIPPED["default"].commercial
+    assert main(["estimate", str(sample_bvh), "--model", "nonesuch"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "nonesuch" in err

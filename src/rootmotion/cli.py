@@ -188,7 +188,6 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 def _generalisation(args: argparse.Namespace) -> int:
     from .evaluation.generalisation import write_report
-    from .pretrained import default_model_path
 
     others = {}
     for item in args.compare or []:
@@ -196,9 +195,8 @@ def _generalisation(args: argparse.Namespace) -> int:
         if not label:
             raise InputError("--compare takes LABEL=CHECKPOINT", item)
         others[label] = path
-    model = str(default_model_path()) if args.model == "default" else args.model
     command = " ".join(["rootmotion generalisation", args.model, *(["--compare", *args.compare] if args.compare else []), "--out", args.out])
-    print(write_report(model, args.out, others, command, progress=not args.quiet))
+    print(write_report(args.model, args.out, others, command, progress=not args.quiet))
     return 0
 
 
@@ -463,7 +461,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     demo = commands.add_parser("demo", help="the main job end to end on a bundled real capture (a CMU walk)")
     demo.add_argument("--out", default="rootmotion-demo", help="folder for the BVH files, plot, video and metrics")
-    demo.add_argument("--model", default="default", help="the shipped default model, or a checkpoint / run folder")
+    demo.add_argument("--model", default="default", help="a shipped model (default, open), or a checkpoint / run folder")
     demo.add_argument("--no-video", action="store_true", help="skip the video")
     demo.add_argument("--procedural", action="store_true", help="a procedural walk that turns into a run instead of the capture")
     demo.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -489,7 +487,9 @@ def build_parser() -> argparse.ArgumentParser:
     estimate = commands.add_parser("estimate", help="put an estimated root trajectory under motion files")
     estimate.add_argument("inputs", nargs="+", metavar="INPUT", help=".bvh, .bvh.gz, .amc, .amc.gz, AMASS .npz, or folders of them")
     estimate.add_argument("-o", "--out", help="output file (one input) or folder; default NAME-root.EXT beside each input")
-    estimate.add_argument("--model", default="default", help="a checkpoint or run folder from rootmotion train, or default")
+    estimate.add_argument("--model", default="default",
+                          help="default (non-commercial use only), open (commercial use allowed: see its card), "
+                               "or a checkpoint or run folder from rootmotion train")
     _add_estimate_options(estimate)
     estimate.add_argument("--keep-height", action="store_true", help="keep the clip's own root height; estimate the path only")
     estimate.add_argument("--origin", action="store_true", help="start the path above the origin instead of where the clip starts")
@@ -526,7 +526,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.set_defaults(run=_train)
 
     evaluate = commands.add_parser("evaluate", help="metrics of a trained model or a baseline on held-out data")
-    evaluate.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a run folder, a checkpoint.pt, or a baseline: static, kinematic")
+    evaluate.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a run folder, a checkpoint.pt, a shipped model (default, open), or a baseline: static, kinematic")
     _add_data_argument(evaluate)
     evaluate.add_argument("--split", default="test", choices=["train", "val", "test"], help="split to evaluate on (default test)")
     evaluate.add_argument("--stride", type=int, default=16, help="frames between windows (default 16)")
@@ -562,7 +562,7 @@ def build_parser() -> argparse.ArgumentParser:
     blend.add_argument("--out", metavar="CHECKPOINT", help="where to write the model with its fusion (default: over the input)")
     blend.set_defaults(run=_fit_blend)
     report = commands.add_parser("generalisation", help="a model on every validation set (Bandai-Namco, HDM05, CMU) against the stance-foot solver")
-    report.add_argument("model", nargs="?", default="default", metavar="RUN_OR_CHECKPOINT", help="default: the shipped model")
+    report.add_argument("model", nargs="?", default="default", metavar="RUN_OR_CHECKPOINT", help="a run, checkpoint or shipped model (default, open)")
     report.add_argument("--compare", nargs="+", metavar="LABEL=CHECKPOINT", help="other models in the same tables")
     report.add_argument("--out", default="reports/generalisation.md", help="the report (default reports/generalisation.md)")
     report.add_argument("--quiet", action="store_true", help="no progress bars")

@@ -34,12 +34,13 @@ DEFAULT_MODEL = "default"
 
 
 def resolve_estimator(model: Any = None, device: str = "cpu"):
-    """An estimator from what a user passes: None or "default" (the shipped model), a
-    checkpoint or run folder path, or an estimator object."""
-    if model is None or model == DEFAULT_MODEL:
-        from ..pretrained import default_model_path
+    """An estimator from what a user passes: None (the default), a shipped model's name
+    (``default``, ``open``: :data:`rootmotion.pretrained.SHIPPED`), a checkpoint or run
+    folder path, or an estimator object."""
+    from ..pretrained import SHIPPED, model_path
 
-        model = default_model_path()
+    if model is None or (isinstance(model, str) and model in SHIPPED):
+        model = model_path(model or DEFAULT_MODEL)
     if isinstance(model, (str, os.PathLike)):
         return load_estimator(model, device)
     return model

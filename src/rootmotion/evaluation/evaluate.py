@@ -36,8 +36,12 @@ METRICS = [
 
 
 def load_any(spec: str, data: list[str] | None = None, window: int = 256, fps: float = 60.0, device: str = "cpu", progress: bool = True):
-    """A trained estimator from a run folder or checkpoint, or a baseline by name (fitted on
-    the training split of ``data``)."""
+    """A trained estimator from a run folder or checkpoint, a shipped model by name
+    (``default``, ``open``), or a baseline by name (fitted on the training split of ``data``)."""
+    from ..pretrained import SHIPPED, model_path
+
+    if spec in SHIPPED:
+        return load_estimator(model_path(spec), device)
     if spec in BASELINES:
         clips = preprocess(resolve(data, "train"), fps, progress=progress)
         return BASELINES[spec].fit(clips, window)

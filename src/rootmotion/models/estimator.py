@@ -45,9 +45,13 @@ class RootEstimator(nn.Module):
         licence: str | None = None,
         floor_in_legs: float | None = None,
         blend: dict[str, int] | None = None,
+        training_data: dict[str, list[str]] | None = None,
     ):
         super().__init__()
         self.licence = licence  # one line: the training data's terms, which the weights inherit
+        # what the weights were trained and chosen on, where shipped: the data specs and each
+        # split's files, relative to their set's folder ({"data": [...], "train": [...], "val": [...]})
+        self.training_data = training_data
         # ours: where the training data's feet stood, in leg lengths (models.baselines.floor_in_legs),
         # the floor that planted feet are put on (rootmotion.estimation.contacts.plant_on_contacts)
         self.floor_in_legs = None if floor_in_legs is None else float(floor_in_legs)
@@ -134,6 +138,7 @@ class RootEstimator(nn.Module):
             **({"licence": self.licence} if self.licence else {}),
             **({"floor_in_legs": self.floor_in_legs} if self.floor_in_legs is not None else {}),
             **({"blend": self.blend.config()} if self.blend is not None else {}),
+            **({"training_data": self.training_data} if self.training_data else {}),
         }
 
     def checkpoint(self) -> dict[str, Any]:

@@ -1,11 +1,13 @@
-"""Ship a trained run as the package's default model: its estimator alone (no optimiser
-state, so the file stays small), at the epoch chosen on the validation split (``best.pt``)
-when the run has one, and a model card with what it was trained on, under which licences,
-with which settings, and how it measured on the test split, on every validation set (the
-report of ``rootmotion generalisation``, if given) and on the demo clips beside the
-kinematic baseline.
+"""Ship a trained run as one of the package's models (:data:`rootmotion.pretrained.SHIPPED`):
+its estimator alone (no optimiser state, so the file stays small), at the epoch chosen on
+the validation split (``best.pt``) when the run has one, with the files it was trained and
+chosen on recorded in it, and a model card with what it was trained on, under which
+licences, with which settings, and how it measured on the test split, on every validation
+set (the report of ``rootmotion generalisation``, if given) and on the demo clips beside
+the kinematic baseline.
 
-    python -m rootmotion.pretrained.ship RUN [--data bandai-namco ...] [--generalisation reports/generalisation.md]
+    python -m rootmotion.pretrained.ship RUN [--name default|open] [--data bandai-namco ...]
+        [--test-data bandai-namco] [--generalisation reports/generalisation.md]
 """
 
 from __future__ import annotations
@@ -22,11 +24,12 @@ from .. import procedural
 from ..demo import demo_clip, demo_metrics, kinematic_for
 from ..features.rigs import rig_of
 from ..datasets import WindowDataset, preprocess, resolve
+from ..datasets.sources import NAMED, find_named
 from ..evaluation import evaluate, format_content_table, format_table
 from ..formats import atomic_write, atomic_write_text
 from ..models.baselines import KinematicBaseline, floor_in_legs
 from ..models.estimator import load_estimator
-from . import DEFAULT_CHECKPOINT
+from . import HERE, SHIPPED
 
 # what each training set's terms are, as its README in shared/data states them
 DATA_LICENCES = {
@@ -35,27 +38,55 @@ DATA_LICENCES = {
     "cmu-train": "the CMU Graphics Lab Motion Capture Database (mocap.cs.cmu.edu), free for research, "
                  "includable in commercial products but not for resale",
     "cmu": "the CMU Graphics Lab Motion Capture Database (validation only)",
+    "procedural": "rootmotion's own procedural walks and runs (`rootmotion generate set`), made by the project, MIT",
 }
+ATTRIBUTION = ("HDM05's authors ask that work using it cite Müller et al., *Documentation Mocap Database HDM05*, Technical "
+               "Report CG-2007-2, Universität Bonn, 2007; CMU asks for: *The data used in this project was obtained from "
+               "mocap.cs.cmu.edu. The database was created with funding from NSF EIA-0196217.*")
+OPEN_TERMS = """\
+**What a studio may do with it.** None of this data forbids commercial use, so the open model may be used in
+commercial work: estimating roots for a game's or a film's animation, in-house tools, shipped products. Read
+carefully, the terms bind as follows (this is our reading, not legal advice):
+
+- HDM05 is shared under CC BY-SA 3.0. Whether trained weights are an adaptation of their training data is unsettled,
+  so we take the careful reading: **the weights are shared under CC BY-SA 3.0**. Whoever passes them on (inside a tool,
+  a plug-in or a product) must credit HDM05 (the citation below), name the licence, and pass them on under CC BY-SA 3.0
+  (or a compatible licence), with no further restrictions on them. A studio that only uses the model in its own
+  pipeline passes nothing on.
+- The motion the model writes (a root trajectory under your own clip) is your clip with a new root: it contains no
+  HDM05 or CMU data, and we do not read the share-alike condition as reaching it.
+- CMU's database may be used for any purpose, including commercial products, but not resold as data; it asks for
+  the acknowledgment below.
+- The procedural clips are the project's own (MIT, like the code).
+
+What to ship with it: this card (or its licence section), the CC BY-SA 3.0 notice for the weights, and the two
+attributions below."""
 
 
 def licence_line(data: list[str]) -> str:
     """One line naming the terms the weights inherit from ``data``."""
-    condition = "non-commercial use only" if "bandai-namco" in data else "see the training data's terms"
-    named = [DATA_LICENCES[name] for name in data if name in DATA_LICENCES and name != "cmu"]
-    return f"{condition}: trained on " + ("; ".join(named) if named else "your data")
+    if "bandai-namco" in data:
+        condition = "non-commercial use only (CC BY-NC 4.0)"
+    elif "hdm05" in data:
+        condition = "commercial use allowed, weights under CC BY-SA 3.0 with attribution"
+    else:
+        condition = "see the training data's terms"
+    named = [name for name in data if name != "cmu"]
+    return f"{condition}: trained on {', '.join(named) if named else 'your data'} (see its model card)"
 
 
 def licence_text(data: list[str]) -> str:
     trained = [f"- {DATA_LICENCES.get(name, f'{name} (under its own terms)')}" for name in data]
-    condition = ("They inherit the strictest of these conditions: **the default model is for non-commercial use only** "
-                 "(Bandai-Namco's CC BY-NC 4.0), with attribution to every dataset." if "bandai-namco" in data
-                 else "They carry the terms of that data.")
+    if "bandai-namco" in data:
+        condition = ("They inherit the strictest of these conditions: **the default model is for non-commercial use only** "
+                     "(Bandai-Namco's CC BY-NC 4.0), with attribution to every dataset.")
+    elif "hdm05" in data:
+        condition = "No Bandai-Namco data was used to train or choose it: **it may be used commercially** (below).\n\n" + OPEN_TERMS
+    else:
+        condition = "They carry the terms of that data."
     return "\n".join([
         "The weights were trained and chosen on:", "", *trained, "",
-        f"{condition} HDM05's authors ask that work using it cite Müller et al., *Documentation Mocap Database "
-        "HDM05*, Technical Report CG-2007-2, Universität Bonn, 2007; CMU asks for: *The data used in this project was "
-        "obtained from mocap.cs.cmu.edu. The database was created with funding from NSF EIA-0196217.* The code of "
-        "rootmotion is MIT-licensed; models you train on your own data are yours.",
+        f"{condition}\n\n{ATTRIBUTION} The code of rootmotion is MIT-licensed; models you train on your own data are yours.",
     ])
 
 
@@ -64,14 +95,15 @@ SETTINGS = ("init_from", "epochs", "minutes", "batch_size", "lr", "lr_schedule",
 
 
 def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str, Any]], whole: list[dict[str, Any]],
-               demo: dict[str, dict], data: list[str], generalisation: str = "") -> str:
+               demo: dict[str, dict], data: list[str], generalisation: str = "", name: str = "default",
+               test_data: list[str] | None = None) -> str:
     config = json.loads((run / "config.json").read_text())
     summary = json.loads((run / "summary.json").read_text())
     description = estimator.description()
     demo_rows = [f"| {clip} | {name} | {m['mse_cm2']:,.1f} | {m['horizontal_error_cm']:.1f} | {m['vertical_error_cm']:.1f} | "
                  f"{m['jitter_m_s3']:,.0f} | {m['foot_sliding_cm']:.3f} |" for clip, rows in demo.items() for name, m in rows.items()]
     return "\n".join([
-        "# rootmotion default model",
+        f"# rootmotion {name} model (`--model {name}`)",
         "",
         licence_text(data),
         "",
@@ -94,13 +126,14 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
         "",
         "## How it was trained",
         "",
-        f"- Data: {', '.join(data)}, `{config['train_split']}` split; model chosen on `{config['val_split']}`.",
+        f"- Data: {', '.join(data)}, `{config['train_split']}` split; model chosen on `{config['val_split']}` "
+        f"({len(estimator.training_data['train'])} and {len(estimator.training_data['val'])} files, each recorded in the checkpoint).",
         f"- Settings: {json.dumps({k: config.get(k) for k in SETTINGS})}.",
         f"- Ran {summary['epochs']} epochs ({summary['steps']} steps) in {summary['training_s'] / 60:.1f} minutes on {summary['device']} "
         f"({summary['windows_per_s']} windows/s); status: {summary['status']}.",
         f"- Shipped weights: {chosen}.",
         "",
-        "## How it measures on the Bandai-Namco test split",
+        f"## How it measures on the test split of {', '.join(test_data or data)}",
         "",
         "What `rootmotion estimate` gives (`rootmotion evaluate ... --whole-clips`): each clip estimated whole "
         "(overlapping windows stitched, fused with the stance foot where its contacts say a foot is down, smoothed as the body's jitter asks), then scored on the same windows:",
@@ -125,35 +158,50 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
     ])
 
 
-def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Path = DEFAULT_CHECKPOINT,
-         generalisation: str | pathlib.Path | None = None) -> pathlib.Path:
+def relative_files(files: list[pathlib.Path], data: list[str]) -> list[str]:
+    """Each file as SET/PATH, PATH relative to the folder of the data spec it came from."""
+    roots = [(spec, (find_named(spec) if spec in NAMED else pathlib.Path(spec)).resolve()) for spec in data]
+    named = []
+    for file in files:
+        resolved = file.resolve()
+        spec, root = next(((s, r) for s, r in roots if resolved.is_relative_to(r)), (None, None))
+        named.append(f"{pathlib.Path(spec).name}/{resolved.relative_to(root)}" if root else str(file))
+    return named
+
+
+def ship(run: str | pathlib.Path, data: list[str] | None = None, name: str = "default",
+         generalisation: str | pathlib.Path | None = None, test_data: list[str] | None = None) -> pathlib.Path:
     run = pathlib.Path(run)
     data = data or ["bandai-namco"]
+    out = SHIPPED[name].path()
     best = run / "best.pt"
     chosen = "the last step of the run"
     if best.exists():
         saved = torch.load(best, map_location="cpu", weights_only=True)
         chosen = f"epoch {saved['epoch']:g} (step {saved['step']}), lowest validation loss of the run: {saved['val_loss']:.1f} cm²"
     estimator = load_estimator(best if best.exists() else run)
-    estimator.licence = licence_line(data)
+    names = [pathlib.Path(spec).name for spec in data]  # runs/procedural: procedural
+    estimator.licence = licence_line(names)
+    estimator.training_data = {"data": names,
+                               **{split: relative_files(resolve(data, split), data) for split in ("train", "val")}}
     rig = rig_of(estimator)
-    test = WindowDataset(preprocess(resolve(data, "test"), estimator.fps, rig=rig), estimator.window, 16)
+    test = WindowDataset(preprocess(resolve(test_data or data, "test"), estimator.fps, rig=rig), estimator.window, 16)
     training = preprocess(resolve(data, "train"), estimator.fps, rig=rig)
     kinematic = KinematicBaseline.fit(training, estimator.window)
     if estimator.floor_in_legs is None:  # a run from before training kept it
         estimator.floor_in_legs = floor_in_legs(training)
     results, whole = [], []
-    for name, candidate in (("default model", estimator), ("kinematic baseline", kinematic)):
+    for label, candidate in ((f"{name} model", estimator), ("kinematic baseline", kinematic)):
         for scores, whole_clips in ((results, False), (whole, True)):
-            scores.append({**evaluate(candidate, test, whole_clips=whole_clips), "model": name})
+            scores.append({**evaluate(candidate, test, whole_clips=whole_clips), "model": label})
     demo = {}
     for clip, truth in (("CMU 35_01", demo_clip()), ("procedural", procedural.demo_clip().motion)):
-        demo[clip] = {"default model": demo_metrics(truth, estimator), "kinematic baseline": demo_metrics(truth, kinematic_for(truth))}
+        demo[clip] = {f"{name} model": demo_metrics(truth, estimator), "kinematic baseline": demo_metrics(truth, kinematic_for(truth))}
     report = pathlib.Path(generalisation).read_text() if generalisation else ""
     buffer = io.BytesIO()
     torch.save(estimator.checkpoint(), buffer)
     atomic_write(out, buffer.getvalue())
-    atomic_write_text(out.with_name("MODEL_CARD.md"), model_card(run, estimator, chosen, results, whole, demo, data, report))
+    atomic_write_text(HERE / SHIPPED[name].card, model_card(run, estimator, chosen, results, whole, demo, names, report, name, test_data))
     return out
 
 
@@ -161,9 +209,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", help="a run folder from rootmotion train")
     parser.add_argument("--data", nargs="+", help="the data it was trained on (default bandai-namco)")
+    parser.add_argument("--name", choices=sorted(SHIPPED), default="default", help="which shipped model it becomes")
+    parser.add_argument("--test-data", nargs="+", help="where its card's test scores come from (default: --data's test split)")
     parser.add_argument("--generalisation", help="the report of rootmotion generalisation on this run, for the card")
     args = parser.parse_args()
-    print(ship(args.run, args.data, generalisation=args.generalisation))
+    print(ship(args.run, args.data, args.name, args.generalisation, args.test_data))
 
 
 if __name__ == "__main__":

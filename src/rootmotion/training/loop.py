@@ -48,7 +48,7 @@ from ..formats import atomic_write, atomic_write_text
 from ..models import count_parameters
 from ..models.baselines import floor_in_legs
 from ..models.estimator import RootEstimator, check_skeleton, load_estimator
-from ..pretrained import default_model_path
+from ..pretrained import SHIPPED, model_path
 from .config import TrainConfig, learning_rate
 
 # settings a resumed run must keep: they shape the model, the data or the order of steps
@@ -299,7 +299,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
         raise InputError("this run folder already holds a run: pass --resume, or another --out", out)
     initial = None
     if config.init_from:
-        initial = load_estimator(default_model_path() if config.init_from == "default" else config.init_from)
+        initial = load_estimator(model_path(config.init_from) if config.init_from in SHIPPED else config.init_from)
         # the run is the checkpoint's network: its settings are the run's (and its config.json's)
         options = {k: v for k, v in initial.model.config().items() if k not in ("in_features", "window")}
         config = dataclasses.replace(config, model=initial.model_name, model_options=options, window=initial.window,
