@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 import rootmotion
 from rootmotion.cli import main
@@ -260,3 +261,16 @@ def test_a_shipped_model_is_named_and_an_unknown_name_is_one_line(sample_bvh, ca
     assert main(["estimate", str(sample_bvh), "--model", "nonesuch"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "nonesuch" in err
+
+
+@pytest.mark.parametrize("command", [["--help"], ["estimate", "--help"], ["inspect", "CLIP"], ["in-place", "CLIP", "-o", "OUT.bvh"],
+                                     ["plot", "CLIP", "-o", "OUT.png"]])
+def test_commands_that_run_no_network_do_not_import_torch(command, sample_bvh, tmp_path):
+    """Importing torch is most of a command's start-up (seconds on a small machine): a text
+    edit, a summary or a picture of files should not pay for it."""
+
+    args = [str(sample_bvh) if a == "CLIP" else str(tmp_path / a) if a.startswith("OUT") else a for a in command]
+    script = ("import sys\nfrom rootmotion.cli import main\ntry:\n    code = main(%r)\nexcept SystemExit as exit:\n    code = exit.code\n"
+              "assert 'torch' not in sys.modules, 'torch was imported'\nsys.exit(code)" % args)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-500:]

@@ -1,8 +1,19 @@
-"""Estimation: a root trajectory for a whole clip of any length and frame rate."""
+"""Estimation: a root trajectory for a whole clip of any length and frame rate.
 
-from .estimate import DEFAULT_MODEL, estimate, resolve_estimator, root_trajectory, stitched_trajectory
-from .options import EstimateOptions
-from .stitch import batches_of_windows, stitch_windows
-from .streaming import estimate_file
+Its names are imported when first used, so that a command that runs no network (``in-place``
+reads only :mod:`.rootbone`) does not pay for importing torch."""
 
-__all__ = ["DEFAULT_MODEL", "EstimateOptions", "estimate", "estimate_file", "resolve_estimator", "root_trajectory", "stitched_trajectory", "batches_of_windows", "stitch_windows"]
+import importlib
+
+_WHERE = {
+    "DEFAULT_MODEL": "estimate", "estimate": "estimate", "resolve_estimator": "estimate", "root_trajectory": "estimate",
+    "stitched_trajectory": "estimate", "EstimateOptions": "options", "batches_of_windows": "stitch",
+    "stitch_windows": "stitch", "estimate_file": "streaming",
+}
+__all__ = list(_WHERE)
+
+
+def __getattr__(name: str):
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)

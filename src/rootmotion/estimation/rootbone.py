@@ -20,7 +20,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from ..errors import InputError
 from ..features.contacts import leg_chains
-from ..features.representations import heading_of
+from ..features.bodyparts import heading_of
 from ..kinematics import quaternions as quat
 from ..motion import Motion
 

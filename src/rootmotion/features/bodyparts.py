@@ -21,6 +21,8 @@ from __future__ import annotations
 import functools
 import re
 
+from ..kinematics.quaternions import _xp
+
 # part -> groups of words, the first group that matches anywhere wins (see the module docstring)
 PARTS: dict[str, tuple[tuple[str, ...], ...]] = {
     "hips": (("pelvis", "hips", "hip"),),
@@ -93,3 +95,10 @@ def has_words(name: str, words: tuple[str, ...]) -> bool:
 def part_words(part: str) -> tuple[str, ...]:
     """Every word of a part, all groups together."""
     return tuple(w for group in PARTS[part] for w in group)
+
+
+def heading_of(left_hip, right_hip):
+    """The body's facing from its hip joints (..., 3), numpy or torch: the angle about +Y of
+    up x (right - left) on the ground plane, 0 when facing +Z."""
+    across = right_hip - left_hip
+    return _xp(across).arctan2(across[..., 2], -across[..., 0])

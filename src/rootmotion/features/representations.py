@@ -23,17 +23,9 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from ..kinematics.quaternions import _xp
-from .bodyparts import side_of  # noqa: F401  (where it was first defined)
+from .bodyparts import heading_of, side_of  # noqa: F401  (where they were first defined)
 from .contacts import leg_chains, leg_length
 from .paper import num_features, split_features
-
-
-def heading_of(left_hip, right_hip):
-    """The body's facing from its hip joints (..., 3), numpy or torch: the angle about +Y of
-    up x (right - left) on the ground plane, 0 when facing +Z."""
-    across = right_hip - left_hip
-    return _xp(across).arctan2(across[..., 2], -across[..., 0])
 
 
 class PaperRepresentation:
