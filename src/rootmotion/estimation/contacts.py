@@ -41,12 +41,7 @@ def contact_confidence(probabilities: np.ndarray) -> np.ndarray:
     """A network's contact probabilities as planting weights: none up to 0.45, full from
     0.85, linear between (TransPose clamps its contact blend to 0.5-0.9 the same way).
 
-    Measured with the step smoothing on the three validation sets (Bandai-Namco val /
-    HDM05 val / CMU): 0.5-0.9 gave MSE 5.53 / 97.9 / 360 cm² and foot sliding 0.90 / 1.20 /
-    1.47 times the truth's; 0.45-0.85 5.90 / 100.0 / 349 and 0.87 / 1.09 / 1.41 (HDM05's
-    exercises 9.5 -> 9.1, sports 31.3 -> 27.9); 0.4-0.8 6.32 / 104.1 / 342 and 0.84 / 1.01 /
-    1.35. The middle one brings HDM05's sliding within 1.2 times the truth's for 2 % more
-    MSE there."""
+    The ramp's ends: ``docs/measurements.md``, "Notes moved from the code"."""
     low, high = CONFIDENCE_RAMP
     return np.clip((probabilities - low) / (high - low), 0.0, 1.0)
 
@@ -153,13 +148,8 @@ STANDING = (0.8, 0.35)  # both feet's contact probabilities above the first, the
 def standing_still(steps: np.ndarray) -> np.ndarray:
     """(S,) which steps of the features ``steps`` (:func:`step_features`) stand still: both
     feet surely down and the stance point hardly moving under the root. The learned fusion
-    gives these the stance foot's step whole, as the solver does; left to the fusion, a
-    standing gesture drifted a millimetre (Bandai-Namco val's bye 0.020 cm² against the
-    solver's 0.0025; held: 0.0071, the rest its floor). Probabilities over 0.9 and speeds
-    under 0.2 held bye but not byebye; over 0.7 and under 0.5 cost HDM05 37.2 against 33.9;
-    under 0.3 left byebye three steps of the fusion's at 0.31-0.33 legs/s (0.0029 cm²
-    horizontal against the solver's 0.0025), under 0.35 and 0.4 take them whole and move
-    HDM05 by 0.01 and 0.09 (33.95, 34.03)."""
+    gives these the stance foot's step whole, as the solver does (a standing gesture left to
+    the fusion drifts a millimetre); the thresholds: ``docs/measurements.md``, "Notes moved from the code"."""
     sure, slow = STANDING
     stance_point, other_foot, stance_speed = steps[:, 0], steps[:, 2], steps[:, 4]  # as step_features lays them out
     return (stance_point > sure) & (other_foot > sure) & (stance_speed < slow)
@@ -185,28 +175,7 @@ def plant_on_contacts(roots: np.ndarray, feet: np.ndarray, fps: float, contacts:
     ground, the floor the model's training data stood on) the whole path is then moved, the
     feet in the air with it, so that that level is the floor.
 
-    Flat ground against the network's level (stage 5, the planted steps kept in the
-    smoothing; Bandai-Namco val / HDM05 val / CMU, MSE cm²): 6.21 / 85.9 / 382 against 6.18 /
-    100.3 / 358; HDM05's exercises 3.3 against 9.1 (squats: the network's level 4-6 cm low),
-    sports 17.1 against 26.9, everyday 65.5 against 87.5; Bandai-Namco's raised hands 0.10
-    against 0.50. Moving the path 0.8 / 0.7 / 0.6 / 0.5 of the way to the floor: HDM05 83.9 /
-    83.8 / 84.4 / 85.5 and CMU 375 / 372 / 369 / 366, but its exercises 3.3 / 3.5 / 3.9 / 4.4
-    and the raised hands 0.11-0.20 (the solver's 0.11). Standing only the planted frames on
-    the floor and leaving the rest at the network's height measured 83.8 on HDM05 and 365 on
-    CMU, but where the two disagree (CMU: its rig's feet stand 8 cm higher, 12.2 against 4.4
-    cm as the solver measures them) the hips jumped between them at every step (a 10-cm bob
-    on the demo's walk, its planted feet moving 44 cm/s against 22). Keeping the network's
-    level where it departs from the floor by more than 5-10 cm lost most of the gain on
-    HDM05 (94.8-97.5): none of the sets has stairs, and where it departs it is mostly wrong.
-
-    Measured on the three validation sets, Bandai-Namco val / HDM05 val / CMU, MSE cm² (the
-    stage 4 model, Gaussian smoothing, gate 0.5-0.9): 5.55 / 100 / 601 for this fusion, against
-    10.10 / 509 / 609 for the earlier fusion (every planted point's step averaged by its
-    confidence, free fall between take-offs and landings). The free fall alone cost 5.5 ->
-    14.1 on Bandai-Namco and 601 -> 713 on CMU (false flights); the most probable point as
-    the stance, 399 on HDM05; gates from 0.3-0.7 down to 0.05-0.2 slid less on CMU (0.374 to
-    0.293 cm/frame) and cost Bandai-Namco 9 to 124; one level per clip instead of the local
-    one, 107 against 97 on HDM05 (sitting and lying down; both with a one-frame Gaussian).
+    Why flat ground, this fusion and its gate: ``docs/measurements.md``, "Notes moved from the code".
     """
     if len(roots) < 2:
         return roots

@@ -24,9 +24,7 @@ from ..features import HORIZONTAL, cut_windows, window_starts
 
 def default_hop(length: int) -> int:
     """Frames between window starts: half a window, so every frame is seen by two windows.
-    A quarter overlap (hop 3N/4) is 1.5 times faster; on the validation split's whole-clip
-    estimates of the current default model's first stage it measured 6.15 against 6.07 cm² (the earlier
-    default: 16.4 against 15.8 on long clips, 1,413 against 858 on the demo's run)."""
+    (A quarter overlap: ``docs/measurements.md``, "Notes moved from the code".)"""
     return max(length // 2, 1)
 
 
@@ -81,10 +79,7 @@ def smooth_trajectory(positions: np.ndarray, sigma: float) -> np.ndarray:
     """``positions`` (T, 3) through a Gaussian of ``sigma`` frames, the ends held (not
     mirrored, so a clip's first and last positions do not bend).
 
-    Why: a network's per-frame answers vibrate (the paper's complaint). On long validation
-    clips a sigma of one frame at 60 fps took the default model's jitter from 1,254 to 195
-    m/s³ (the ground truth's: 396) and its MSE from 23.3 to 22.9 cm².
-    """
+    Why: a network's per-frame answers vibrate (the paper's complaint)."""
     if sigma <= 0 or len(positions) < 2:
         return positions
     reach = int(math.ceil(3 * sigma))

@@ -45,8 +45,9 @@ named by the AMC's subject prefix (its name up to an underscore, longest first:
 then in ``../asf/``, then in an ``asf/`` folder beside any folder further up; else the only ASF
 in the AMC's folder (see :func:`find_asf`).
 
-**Writing** (``save(motion, "x.amc")``) needs a motion read from ASF/AMC: it writes the AMC only,
-never the ASF, in the file's own units and angle unit. Every value whose joint the motion did
+**Writing** (``save(motion, "x.amc")``) needs a motion read from ASF/AMC: it writes the AMC, in
+the file's own units and angle unit, and never rewrites the ASF (where the AMC would not find
+it, a byte-for-byte copy goes beside it: :func:`write_amc`). Every value whose joint the motion did
 not change keeps its exact text (a moved root rewrites only the root's ``TX TY TZ``); changed
 rotations are solved back to the bone's own dofs and angles unwrapped to lie nearest the values
 read (a root turned 1080 degrees stays there). A motion with another frame count (resampled) is

@@ -11,7 +11,7 @@ Published design followed:
 - the Universal Transformer (Dehghani et al. 2019): the same block applied ``repeats`` times.
 
 Our choices where the paper is silent (the parameter count does not constrain them):
-- 8 heads (d_k = 16), as ARCHITECTURE.md suggests (the shipped default model uses 4 of 32,
+- 8 heads (d_k = 16), as the layer-by-layer reconstruction of the paper (`ARCHITECTURE.md` beside the paper, outside this repository) suggests (the shipped default model uses 4 of 32,
   which the CPU's flash-attention kernel runs faster); bias-free attention projections, which the count requires;
 - LeakyReLU slope 0.2, applied after the embedding and at the end of every repeat;
 - the PE is added after the embedding's activation, once (no per-repeat timestep encoding);
@@ -179,7 +179,7 @@ class RootAttention(nn.Module):
 
 
 def literal_forward(model: RootAttention, features: Tensor, mask: Tensor | None = None) -> Tensor:
-    """ARCHITECTURE.md section 1 written literally with the ``nn.MultiheadAttention`` modules.
+    """The paper's block (section 1 of that reconstruction) written literally with the ``nn.MultiheadAttention`` modules.
 
     The plain PyTorch reference that ``RootAttention.forward`` is tested and benchmarked against.
     """

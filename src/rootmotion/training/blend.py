@@ -8,30 +8,7 @@ each chunk (the squared drift summed over the chunk's steps, plus each step's ow
 a bias of a millimetre a step, which a step's own error hardly sees, is metres a minute.
 Every data set counts alike, however many clips it has.
 
-Measured on the three validation sets (whole clips; Bandai-Namco val / HDM05 val / CMU, MSE
-cm²), against the contact rule's ramp (6.21 / 85.9 / 382), one perceptron: each step's error
-alone, 5.45 / 38.4 / 411 (standing gestures drifting: bye 0.11 against the solver's 0.0025);
-with the drift through 1-s chunks laid end to end 4.61 / 38.2 / 337 (seed 0), 3.90 / 36.9 /
-329 (seed 1); 0.67-s chunks 4.63 / 41.2 / 326; 2-s and 4-s chunks leave out most of HDM05's
-clips (1-2 s long), 62.7 and 99.6 on it; 1-s chunks every 0.5 s 3.41 / 42.3 / 351, every
-0.25 s 2.59-3.11 / 34.9-41.3 / 328-360 over three seeds, 64 units 3.15 / 40.5 / 362. The mean
-of three (seeds 1-3, chunks every 0.25 s): 2.98 / 36.5 / 360, HDM05's sports 16.0 against
-one's 15.7-19.4; seeds 4-6 3.24 / 34.5 / 352, sports 16.1; nine (seeds 1-9) 3.06 / 34.6 /
-351, sports 15.7.
-
-Each share read from the 15 steps around its step (a quarter second, ``kernel``; each
-chunk's features carry the 7 steps either side, so that the fit sees what use sees), the
-default: seeds 1-3 3.03 / 33.9 / 354, HDM05's sports 13.4 (the solver's 14.0) and exercises
-1.5 (3.1); seeds 4-6 2.68 / 32.7 / 365, sports 13.8. Without the steps either side (the
-chunk's edges repeated) 2.94 / 34.0 / 357, seeds 4-6 2.95 / 34.2 / 335, sports 13.2 and
-17.0; 31 steps 3.03 / 35.7 / 373. Not kept: the network's path made wrong by a slowly
-varying error of up to 0.6 legs per second in a copy of each clip, so that the fusion learns
-not to trust the network where the stance foot says otherwise (what it meets on other
-studios' capture): 4.09 / 36.4 / 399, sports 14.1, seeds 4-6 3.35 / 38.5 / 380, sports 17.7
-(0.3 and 1.0 legs per second, and two copies, no better); the network's own step and its
-disagreement with the stance foot's left out: 4.02 / 43.2 / 380; the standing rule
-(:func:`rootmotion.estimation.contacts.standing_still`) applied in the fit as in use: 2.81 /
-33.6 / 388, sports 13.8 and exercises 2.4 (with it in use only: 3.02 / 33.9 / 354, 13.6, 1.5).
+How the chunks, the kernel and the seeds were chosen: ``docs/measurements.md``, "Notes moved from the code".
 """
 
 from __future__ import annotations
