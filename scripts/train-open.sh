@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# The open model (`--model open`) from nothing, on data whose terms allow commercial use:
+# its procedural clips, the network, its learned fusion, shipping it with its card, and the
+# generalisation report that measures it beside the default. Run from the repository root
+# with ../shared/data (or shared/data) at hand; about two hours on a 2-core CPU.
+# Add --resume to the train line to continue an interrupted run.
+set -euo pipefail
+rootmotion generate set -o runs/procedural --clips 240 --seed 0
+rootmotion train --config configs/open.toml --out runs/open
+rootmotion fit-blend runs/open/best.pt --data runs/procedural hdm05 cmu-train
+python -m rootmotion.pretrained.ship runs/open --name open --data runs/procedural hdm05 cmu-train cmu --test-data bandai-namco
+rootmotion generalisation default --compare open=open --out reports/generalisation.md
+python -m rootmotion.pretrained.ship runs/open --name open --data runs/procedural hdm05 cmu-train cmu --test-data bandai-namco \
+    --generalisation reports/generalisation.md
