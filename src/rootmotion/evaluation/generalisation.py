@@ -78,7 +78,8 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
                if getattr(estimator, "floor_in_legs", None) is not None else {}),
             **{label: evaluate(other, windows, whole_clips=True) for label, other in compared.items()},
         }
-        results[name] = {"clips": len(clips), "windows": len(windows), "rows": rows, "contacts": contact_scores(estimator, windows)}
+        results[name] = {"clips": len(clips), "windows": len(windows), "rows": rows, "contacts": contact_scores(estimator, windows),
+                         "compared": list(compared)}
     return results
 
 
@@ -108,11 +109,12 @@ def format_report(results: dict[str, Any], command: str) -> str:
             windows = next(row["per_content"][content]["windows"] for row in rows.values() if content in row["per_content"])
             cells = [_cell(row["per_content"].get(content, {}).get("mse_cm2", float("nan"))) for row in rows.values()]
             lines.append(f"| {content} | {windows} | " + " | ".join(cells) + " |")
-        lines += ["", f"Every measure per content ({', '.join(PER_CONTENT)}):", "",
+        detailed = (*PER_CONTENT, *result.get("compared", []))
+        lines += ["", f"Every measure per content ({', '.join(detailed)}):", "",
                   "| content | estimate | " + " | ".join(title for _, title, _ in COLUMNS) + " |",
                   "|---|---|" + "---:|" * len(COLUMNS)]
         for content in contents:
-            for label in PER_CONTENT:  # rows every report has
+            for label in detailed:  # rows every report has, and the models compared
                 if content in rows[label]["per_content"]:
                     scores = rows[label]["per_content"][content]
                     cells = [_cell(scores[key]) if key == "mse_cm2" else format(scores[key], spec) for key, _, spec in COLUMNS]
