@@ -165,7 +165,7 @@ _COLUMNS = [
     ("mse_cm2", "MSE (cm²)", ".2f"),
     ("horizontal_error_cm", "horiz. error (cm)", ".2f"),
     ("vertical_error_cm", "vert. error (cm)", ".2f"),
-    ("jitter_m_s3", "jitter (m/s³)", ".1f"),
+    ("jitter_m_s3", "jitter at the clip's rate (m/s³)", ".1f"),
     ("foot_sliding_cm", "foot sliding (cm/frame)", ".3f"),
 ]
 

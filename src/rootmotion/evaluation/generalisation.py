@@ -41,7 +41,7 @@ SETS = (
     ("CMU 35-39 walks and runs", "cmu", "val"),
 )
 COLUMNS = (("mse_cm2", "MSE (cm²)", ",.2f"), ("horizontal_error_cm", "horizontal (cm)", ".2f"),
-           ("vertical_error_cm", "vertical (cm)", ".2f"), ("jitter_m_s3", "jitter (m/s³)", ",.0f"),
+           ("vertical_error_cm", "vertical (cm)", ".2f"), ("jitter_m_s3", "jitter at the clip's rate (m/s³)", ",.0f"),
            ("jitter_true_m_s3", "ground truth's", ",.0f"), ("foot_sliding_cm", "foot sliding (cm/frame)", ".3f"),
            ("foot_sliding_true_cm", "ground truth's", ".3f"))
 # the estimates the generalisation issue compares, every measure per content
