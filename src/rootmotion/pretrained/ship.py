@@ -170,15 +170,20 @@ def relative_files(files: list[pathlib.Path], data: list[str]) -> list[str]:
 
 
 def ship(run: str | pathlib.Path, data: list[str] | None = None, name: str = "default",
-         generalisation: str | pathlib.Path | None = None, test_data: list[str] | None = None) -> pathlib.Path:
+         generalisation: str | pathlib.Path | None = None, test_data: list[str] | None = None,
+         weights: str | pathlib.Path | None = None) -> pathlib.Path:
+    """``weights``: a checkpoint to ship instead of the run's own (the shipped one, to remake
+    its card and record its data; ``run`` then gives only the settings and the log)."""
     run = pathlib.Path(run)
     data = data or ["bandai-namco"]
     out = SHIPPED[name].path()
-    best = run / "best.pt"
+    best = pathlib.Path(weights) if weights else run / "best.pt"
     chosen = "the last step of the run"
-    if best.exists():
-        saved = torch.load(best, map_location="cpu", weights_only=True)
+    saved = torch.load(best, map_location="cpu", weights_only=True) if best.exists() else {}
+    if "val_loss" in saved:
         chosen = f"epoch {saved['epoch']:g} (step {saved['step']}), lowest validation loss of the run: {saved['val_loss']:.1f} cm²"
+    elif "chosen" in saved:  # a shipped checkpoint says how it was chosen
+        chosen = saved["chosen"]
     estimator = load_estimator(best if best.exists() else run)
     names = [pathlib.Path(spec).name for spec in data]  # runs/procedural: procedural
     estimator.licence = licence_line(names)
@@ -199,7 +204,7 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, name: str = "de
         demo[clip] = {f"{name} model": demo_metrics(truth, estimator), "kinematic baseline": demo_metrics(truth, kinematic_for(truth))}
     report = pathlib.Path(generalisation).read_text() if generalisation else ""
     buffer = io.BytesIO()
-    torch.save(estimator.checkpoint(), buffer)
+    torch.save({**estimator.checkpoint(), "chosen": chosen}, buffer)
     atomic_write(out, buffer.getvalue())
     atomic_write_text(HERE / SHIPPED[name].card, model_card(run, estimator, chosen, results, whole, demo, names, report, name, test_data))
     return out
@@ -212,8 +217,9 @@ def main() -> None:
     parser.add_argument("--name", choices=sorted(SHIPPED), default="default", help="which shipped model it becomes")
     parser.add_argument("--test-data", nargs="+", help="where its card's test scores come from (default: --data's test split)")
     parser.add_argument("--generalisation", help="the report of rootmotion generalisation on this run, for the card")
+    parser.add_argument("--weights", help="ship this checkpoint instead of the run's (to remake a shipped model's card)")
     args = parser.parse_args()
-    print(ship(args.run, args.data, args.name, args.generalisation, args.test_data))
+    print(ship(args.run, args.data, args.name, args.generalisation, args.test_data, args.weights))
 
 
 if __name__ == "__main__":
