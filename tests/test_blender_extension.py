@@ -102,3 +102,142 @@ def test_the_full_extension_runs_in_a_python_with_only_bpy_and_agrees_with_the_c
     assert "Traceback" not in session.stdout + session.stderr
     assert main(["estimate", str(walk), "-o", str(tmp_path / "cli.fbx")]) == 0
     np.testing.assert_allclose(in_blender, hips(rootmotion.load(tmp_path / "cli.fbx")), atol=0.01)
+
+
+@pytest.fixture(scope="module")
+def extension(tmp_path_factory):
+    """The extension without its dependencies (this Python has them), installed and enabled:
+    its module, as Blender imported it."""
+    from rootmotion.blender_addon.build import build
+
+    package = build(tmp_path_factory.mktemp("dist"), dependencies=False)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    assert bpy.ops.extensions.package_install_files(filepath=str(package), repo="user_default", enable_on_install=True) == {"FINISHED"}
+    return sys.modules["bl_ext.user_default.rootmotion"]
+
+
+def _armature_from(path):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    bpy.ops.import_scene.fbx(filepath=str(path))
+    armature = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
+    bpy.context.view_layer.objects.active = armature
+    return armature
+
+
+def _status(capfd) -> list[str]:
+    return [line for line in capfd.readouterr().out.splitlines() if line.startswith("Info: ")]
+
+
+def test_an_armature_animated_by_nla_strips_alone_is_estimated_through_its_strips_action(walk, extension, tmp_path, capfd):
+    from rootmotion.formats.blender import armature_motion
+
+    assert main(["estimate", str(walk), "-o", str(tmp_path / "cli.fbx")]) == 0
+    armature = _armature_from(walk)
+    animation = armature.animation_data
+    action = animation.action
+    animation.nla_tracks.new().strips.new("walking", int(action.frame_range[0]), action)
+    animation.action = None  # the animation is in the strip alone
+    capfd.readouterr()
+    assert bpy.ops.rootmotion.estimate_root() == {"FINISHED"}
+    status = _status(capfd)
+    assert len(status) == 1 and f"NLA strip 'walking': action '{action.name}'" in status[0], status
+    assert animation.action is None and animation.use_nla  # the strip plays it, as before
+    animation.action = action
+    in_blender = armature_motion(armature, str(walk))
+    np.testing.assert_allclose(hips(in_blender), hips(rootmotion.load(tmp_path / "cli.fbx")), atol=0.01)
+
+
+def test_the_sidebar_names_the_bones_of_a_rig_whose_names_do_not_tell_as_a_joint_map_does(walk, extension, tmp_path):
+    from rootmotion.formats.blender import armature_motion
+
+    armature = _armature_from(walk)
+    parts = {"hips": "Hips", "left_foot": "Foot_L", "right_foot": "Foot_R", "head": "Head", "left_hand": "Hand_L", "right_hand": "Hand_R"}
+    names = {bone.name: f"b{number:02d}" for number, bone in enumerate(armature.data.bones)}
+    for bone in list(armature.data.bones):
+        bone.name = names[bone.name]  # Blender renames the keys' channels with them
+    bpy.ops.export_scene.fbx(filepath=str(tmp_path / "plain.fbx"), bake_anim_simplify_factor=0.0, add_leaf_bones=False)
+    joint_map = {part: names[bone] for part, bone in parts.items()}
+    (tmp_path / "map.json").write_text(json.dumps(joint_map))
+    assert main(["estimate", str(tmp_path / "plain.fbx"), "-o", str(tmp_path / "cli.fbx"), "--joint-map", str(tmp_path / "map.json")]) == 0
+    armature = _armature_from(tmp_path / "plain.fbx")
+    with pytest.raises(RuntimeError, match="cannot be matched") as refused:
+        bpy.ops.rootmotion.estimate_root()
+    assert len(str(refused.value).strip().splitlines()) == 1 and "Rig fields" in str(refused.value)
+    settings = bpy.context.scene.rootmotion
+    for part, bone in joint_map.items():
+        setattr(settings, part, bone)
+    try:
+        assert bpy.ops.rootmotion.estimate_root() == {"FINISHED"}
+    finally:
+        for part in joint_map:
+            setattr(settings, part, "")
+    in_blender = armature_motion(armature, str(tmp_path / "plain.fbx"))
+    np.testing.assert_allclose(hips(in_blender), hips(rootmotion.load(tmp_path / "cli.fbx")), atol=0.01)
+
+
+def test_the_models_offered_are_those_rootmotion_ships_each_with_its_terms(walk, extension, tmp_path, monkeypatch, capfd):
+    """A model added beside the default appears in the sidebar's list with no change to it, and
+    the status line names the terms of the one used."""
+    import torch
+
+    from rootmotion import pretrained
+    from rootmotion.models.estimator import load_estimator
+
+    shipped = tmp_path / "pretrained"
+    shipped.mkdir()
+    shutil.copy(pretrained.DEFAULT_CHECKPOINT, shipped / "default.pt")
+    other = load_estimator(pretrained.DEFAULT_CHECKPOINT)
+    other.licence = "commercial use allowed: trained on procedural walks"
+    torch.save(other.checkpoint(), shipped / "open.pt")
+    monkeypatch.setattr(pretrained, "__file__", str(shipped / "__init__.py"))
+    monkeypatch.setattr(extension, "_shipped", None)
+    offered = {item[0]: item[2] for item in extension._model_items(None, bpy.context)}
+    assert offered.keys() == {"default", "open", extension.CHECKPOINT}
+    assert offered["default"].startswith("non-commercial use only") and offered["open"] == other.licence
+    _armature_from(walk)
+    bpy.context.scene.rootmotion.model = "open"
+    capfd.readouterr()
+    try:
+        assert bpy.ops.rootmotion.estimate_root() == {"FINISHED"}
+    finally:
+        bpy.context.scene.rootmotion.model = "default"
+    status = _status(capfd)
+    assert len(status) == 1 and status[0].endswith(f"model open: {other.licence}")
+
+
+def test_the_manifest_states_the_codes_licence_and_the_description_the_models(tmp_path):
+    import tomllib
+    import zipfile
+
+    from rootmotion.blender_addon.build import build
+
+    with zipfile.ZipFile(build(tmp_path, dependencies=False)) as package:
+        manifest = tomllib.loads(package.read("blender_manifest.toml").decode())
+        assert {"LICENSE", "MODEL_CARD.md", "__init__.py"} <= set(package.namelist())
+    assert manifest["license"] == ["SPDX:MIT"]
+    assert manifest["tagline"] == "Estimate root motion; default model non-commercial (CC BY-NC)" and len(manifest["tagline"]) <= 64
+
+
+def test_the_full_build_bundles_what_rootmotion_needs_at_run_time_followed_down_but_numpy():
+    from rootmotion.blender_addon.build import runtime_requirements
+
+    names = {pin.split("=")[0] for pin in runtime_requirements()}
+    assert {"torch", "scipy", "tqdm", "typing-extensions", "sympy", "mpmath", "jinja2", "markupsafe", "networkx", "fsspec", "filelock"} <= names
+    assert "numpy" not in names and "rootmotion" not in names and "pytest" not in names  # Blender's own; itself; an extra's
+    assert all("==" in pin for pin in runtime_requirements())  # the versions installed here
+
+
+def test_errors_in_the_operator_are_one_line(walk, extension):
+    armature = _armature_from(walk)
+    armature.animation_data_clear()
+    with pytest.raises(RuntimeError) as no_animation:
+        bpy.ops.rootmotion.estimate_root()
+    assert str(no_animation.value).strip() == "Error: walk: the armature has no animation (no action, no NLA strip)"
+    armature = _armature_from(walk)
+    bpy.context.scene.rootmotion.hips = "Pelvis"
+    try:
+        with pytest.raises(RuntimeError) as no_bone:
+            bpy.ops.rootmotion.estimate_root()
+    finally:
+        bpy.context.scene.rootmotion.hips = ""
+    assert str(no_bone.value).strip() == "Error: walk: no bone named 'Pelvis' in the armature"

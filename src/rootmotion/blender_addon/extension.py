@@ -16,6 +16,7 @@ import textwrap
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
+RIG_PARTS = ("hips", "left_foot", "right_foot", "head", "left_hand", "right_hand")  # enough to match a rig of any names
 CHECKPOINT = "CHECKPOINT"  # the model choice that reads a file from rootmotion train
 UNKNOWN_TERMS = "its terms are those of the data it was trained on"
 _shipped = None  # [(name, path, licence)]: read once; Blender keeps pointers to the enum's strings
@@ -59,6 +60,7 @@ def one_line(error: BaseException) -> str:
     text = str(error).strip().splitlines()[0] if str(error).strip() else ""
     if isinstance(error, ImportError):
         return f"a package rootmotion needs is missing ({text}): install the extension built with its dependencies"
+    text = text.replace("a joint map (--joint-map FILE)", "the sidebar's Rig fields or a joint map file")
     return text if from_rootmotion and text else f"{type(error).__name__}: {text}" if text else type(error).__name__
 
 
@@ -78,6 +80,9 @@ class RootmotionSettings(bpy.types.PropertyGroup):
     hips: StringProperty(name="Hips", description="the hips (pelvis) bone")
     left_foot: StringProperty(name="Left foot", description="the left ankle (foot) bone")
     right_foot: StringProperty(name="Right foot", description="the right ankle (foot) bone")
+    head: StringProperty(name="Head", description="the head bone (the spine runs from the hips to it)")
+    left_hand: StringProperty(name="Left hand", description="the left wrist (hand) bone")
+    right_hand: StringProperty(name="Right hand", description="the right wrist (hand) bone")
     joint_map: StringProperty(name="Joint map", subtype="FILE_PATH", description="a joint map file (JSON or TOML, as --joint-map "
                               "reads) for the other parts; the fields above win")
 
@@ -87,7 +92,7 @@ def joint_map_of(settings) -> dict:
     from rootmotion.features.skeletons import load_joint_map
 
     joint_map = load_joint_map(bpy.path.abspath(settings.joint_map)) if settings.joint_map else {}
-    joint_map.update({key: getattr(settings, key) for key in ("hips", "left_foot", "right_foot") if getattr(settings, key)})
+    joint_map.update({key: getattr(settings, key) for key in RIG_PARTS if getattr(settings, key)})
     return joint_map
 
 
@@ -222,7 +227,7 @@ class ROOTMOTION_PT_panel(bpy.types.Panel):
         rig = layout.box()
         rig.label(text="Rig (where the names do not tell)")
         armature = context.active_object
-        for key in ("root_bone", "hips", "left_foot", "right_foot"):
+        for key in ("root_bone", *RIG_PARTS):
             if armature is not None and armature.type == "ARMATURE":
                 rig.prop_search(settings, key, armature.data, "bones")
             else:
