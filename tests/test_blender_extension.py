@@ -241,3 +241,21 @@ def test_errors_in_the_operator_are_one_line(walk, extension):
     finally:
         bpy.context.scene.rootmotion.hips = ""
     assert str(no_bone.value).strip() == "Error: walk: no bone named 'Pelvis' in the armature"
+
+
+def test_the_root_the_sidebar_names_carries_the_travel_and_the_hips_land_where_the_command_line_puts_them(walk, extension, tmp_path):
+    from rootmotion.formats.blender import armature_motion
+
+    assert main(["estimate", str(walk), "-o", str(tmp_path / "cli.fbx")]) == 0
+    armature = _armature_from(walk)
+    top = armature.data.bones[0].name  # the BVH's joint_Root, above the hips, which the reading takes to be still
+    assert armature_motion(armature, str(walk)).joint_names[armature_motion(armature, str(walk)).root] == "Hips"
+    bpy.context.scene.rootmotion.root_bone = top
+    try:
+        assert bpy.ops.rootmotion.estimate_root() == {"FINISHED"}
+    finally:
+        bpy.context.scene.rootmotion.root_bone = ""
+    in_blender, command_line = armature_motion(armature, str(walk)), rootmotion.load(tmp_path / "cli.fbx")
+    assert in_blender.joint_names[in_blender.root] == top  # the travel is on it now
+    position = lambda motion, name: motion.global_positions()[:, motion.joint_names.index(name)]
+    np.testing.assert_allclose(position(in_blender, "Hips"), position(command_line, "Hips"), atol=0.01)

@@ -97,8 +97,9 @@ def joint_map_of(settings) -> dict:
 
 
 def with_root(motion, bone: str, hips: str | None):
-    """``motion`` with ``bone`` as the joint that carries the translation; with none named,
-    the hips where they are not below the root that was read (an IK control bone that moves)."""
+    """``motion`` with ``bone`` as the joint whose keys carry the estimate (the bones below it
+    keep theirs); with none named, the hips where they are not below the root that was read
+    (an IK control bone that moves)."""
     from rootmotion.errors import InputError
 
     for name in (bone, hips):
@@ -109,7 +110,8 @@ def with_root(motion, bone: str, hips: str | None):
     if not bone or motion.joint_names.index(bone) == motion.root:
         return motion
     joint = motion.joint_names.index(bone)
-    return motion.replace(root=joint, root_positions=motion.local_translations()[:, joint].copy())
+    translations = motion.local_translations()  # the root read keeps its own keys: an offset that moves
+    return motion.replace(root=joint, offsets=translations, root_positions=translations[:, joint].copy())
 
 
 class _StripAction:
