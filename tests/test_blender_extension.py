@@ -5,6 +5,7 @@ modules), then in this one for the sidebar's other choices."""
 import importlib.metadata
 import json
 import os
+import pathlib
 import shutil
 import subprocess
 import sys
@@ -259,3 +260,34 @@ def test_the_root_the_sidebar_names_carries_the_travel_and_the_hips_land_where_t
     assert in_blender.joint_names[in_blender.root] == top  # the travel is on it now
     position = lambda motion, name: motion.global_positions()[:, motion.joint_names.index(name)]
     np.testing.assert_allclose(position(in_blender, "Hips"), position(command_line, "Hips"), atol=0.01)
+
+
+PEER_FBX = pathlib.Path(__file__).resolve().parents[2] / "shared" / "data" / "peer-fbx"
+
+
+@pytest.mark.skipif(not PEER_FBX.is_dir(), reason=f"peer FBX files not found at {PEER_FBX}")
+def test_naming_the_hips_estimates_a_maya_rig_whose_ik_control_bone_is_read_as_its_root(extension, tmp_path):
+    """The Maya kenney character: its first moving bone is an IK control beside the legs, so
+    the clip is refused in one line; named in the sidebar, the hips carry the estimate."""
+    import gzip
+
+    clip = tmp_path / "kenney.fbx"
+    clip.write_bytes(gzip.decompress((PEER_FBX / "ufbx__ufbx__data__maya_kenney_character_7700_binary.fbx.gz").read_bytes()))
+    bpy.ops.wm.read_homefile(use_empty=True)
+    bpy.ops.import_scene.fbx(filepath=str(clip))
+    armature = max((o for o in bpy.context.scene.objects if o.type == "ARMATURE"), key=lambda o: len(o.data.bones))
+    bpy.context.view_layer.objects.active = armature
+    with pytest.raises(RuntimeError, match="cannot be matched") as refused:
+        bpy.ops.rootmotion.estimate_root()
+    assert len(str(refused.value).strip().splitlines()) == 1
+    def hips_locations():
+        scene = bpy.context.scene
+        return np.array([scene.frame_set(frame) or tuple(armature.pose.bones["Hips"].location) for frame in range(1, 18)])
+
+    before = hips_locations()
+    bpy.context.scene.rootmotion.hips = "Hips"
+    try:
+        assert bpy.ops.rootmotion.estimate_root() == {"FINISHED"}
+    finally:
+        bpy.context.scene.rootmotion.hips = ""
+    assert np.abs(hips_locations() - before).max() > 1e-3  # the hips' keys are the estimate's now
