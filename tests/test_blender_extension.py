@@ -212,9 +212,13 @@ def test_the_manifest_states_the_codes_licence_and_the_description_the_models(tm
 
     from rootmotion.blender_addon.build import build
 
-    with zipfile.ZipFile(build(tmp_path, dependencies=False)) as package:
+    built = build(tmp_path, dependencies=False)
+    with zipfile.ZipFile(built) as package:
         manifest = tomllib.loads(package.read("blender_manifest.toml").decode())
         assert {"LICENSE", "MODEL_CARD.md", "__init__.py"} <= set(package.namelist())
+    validator = pathlib.Path(bpy.utils.system_resource("SCRIPTS"), "addons_core", "bl_pkg", "cli", "blender_ext.py")  # Blender's own
+    checked = subprocess.run([sys.executable, str(validator), "validate", str(built)], capture_output=True, text=True)
+    assert checked.returncode == 0 and "Success" in checked.stdout, checked.stdout + checked.stderr
     assert manifest["license"] == ["SPDX:MIT"]
     assert manifest["tagline"] == "Estimate root motion; default model non-commercial (CC BY-NC)" and len(manifest["tagline"]) <= 64
 

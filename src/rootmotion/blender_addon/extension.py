@@ -167,7 +167,10 @@ def estimate_root(context) -> str:
             raise InputError("choose the checkpoint file (or a shipped model)")
         model, licence = bpy.path.abspath(settings.checkpoint), None
     else:
-        model, licence = next((path, licence) for name, path, licence in shipped_models() if name == settings.model)
+        chosen = [(path, licence) for name, path, licence in shipped_models() if name == settings.model]
+        if not chosen:
+            raise InputError(f"no shipped model named {settings.model!r}: choose another")
+        model, licence = chosen[0]
     frames = (settings.frame_start, settings.frame_end) if settings.frame_end > settings.frame_start else None
     joint_map = joint_map_of(settings)
     with _StripAction(armature) as strip:
@@ -216,8 +219,12 @@ class ROOTMOTION_PT_panel(bpy.types.Panel):
         if settings.model == CHECKPOINT:
             layout.prop(settings, "checkpoint", text="")
         else:
-            licence = next((licence for name, _, licence in shipped_models() if name == settings.model), UNKNOWN_TERMS)
-            layout.label(text=licence.split(":")[0], icon="INFO")  # the whole of it in the model's tooltip and the status line
+            try:
+                licence = next((licence for name, _, licence in shipped_models() if name == settings.model), UNKNOWN_TERMS)
+            except Exception as error:  # noqa: BLE001 -- the panel says what is wrong in one line
+                layout.label(text=one_line(error), icon="ERROR")
+            else:
+                layout.label(text=f"Terms: {licence.split(':')[0]}", icon="INFO")  # the whole of it in the model's tooltip and the status line
         layout.prop(settings, "plant_feet")
         layout.prop(settings, "flat_ground")
         row = layout.row()
