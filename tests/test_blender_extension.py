@@ -94,6 +94,7 @@ def test_the_full_extension_runs_in_a_python_with_only_bpy_and_agrees_with_the_c
         in_blender = np.load(tmp_path / "hips.npy")
     finally:
         shutil.rmtree(blender, ignore_errors=True)  # torch unpacked: 1 GB
+        package.unlink()  # 240 MB
     assert not any(told["before"].values()), told["before"]  # that Python had none of them
     assert told["installed"] == ["FINISHED"] and told["pressed"] == ["FINISHED"]
     for module in ("torch", "rootmotion"):  # both from the wheels the zip brought
