@@ -117,9 +117,13 @@ def build(out: pathlib.Path, dependencies: bool = True) -> pathlib.Path:
         subprocess.run([*pip, "wheel", "--no-deps", "-w", str(wheels), str(source)], check=True)
         platform_name = None
         if dependencies:
-            platform_name, tag = PLATFORMS[(platform.system(), platform.machine())]
+            here = (platform.system(), platform.machine())
+            if here not in PLATFORMS:
+                raise SystemExit(f"no Blender platform for {here[0]} {here[1]}: build with --no-dependencies "
+                                 f"(for {', '.join(' '.join(p) for p in PLATFORMS)})")
+            platform_name, tag = PLATFORMS[here]
             pins = runtime_requirements()
-            subprocess.run([*pip, "download", "--no-deps", "--only-binary=:all:", "--python-version", "3.11", "--platform", tag,
+            subprocess.run([*pip, "download", "--no-deps", "--only-binary=:all:", "--python-version", PYTHON, "--platform", tag,
                             "-d", str(wheels), *pins], check=True)
         names = sorted(p.name for p in wheels.glob("*.whl"))
         target = out / f"rootmotion-{version}{'-' + platform_name if platform_name else ''}.zip"
