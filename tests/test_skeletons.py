@@ -495,3 +495,171 @@ def test_names_are_read_as_body_parts_and_sides():
     assert {name: read_name(name)[0] for name in sides} == sides
     assert [read_name(n)[1] for n in ("Character1_LeftUpLeg", "DEF-upper_arm.L", "Bip01 L Toe0", "CC_Base_L_Thigh")] == \
         ["upleg", "upperarm", "toe", "thigh"]
+
+
+# -- rigs whose legs hang from a pelvis beside the spine (Daz Genesis 8/9, Reallusion CC3/CC4) --
+# Each row: (name, parent, where at rest, the procedural joint whose rotation it follows), with
+# {c} for the side. "Where" is a procedural joint, (joint, joint, fraction) between two, or
+# (joint, (dx, dy, dz)) a few cm from one (X mirrored on the right). The procedural walk put on
+# such a rig keeps every procedural joint where it was, in every frame.
+
+GENESIS_8 = [
+    ("hip", None, "Hips", "Hips"), ("pelvis", "hip", ("Hips", (0, -2, -1)), "Hips"),
+    ("abdomenLower", "hip", ("Hips", "Spine", 0.3), "Hips"), ("abdomenUpper", "abdomenLower", "Spine", "Spine"),
+    ("chestLower", "abdomenUpper", ("Spine", "Chest", 0.5), "Spine"), ("chestUpper", "chestLower", "Chest", "Chest"),
+    ("neckLower", "chestUpper", "Neck", "Neck"), ("neckUpper", "neckLower", ("Neck", "Head", 0.5), "Neck"),
+    ("head", "neckUpper", "Head", "Head"), ("lEye", "head", ("Head", (3, 8, 8)), "Head"), ("rEye", "head", ("Head", (-3, 8, 8)), "Head"),
+    ("{c}Pectoral", "chestUpper", ("Chest", (8, -6, 9)), "Chest"), ("{c}Collar", "chestUpper", "Shoulder_{C}", "Shoulder_{C}"),
+    ("{c}ShldrBend", "{c}Collar", "UpperArm_{C}", "UpperArm_{C}"),
+    ("{c}ShldrTwist", "{c}ShldrBend", ("UpperArm_{C}", "LowerArm_{C}", 0.5), "UpperArm_{C}"),
+    ("{c}ForearmBend", "{c}ShldrTwist", "LowerArm_{C}", "LowerArm_{C}"),
+    ("{c}ForearmTwist", "{c}ForearmBend", ("LowerArm_{C}", "Hand_{C}", 0.5), "LowerArm_{C}"),
+    ("{c}Hand", "{c}ForearmTwist", "Hand_{C}", "Hand_{C}"), ("{c}Thumb1", "{c}Hand", ("Hand_{C}", (2, -1, 3)), "Hand_{C}"),
+    ("{c}Carpal1", "{c}Hand", ("Hand_{C}", (3, 0, 2)), "Hand_{C}"), ("{c}Index1", "{c}Carpal1", ("Hand_{C}", (9, 0, 2)), "Hand_{C}"),
+    ("{c}ThighBend", "pelvis", "UpperLeg_{C}", "UpperLeg_{C}"),
+    ("{c}ThighTwist", "{c}ThighBend", ("UpperLeg_{C}", "LowerLeg_{C}", 0.4), "UpperLeg_{C}"),
+    ("{c}Shin", "{c}ThighTwist", "LowerLeg_{C}", "LowerLeg_{C}"), ("{c}Foot", "{c}Shin", "Foot_{C}", "Foot_{C}"),
+    ("{c}Metatarsals", "{c}Foot", ("Foot_{C}", "Toes_{C}", 0.5), "Foot_{C}"), ("{c}Toe", "{c}Metatarsals", "Toes_{C}", "Toes_{C}"),
+    ("{c}BigToe", "{c}Toe", ("Toes_{C}", (-1, 0, 3)), "Toes_{C}"), ("{c}BigToe_2", "{c}BigToe", ("Toes_{C}", (-1, 0, 5)), "Toes_{C}"),
+    ("{c}SmallToe1", "{c}Toe", ("Toes_{C}", (2, 0, 2)), "Toes_{C}"),
+]
+GENESIS_9 = [
+    ("hip", None, "Hips", "Hips"), ("pelvis", "hip", ("Hips", (0, -2, -1)), "Hips"),
+    ("spine1", "hip", ("Hips", "Spine", 0.3), "Hips"), ("spine2", "spine1", "Spine", "Spine"),
+    ("spine3", "spine2", ("Spine", "Chest", 0.5), "Spine"), ("spine4", "spine3", "Chest", "Chest"),
+    ("neck1", "spine4", "Neck", "Neck"), ("neck2", "neck1", ("Neck", "Head", 0.5), "Neck"), ("head", "neck2", "Head", "Head"),
+    ("{c}_shoulder", "spine4", "Shoulder_{C}", "Shoulder_{C}"), ("{c}_upperarm", "{c}_shoulder", "UpperArm_{C}", "UpperArm_{C}"),
+    ("{c}_upperarmtwist1", "{c}_upperarm", ("UpperArm_{C}", "LowerArm_{C}", 0.3), "UpperArm_{C}"),
+    ("{c}_forearm", "{c}_upperarm", "LowerArm_{C}", "LowerArm_{C}"),
+    ("{c}_forearmtwist1", "{c}_forearm", ("LowerArm_{C}", "Hand_{C}", 0.3), "LowerArm_{C}"),
+    ("{c}_hand", "{c}_forearm", "Hand_{C}", "Hand_{C}"), ("{c}_index1", "{c}_hand", ("Hand_{C}", (9, 0, 2)), "Hand_{C}"),
+    ("{c}_thigh", "pelvis", "UpperLeg_{C}", "UpperLeg_{C}"),
+    ("{c}_thightwist1", "{c}_thigh", ("UpperLeg_{C}", "LowerLeg_{C}", 0.3), "UpperLeg_{C}"),
+    ("{c}_shin", "{c}_thigh", "LowerLeg_{C}", "LowerLeg_{C}"), ("{c}_foot", "{c}_shin", "Foot_{C}", "Foot_{C}"),
+    ("{c}_metatarsal", "{c}_foot", ("Foot_{C}", "Toes_{C}", 0.5), "Foot_{C}"), ("{c}_toes", "{c}_metatarsal", "Toes_{C}", "Toes_{C}"),
+    ("{c}_bigtoe1", "{c}_toes", ("Toes_{C}", (-1, 0, 3)), "Toes_{C}"),
+]
+# CC3/CC4 (Character Creator, iClone): a static root on the floor, the hip above it, the pelvis
+# at the hip's own place (a zero offset), twist bones beside the limb bones
+CC = [
+    ("CC_Base_BoneRoot", None, ("Hips", (0, -95, 0)), "joint_Root"), ("CC_Base_Hip", "CC_Base_BoneRoot", "Hips", "Hips"),
+    ("CC_Base_Pelvis", "CC_Base_Hip", "Hips", "Hips"), ("CC_Base_Waist", "CC_Base_Hip", ("Hips", "Spine", 0.5), "Hips"),
+    ("CC_Base_Spine01", "CC_Base_Waist", "Spine", "Spine"), ("CC_Base_Spine02", "CC_Base_Spine01", "Chest", "Chest"),
+    ("CC_Base_NeckTwist01", "CC_Base_Spine02", "Neck", "Neck"),
+    ("CC_Base_NeckTwist02", "CC_Base_NeckTwist01", ("Neck", "Head", 0.5), "Neck"), ("CC_Base_Head", "CC_Base_NeckTwist02", "Head", "Head"),
+    ("CC_Base_FacialBone", "CC_Base_Head", ("Head", (0, 4, 3)), "Head"),
+    ("CC_Base_{C}_Eye", "CC_Base_FacialBone", ("Head", (3, 8, 8)), "Head"),
+    ("CC_Base_{C}_Breast", "CC_Base_Spine02", ("Chest", (9, -6, 9)), "Chest"),
+    ("CC_Base_{C}_Clavicle", "CC_Base_Spine02", "Shoulder_{C}", "Shoulder_{C}"),
+    ("CC_Base_{C}_Upperarm", "CC_Base_{C}_Clavicle", "UpperArm_{C}", "UpperArm_{C}"),
+    ("CC_Base_{C}_UpperarmTwist01", "CC_Base_{C}_Upperarm", ("UpperArm_{C}", "LowerArm_{C}", 0.3), "UpperArm_{C}"),
+    ("CC_Base_{C}_Forearm", "CC_Base_{C}_Upperarm", "LowerArm_{C}", "LowerArm_{C}"),
+    ("CC_Base_{C}_ForearmTwist01", "CC_Base_{C}_Forearm", ("LowerArm_{C}", "Hand_{C}", 0.5), "LowerArm_{C}"),
+    ("CC_Base_{C}_Hand", "CC_Base_{C}_Forearm", "Hand_{C}", "Hand_{C}"),
+    ("CC_Base_{C}_Thumb1", "CC_Base_{C}_Hand", ("Hand_{C}", (2, -1, 3)), "Hand_{C}"),
+    ("CC_Base_{C}_Index1", "CC_Base_{C}_Hand", ("Hand_{C}", (9, 0, 2)), "Hand_{C}"),
+    ("CC_Base_{C}_Thigh", "CC_Base_Pelvis", "UpperLeg_{C}", "UpperLeg_{C}"),
+    ("CC_Base_{C}_ThighTwist01", "CC_Base_{C}_Thigh", ("UpperLeg_{C}", "LowerLeg_{C}", 0.3), "UpperLeg_{C}"),
+    ("CC_Base_{C}_Calf", "CC_Base_{C}_Thigh", "LowerLeg_{C}", "LowerLeg_{C}"),
+    ("CC_Base_{C}_CalfTwist01", "CC_Base_{C}_Calf", ("LowerLeg_{C}", "Foot_{C}", 0.3), "LowerLeg_{C}"),
+    ("CC_Base_{C}_Foot", "CC_Base_{C}_Calf", "Foot_{C}", "Foot_{C}"),
+    ("CC_Base_{C}_ToeBase", "CC_Base_{C}_Foot", "Toes_{C}", "Toes_{C}"),
+    ("CC_Base_{C}_BigToe1", "CC_Base_{C}_ToeBase", ("Toes_{C}", (-1, 0, 3)), "Toes_{C}"),
+]
+PELVIS_RIGS = {"genesis8": (GENESIS_8, ("l", "r")), "genesis9": (GENESIS_9, ("l", "r")), "cc": (CC, ("L", "R"))}
+
+
+def onto_rig(clip, rig):
+    """The procedural ``clip`` on ``rig`` (rows as above): each joint turns with the procedural
+    joint it follows, the rig's rest pose is the clip's (T-pose, facing +Z)."""
+    from rootmotion import Motion
+    from rootmotion.kinematics import quaternions as quat
+
+    rows, (left, right) = rig
+    expanded = []
+    for name, parent, where, follows in rows:
+        sides = [(left, "L", 1.0), (right, "R", -1.0)] if "{" in name + str(where) + follows else [(None, None, 1.0)]
+        for c, side, flip in sides:
+            fill = lambda text: text.format(c=c, C=side) if c else text
+            expanded.append((fill(name), parent and fill(parent), fill(where) if isinstance(where, str) else
+                             tuple(fill(w) if isinstance(w, str) else w for w in where), fill(follows), flip))
+    names = [row[0] for row in expanded]
+    assert len(set(names)) == len(names)
+    parents = [names.index(row[1]) if row[1] else -1 for row in expanded]
+    procedural_names = list(clip.joint_names)
+    rest = rest_positions(clip.offsets, list(clip.parents))
+    at = lambda joint: rest[procedural_names.index(joint)]
+    positions = []
+    for _, _, where, _, flip in expanded:
+        if isinstance(where, str):
+            positions.append(at(where))
+        elif len(where) == 3:
+            positions.append((1 - where[2]) * at(where[0]) + where[2] * at(where[1]))
+        else:
+            positions.append(at(where[0]) + np.array(where[1], dtype=float) * [flip, 1.0, 1.0])
+    positions = np.array(positions)
+    offsets = positions - np.where(np.array(parents)[:, None] >= 0, positions[parents], 0.0)
+    global_rotations = clip.forward_kinematics()[0][:, [procedural_names.index(row[3]) for row in expanded]]
+    parent_rotations = np.where(np.array(parents)[None, :, None] >= 0, global_rotations[:, parents], quat.identity(global_rotations.shape[:2]))
+    rotations = quat.multiply(quat.conjugate(parent_rotations), global_rotations)
+    root = names.index([row[0] for row in expanded if row[3] == "Hips"][0])
+    root_positions = clip.global_positions()[:, procedural_names.index("Hips")] - positions[0] * (root != 0)
+    return Motion(fps=clip.fps, joint_names=names, parents=parents, offsets=offsets, rotations=rotations,
+                  root_positions=root_positions, root=root, name=f"{clip.name}-on-rig")
+
+
+@pytest.mark.parametrize("rig", sorted(PELVIS_RIGS))
+def test_legs_from_a_pelvis_beside_the_spine_are_matched_without_a_joint_map(rig):
+    """Daz Genesis 8/9 and Reallusion CC3/CC4: hip -> pelvis -> thighs beside hip -> waist or
+    abdomen -> spine. The hips are the hip the legs and the spine both hang from."""
+    clip = procedural.walk(seconds=0.2)
+    on_rig = onto_rig(clip, PELVIS_RIGS[rig])
+    np.testing.assert_allclose(on_rig.global_positions()[:, on_rig.index("head" if rig != "cc" else "CC_Base_Head")],
+                               clip.global_positions()[:, clip.index("Head")], atol=1e-6)  # the rig carries the walk
+    below, names, parents = on_rig.skeleton_below_root()
+    offsets = on_rig.offsets[below]
+    spelled = {"genesis8": {"hips": "hip", "thigh": "{c}ThighBend", "shin": "{c}Shin", "foot": "{c}Foot", "toe": "{c}Toe",
+                            "clavicle": "{c}Collar", "upper_arm": "{c}ShldrBend", "forearm": "{c}ForearmBend", "hand": "{c}Hand",
+                            "neck": "neckLower", "head": "head", "spine": ["hip", "abdomenLower", "abdomenUpper", "chestLower", "chestUpper",
+                                                                           "neckLower", "neckUpper", "head"],
+                            "leg": ["hip", "pelvis", "{c}ThighBend", "{c}ThighTwist", "{c}Shin", "{c}Foot", "{c}Metatarsals", "{c}Toe",
+                                    "{c}BigToe", "{c}BigToe_2"],
+                            "arm": ["chestUpper", "{c}Collar", "{c}ShldrBend", "{c}ShldrTwist", "{c}ForearmBend", "{c}ForearmTwist", "{c}Hand"]},
+               "genesis9": {"hips": "hip", "thigh": "{c}_thigh", "shin": "{c}_shin", "foot": "{c}_foot", "toe": "{c}_toes",
+                            "clavicle": "{c}_shoulder", "upper_arm": "{c}_upperarm", "forearm": "{c}_forearm", "hand": "{c}_hand",
+                            "neck": "neck1", "head": "head", "spine": ["hip", "spine1", "spine2", "spine3", "spine4", "neck1", "neck2", "head"],
+                            "leg": ["hip", "pelvis", "{c}_thigh", "{c}_shin", "{c}_foot", "{c}_metatarsal", "{c}_toes", "{c}_bigtoe1"],
+                            "arm": ["spine4", "{c}_shoulder", "{c}_upperarm", "{c}_forearm", "{c}_hand"]},
+               "cc": {"hips": "CC_Base_Hip", "thigh": "CC_Base_{c}_Thigh", "shin": "CC_Base_{c}_Calf", "foot": "CC_Base_{c}_Foot",
+                      "toe": "CC_Base_{c}_ToeBase", "clavicle": "CC_Base_{c}_Clavicle", "upper_arm": "CC_Base_{c}_Upperarm",
+                      "forearm": "CC_Base_{c}_Forearm", "hand": "CC_Base_{c}_Hand", "neck": "CC_Base_NeckTwist01", "head": "CC_Base_Head",
+                      "spine": ["CC_Base_Hip", "CC_Base_Waist", "CC_Base_Spine01", "CC_Base_Spine02", "CC_Base_NeckTwist01",
+                                "CC_Base_NeckTwist02", "CC_Base_Head"],
+                      "leg": ["CC_Base_Hip", "CC_Base_Pelvis", "CC_Base_{c}_Thigh", "CC_Base_{c}_Calf", "CC_Base_{c}_Foot",
+                              "CC_Base_{c}_ToeBase", "CC_Base_{c}_BigToe1"],
+                      "arm": ["CC_Base_Spine02", "CC_Base_{c}_Clavicle", "CC_Base_{c}_Upperarm", "CC_Base_{c}_Forearm", "CC_Base_{c}_Hand"]}}[rig]
+    sides = [{"c": c} for c in PELVIS_RIGS[rig][1]]
+    limb_parts = {k: v for k, v in spelled.items() if k in ("thigh", "shin", "foot", "toe", "clavicle", "upper_arm", "forearm", "hand")}
+    check_body((names, [int(p) for p in parents], offsets), sides, spelled["hips"], spelled["spine"], spelled["leg"], spelled["arm"],
+               limb_parts, neck=spelled["neck"])
+    from rootmotion.units import detect_units, rest_leg_length
+
+    assert 70 < rest_leg_length(on_rig) < 100 and detect_units(on_rig) == "cm"
+
+
+@pytest.mark.parametrize("rig", sorted(PELVIS_RIGS))
+def test_a_walk_on_a_pelvis_beside_the_spine_rig_is_estimated_as_on_its_own_rig(rig):
+    """End to end with the shipped model: the walk put on the rig gets the root it gets on
+    the model's own rig, within what placing the model's two spine joints on the rig's
+    three to five by length changes (about a centimetre), and lands near the truth."""
+    from rootmotion.estimation import estimate, resolve_estimator
+
+    model = resolve_estimator()
+    truth = procedural.walk_clip(seconds=4.0, fps=30.0)
+    on_rig = onto_rig(truth.motion, PELVIS_RIGS[rig])
+    own = estimate(truth.motion, model).global_positions()[:, truth.motion.index("Hips")]
+    estimated = estimate(on_rig, model)
+    hips = estimated.global_positions()[:, on_rig.root]
+    assert np.abs(hips - own).max() < 3.0
+    assert np.abs(hips - truth.root_positions).max() < 1.05 * np.abs(own - truth.root_positions).max() + 1.0
+    assert np.linalg.norm(hips[-1, [0, 2]] - truth.root_positions[-1, [0, 2]]) < 0.15 * truth.motion.distance_travelled()

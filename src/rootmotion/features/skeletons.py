@@ -249,6 +249,11 @@ def read_body(names: list[str], parents: list[int], positions: np.ndarray | None
         branch = given.get("hips", 0)
         legs = [c for c in tree.children.get(branch, []) if foot_below[c]]
     hips = given.get("hips", next((j for j in tree.up(branch) if has_words(names[j], _HIPS)), branch))
+    if "hips" not in given and "head" not in given:
+        # a pelvis beside the spine (Daz Genesis, Reallusion CC): the hips are the joint both hang from
+        has_head = lambda joint: any(has_words(names[j], _HEAD) or has_words(names[j], _NECK) for j in tree.below(joint))
+        if not has_head(hips):
+            hips = next((j for j in tree.up(hips) if has_head(j)), hips)
     parts: dict[str, int] = {"hips": hips}
     chains: dict[str, list[int]] = {}
 
