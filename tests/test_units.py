@@ -71,3 +71,39 @@ def test_estimate_takes_units_on_the_command_line(walk, tmp_path, capsys):
     np.testing.assert_allclose(read_bvh(tmp_path / "told.bvh").root_positions, read_bvh(tmp_path / "found.bvh").root_positions)
     assert main(["estimate", str(tmp_path / "inches.bvh"), "-o", str(tmp_path / "bad.bvh"), "--units", "furlong"]) == 2
     assert "units must be one of" in capsys.readouterr().err and not (tmp_path / "bad.bvh").exists()
+
+
+def mixamo_giant(hips_height):
+    """A Mixamo-named rig (no joint_Root) whose hips stand ``hips_height`` units high, walking."""
+    clip = procedural.walk(seconds=2.0, fps=30.0)
+    keep = [j for j, n in enumerate(clip.joint_names) if n != "joint_Root"]
+    names = ["mixamorig:" + n for n in ("Hips", "Spine", "Spine1", "Neck", "Head", "LeftShoulder", "LeftArm", "LeftForeArm",
+                                         "LeftHand", "RightShoulder", "RightArm", "RightForeArm", "RightHand", "LeftUpLeg",
+                                         "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot", "RightToeBase")]
+    parents = [max(int(clip.parents[j]) - 1, -1) for j in keep]
+    factor = hips_height / clip.offsets[1, 1]
+    return clip.replace(joint_names=names, parents=parents, offsets=clip.offsets[keep] * factor, rotations=clip.rotations[:, keep],
+                        root_positions=clip.root_positions * factor, root=0, source=None, name="giant.bvh")
+
+
+def test_a_rig_with_unusual_proportions_is_read_in_the_nearest_unit_with_a_warning_naming_its_leg(tmp_path, capsys):
+    """Hips at 201 units: a leg of 179, human in no unit (cm ends at 130, mm starts at 350):
+    read as centimetres, a warning naming the leg and --units; the estimate is the clip's own
+    in that unit. A leg no unit brings within a factor of 2 of a human's is refused."""
+    from rootmotion import InputWarning
+
+    giant = mixamo_giant(201.0)
+    assert 170 < rest_leg_length(giant) < 180
+    with pytest.warns(InputWarning, match=r"giant.bvh: the rest pose's leg \(hip to ankle\) is 17\d\.?\d* long.*read as cm.*--units"):
+        assert detect_units(giant) == "cm"
+    with pytest.warns(InputWarning, match="read as m"):
+        assert detect_units(scaled(giant, 0.012)) == "m"  # a 2.2-unit leg: a 2.2 m leg, not 12 cm of cgspeed units
+    with pytest.raises(InputError, match=r"cannot tell the file's units: the rest pose's leg \(hip to ankle\) is 0.01\d+ long.*--units"):
+        detect_units(scaled(giant, 1e-4))
+    giant.save(tmp_path / "giant.bvh")
+    assert main(["estimate", str(tmp_path / "giant.bvh"), "-o", str(tmp_path / "out.bvh")]) == 0
+    err = capsys.readouterr().err
+    assert "warning: " in err and "read as cm" in err and "--units" in err
+    told = estimate(read_bvh(tmp_path / "giant.bvh"), units="cm").root_positions
+    np.testing.assert_allclose(read_bvh(tmp_path / "out.bvh").root_positions, told, atol=1e-3)
+    assert np.isfinite(told).all() and np.ptp(told[:, 2]) > 100  # a giant's walk goes somewhere

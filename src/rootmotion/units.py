@@ -7,7 +7,10 @@ rule: take the rest pose's leg, hip to ankle along the thigh and shin (the leg l
 :mod:`rootmotion.features.contacts`). A leg of 35 to 130 in the file's numbers is taken as
 centimetres, a child's to a giant's; otherwise the unit that puts the leg nearest an
 adult's 80 cm (nearest by ratio) among those that put it between 35 and 130 cm. A file no
-unit makes human is refused, naming ``--units``. Known limits: a unit within a factor of
+unit makes human is read in the unit that puts its leg nearest a human's (by ratio) where
+that is within a factor of 2 of the range (a stylised giant's 201-unit hips in centimetres),
+with a warning naming the leg and ``--units``; farther off it is refused, naming them too.
+Known limits: a unit within a factor of
 1.6 of centimetres cannot be told from a smaller or taller body (CMU's Daz-rig BVH files
 are 1.279 cm per unit and read as centimetres, a body 22 % smaller than it was), and a
 small child in inches reads as an adult in cgspeed units: ``--units`` says which. A skeleton
@@ -20,14 +23,17 @@ centimetres whatever its size (a small character's rig in Blender, legs under 35
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, InputWarning
 from .motion import Motion
 
 UNITS = {"cm": 1.0, "m": 100.0, "mm": 0.1, "inch": 2.54, "cgspeed": 2.54 / 0.45}  # centimetres per unit
 HUMAN_LEG_CM = (35.0, 130.0)  # hip to ankle, a small child's to a giant's
 ADULT_LEG_CM = 80.0
+UNUSUAL_FACTOR = 2.0  # how far outside HUMAN_LEG_CM a leg may be read with a warning, not refused
 
 
 def rest_leg_length(motion: Motion) -> float | None:
@@ -51,10 +57,17 @@ def detect_units(motion: Motion) -> str:
     if leg is None or low <= leg <= high:
         return "cm"
     human = {name: abs(np.log(leg * factor / ADULT_LEG_CM)) for name, factor in UNITS.items() if low <= leg * factor <= high}
-    if not human:
-        raise InputError(f"cannot tell the file's units: the rest pose's leg (hip to ankle) is {leg:.4g} long, "
-                         "human in none of cm, m, mm, inch or cgspeed units; give them with --units", motion.name or None)
-    return min(human, key=human.get)
+    if human:
+        return min(human, key=human.get)
+    # in none: the unit whose reading is nearest the human range, by ratio
+    outside = {name: max(np.log(low / (leg * factor)), np.log(leg * factor / high)) for name, factor in UNITS.items()}
+    unit = min(outside, key=outside.get)
+    measured = f"the rest pose's leg (hip to ankle) is {leg:.4g} long, human ({low:g} to {high:g} cm) in none of {', '.join(UNITS)} units"
+    if outside[unit] > np.log(UNUSUAL_FACTOR):
+        raise InputError(f"cannot tell the file's units: {measured}; give them with --units", motion.name or None)
+    warnings.warn(InputWarning(f"{measured}: read as {unit} (a {leg * UNITS[unit]:.0f} cm leg); if that is wrong, "
+                               "give the units with --units", motion.name or None), stacklevel=2)
+    return unit
 
 
 def cm_per_unit(motion: Motion, units: str | float | None = None) -> float:
