@@ -723,3 +723,40 @@ def test_hdm05_matches_the_reference_and_writes_back(hdm05, tmp_path):
     again = rootmotion.load(tmp_path / "moved.amc.gz", asf=motion.source.asf_path)
     np.testing.assert_allclose(again.root_positions, moved.root_positions, atol=1e-4)
     np.testing.assert_array_equal(again.source.values[:, 3:], motion.source.values[:, 3:])
+
+
+def test_an_amc_away_from_its_asf_is_read_with_asf_on_every_command(tiny_files, tmp_path, capsys):
+    """Where no ASF is found, the refusal names --asf FILE; inspect, in-place, plot and render take it."""
+    from rootmotion.cli import main
+
+    away = tmp_path / "elsewhere" / "take.amc"
+    away.parent.mkdir()
+    away.write_bytes(tiny_files.read_bytes())
+    (tmp_path / "tiny.asf").rename(tmp_path / "skeleton.asf")  # a lone ASF beside the first would be found
+    assert main(["inspect", str(away)]) == 2
+    assert "--asf FILE" in capsys.readouterr().err
+    asf = str(tmp_path / "skeleton.asf")
+    assert main(["inspect", str(away), "--asf", asf]) == 0
+    assert "3 frames" in capsys.readouterr().out
+    assert main(["in-place", str(away), "--asf", asf, "-o", str(tmp_path / "still.amc")]) == 0
+    assert rootmotion.load(tmp_path / "still.amc", asf=asf).num_frames == 3
+    pytest.importorskip("matplotlib")
+    assert main(["plot", str(away), "--asf", asf, "--compare", str(away), "-o", str(tmp_path / "p.png")]) == 0
+    assert (tmp_path / "p.png").stat().st_size > 0
+    assert main(["render", str(away), "--asf", asf, "-o", str(tmp_path / "r.gif"), "--quiet"]) == 0
+    assert (tmp_path / "r.gif").stat().st_size > 0
+
+
+@needs_hdm05
+def test_estimate_takes_asf_for_an_amc_away_from_its_skeleton(tmp_path, capsys):
+    from rootmotion.cli import main
+
+    row = next(csv.DictReader(open(HDM05 / "labels.csv")))
+    amc = tmp_path / os.path.basename(row["file"])
+    amc.write_bytes((HDM05 / row["file"]).read_bytes())
+    assert main(["estimate", str(amc), "-o", str(tmp_path / "out.bvh")]) == 2
+    assert "--asf FILE" in capsys.readouterr().err
+    asf = str(HDM05 / row["asf_file"])
+    assert main(["estimate", str(amc), "--asf", asf, "-o", str(tmp_path / "out.bvh"), "--fps", row["fps"]]) == 0
+    estimated = rootmotion.load(tmp_path / "out.bvh")
+    assert estimated.num_frames == int(row["frames"]) and np.isfinite(estimated.root_positions).all()

@@ -27,14 +27,14 @@ def threading_is_main() -> bool:
 
 
 def _inspect(args: argparse.Namespace) -> int:
-    from .formats import load
+    from .formats import load_motion
     from .units import UNITS, cm_per_unit
 
     failed = 0
     rows = []
     for path in args.files:
         try:
-            motion = load(path)
+            motion = load_motion(path, args.asf)
             scale = cm_per_unit(motion, args.units)  # the file's unit, told from its skeleton unless given
         except RootmotionError as error:
             print(error.about_file(path) if isinstance(error, InputError) else error, file=sys.stderr)
@@ -290,7 +290,8 @@ def _estimate(args: argparse.Namespace) -> int:
 
     pairs = _inputs_and_targets(args, "-root")
     options = _estimate_options(args).replace(keep_start=not args.origin, keep_height=args.keep_height, fps=args.fps, units=args.units,
-                                              root_bone=args.root_bone, joint_map=load_joint_map(args.joint_map) if args.joint_map else None)
+                                              root_bone=args.root_bone, joint_map=load_joint_map(args.joint_map) if args.joint_map else None,
+                                              asf=args.asf)
     estimator = resolve_estimator(args.model)
     licence = getattr(estimator, "licence", None)
     print(f"model {args.model}: {licence or 'its terms are those of the data it was trained on'}")
@@ -320,13 +321,13 @@ def _in_place(args: argparse.Namespace) -> int:
     import os
 
     from .estimation.rootbone import to_in_place
-    from .formats import load
+    from .formats import load_motion
 
     failed = 0
     for source, target in _inputs_and_targets(args, "-inplace"):
         try:
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
-            to_in_place(load(source), args.root_bone).save(target)
+            to_in_place(load_motion(source, args.asf), args.root_bone).save(target)
         except RootmotionError as error:
             print(error.about_file(source) if isinstance(error, InputError) else error, file=sys.stderr)
             failed += 1
@@ -391,17 +392,18 @@ def _add_data_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", nargs="+", metavar="SPEC", help="bandai-namco (default; its standard split), a folder with splits/, or files, folders and .txt lists")
 
 
-def _load_compared(clip: str, compare: Sequence[str] | None, units: str | None = None):
+def _load_compared(clip: str, compare: Sequence[str] | None, units: str | None = None, asf: str | None = None):
     """The reference motion with its label, and {label: (path, motion)} of the compared ones
     (labels are file names, or the paths as given where two files share a name), each in
-    centimetres (its unit told from its skeleton unless ``units`` says it), as drawn."""
+    centimetres (its unit told from its skeleton unless ``units`` says it), as drawn; AMC
+    files with the skeleton file ``asf`` where given."""
     import os
 
-    from .formats import load
+    from .formats import load_motion
     from .units import cm_per_unit, scaled
 
     def in_cm(path: str):
-        motion = load(path)
+        motion = load_motion(path, asf)
         try:
             return scaled(motion, cm_per_unit(motion, units))
         except InputError as error:
@@ -423,7 +425,7 @@ def _load_compared(clip: str, compare: Sequence[str] | None, units: str | None =
 def _plot(args: argparse.Namespace) -> int:
     from .visualisation.plot import plot_clips
 
-    reference, label, others = _load_compared(args.clip, args.compare, args.units)
+    reference, label, others = _load_compared(args.clip, args.compare, args.units, args.asf)
     out = plot_clips(reference, {name: motion for name, (_, motion) in others.items()}, args.out, args.title, label)
     print(out)
     return 0
@@ -436,7 +438,7 @@ def _render(args: argparse.Namespace) -> int:
 
     if args.fps is not None and not (args.fps > 0 and math.isfinite(args.fps)):
         raise InputError(f"--fps must be a positive number, got {args.fps:g}")
-    reference, label, others = _load_compared(args.clip, args.compare, args.units)
+    reference, label, others = _load_compared(args.clip, args.compare, args.units, args.asf)
     for path, motion in others.values():
         difference = joint_differences(reference, motion)
         if difference:
@@ -474,6 +476,7 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_argument("--json", action="store_true", help="print JSON for machines")
     inspect.add_argument("--units", metavar=UNITS_METAVAR,
                          help="the files' length unit (default: told from the skeleton's leg length); lengths are shown in cm")
+    inspect.add_argument("--asf", metavar="FILE", help="the ASF skeleton of AMC files (default: found beside each)")
     inspect.set_defaults(run=_inspect)
 
     generate = commands.add_parser("generate", help="write a procedural walk or run with a known root")
@@ -505,6 +508,7 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("--csv", action="store_true", help="also write the root positions (.root.csv beside each output)")
     estimate.add_argument("--joint-map", metavar="FILE", help="JSON or TOML map of body parts to the clip's joint names, for a rig "
                           "not matched by itself (keys: hips, neck, head, left_thigh, left_shin, left_foot, left_toe, left_clavicle, ...)")
+    estimate.add_argument("--asf", metavar="FILE", help="the ASF skeleton of AMC files (default: found beside each)")
     estimate.set_defaults(run=_estimate)
 
     train = commands.add_parser("train", help="train a model (paper defaults; resumable; torchrun for DDP)")
@@ -574,6 +578,7 @@ def build_parser() -> argparse.ArgumentParser:
     in_place.add_argument("-o", "--out", help="output file (one input) or folder; default NAME-inplace.EXT beside each input")
     in_place.add_argument("--root-bone", metavar="NAME", help="the root bone that carries the travel (default: the root's own)")
     in_place.add_argument("--overwrite", action="store_true", help="allow an output to replace its input")
+    in_place.add_argument("--asf", metavar="FILE", help="the ASF skeleton of AMC files (default: found beside each)")
     in_place.set_defaults(run=_in_place)
     plot = commands.add_parser("plot", help="picture of the root path and height of a clip against others (where they drift, where feet slide)")
     plot.add_argument("clip", metavar="CLIP", help="the reference (ground truth or the input): .bvh, .bvh.gz, .amc, .amc.gz or .npz")
@@ -581,6 +586,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("-o", "--out", required=True, help="image file: .png, .pdf, .svg, ...")
     plot.add_argument("--title", help="title above the panels")
     plot.add_argument("--units", metavar=UNITS_METAVAR, help="the files' length unit (default: told from each skeleton); drawn in cm")
+    plot.add_argument("--asf", metavar="FILE", help="the ASF skeleton of AMC files (default: found beside each)")
     plot.set_defaults(run=_plot)
 
     render = commands.add_parser("render", help="skeleton video of a clip and others on a floor, in a following camera")
@@ -591,6 +597,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--fps", type=float, help="video frame rate (default: the clip's, at most 30)")
     render.add_argument("--quiet", action="store_true", help="no progress bar")
     render.add_argument("--units", metavar=UNITS_METAVAR, help="the files' length unit (default: told from each skeleton); drawn in cm")
+    render.add_argument("--asf", metavar="FILE", help="the ASF skeleton of AMC files (default: found beside each)")
     render.set_defaults(run=_render)
     return parser
 

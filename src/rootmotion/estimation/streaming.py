@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..errors import InputError
-from ..formats import load
+from ..formats import load_motion
 from ..formats.bvh import BVHFrames
 from ..kinematics.resample import resample_at, sample_times
 from ..motion import Motion
@@ -70,7 +70,7 @@ def _estimate_file(source: str, target: str, estimator, block_bytes: int, option
             return _estimate_bvh(source, target, estimator, block_bytes, options)
         except _NotStreamable:
             pass
-    motion = load(source)
+    motion = load_motion(source, options.asf)
     scale = cm_per_unit(motion, options.units)  # told once, for the estimate and what it reports
     estimated = estimate(motion, estimator, options.replace(units=scale))
     estimated.save(target)

@@ -84,6 +84,12 @@ def load(path: str | os.PathLike, **options) -> Motion:
     return read_amass(path)
 
 
+def load_motion(path: str | os.PathLike, asf: str | os.PathLike | None = None) -> Motion:
+    """:func:`load`, an AMC file with the skeleton file ``asf`` where given (``--asf``); other
+    formats hold their skeleton and ignore it, so that one option serves a folder of any."""
+    return load(path, asf=asf) if asf is not None and _format_of(os.fspath(path)) == "amc" else load(path)
+
+
 def save(motion: Motion, path: str | os.PathLike, **options) -> None:
     """Write ``motion`` to ``path`` in the format its name says (``.bvh``, ``.bvh.gz``,
     ``.amc``, ``.amc.gz`` for a motion read from ASF/AMC, ``.npz``)."""

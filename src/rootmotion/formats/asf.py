@@ -249,7 +249,7 @@ def find_asf(amc_path: str | os.PathLike, assumed: str | None = None) -> str:
         return os.path.join(folder, next(iter(alone.values())))
     looked = ", ".join(f"{n}.asf" for n in names)
     raise InputError(f"no ASF skeleton found: looked for {looked} (or .asf.gz) beside the AMC, in ../asf/ and in "
-                     "asf/ folders above it, and for a lone ASF beside it; name it with asf=", amc_path)
+                     "asf/ folders above it, and for a lone ASF beside it; name it with --asf FILE (asf= in Python)", amc_path)
 
 
 def _found_asf(amc_path: str, assumed: str | None = None) -> str | None:
