@@ -291,7 +291,7 @@ def _estimate(args: argparse.Namespace) -> int:
     pairs = _inputs_and_targets(args, "-root")
     options = _estimate_options(args).replace(keep_start=not args.origin, keep_height=args.keep_height, fps=args.fps, units=args.units,
                                               root_bone=args.root_bone, joint_map=load_joint_map(args.joint_map) if args.joint_map else None,
-                                              asf=args.asf)
+                                              asf=args.asf, strict=args.strict)
     estimator = resolve_estimator(args.model)
     licence = getattr(estimator, "licence", None)
     print(f"model {args.model}: {licence or 'its terms are those of the data it was trained on'}")
@@ -509,6 +509,8 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("--joint-map", metavar="FILE", help="JSON or TOML map of body parts to the clip's joint names, for a rig "
                           "not matched by itself (keys: hips, neck, head, left_thigh, left_shin, left_foot, left_toe, left_clavicle, ...)")
     estimate.add_argument("--asf", metavar="FILE", help="the ASF skeleton of AMC files (default: found beside each)")
+    estimate.add_argument("--strict", action="store_true", help="refuse an estimate whose body cannot be (under the floor, floating, "
+                          "sliding as on a treadmill, left and right crossed: warnings otherwise), nothing written, exit 2")
     estimate.set_defaults(run=_estimate)
 
     train = commands.add_parser("train", help="train a model (paper defaults; resumable; torchrun for DDP)")

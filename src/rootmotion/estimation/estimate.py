@@ -126,13 +126,37 @@ class NetworkPass(NamedTuple):
     """What the windows give of a whole clip at the estimator's rate: the network's stitched
     root path (T, 3) and contact probabilities (T, P; None for a model without), and what
     the fusion and smoothing need of the clip's features (None where nothing asked): the
-    foot points relative to the root (T, F, 3), the leg length, the body's jitter (T,)."""
+    foot points relative to the root (T, F, 3), the leg length, the body's jitter (T,); and
+    for the plausibility checks, the lowest joint's height (T,) and the :func:`checked_joints`
+    (T, K, 3), relative to the root."""
 
     roots: np.ndarray
     contacts: np.ndarray | None
     feet: np.ndarray | None
     leg: float | None
     body_jitter: np.ndarray | None
+    lowest: np.ndarray | None = None
+    checked: np.ndarray | None = None
+
+
+def checked_joints(estimator) -> dict[str, list[int]] | None:
+    """The estimator's joints the plausibility checks read (:mod:`.plausibility`), as
+    positions among its non-root joints: ``feet`` (every foot joint), ``thighs``, ``ankles``,
+    ``toes`` (left, right; empty where its skeleton names none); None for an estimator
+    without a skeleton (the baselines)."""
+    from ..features.skeletons import read_body
+
+    names, parents = getattr(estimator, "joint_names", None), getattr(estimator, "parents", None)
+    if not names or parents is None:
+        return None
+    try:
+        parts = read_body(list(names), [int(p) for p in parents]).parts
+    except ValueError:
+        return None
+    feet = [j - 1 for j in foot_joints(list(names)) if j > 0]
+    sides = {key: [parts[f"{side}_{part}"] - 1 for side in ("left", "right") if f"{side}_{part}" in parts]
+             for key, part in (("thighs", "thigh"), ("ankles", "foot"), ("toes", "toe"))}
+    return {"feet": feet, **{key: (found if len(found) == 2 and min(found) >= 0 else []) for key, found in sides.items()}}
 
 
 def network_pass(features, estimator, options: EstimateOptions, with_leg: bool = False) -> NetworkPass:
@@ -162,6 +186,11 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
     parts = {}  # what the windows see anyway, kept for the whole clip where something below needs it
     if plant or options.floor is not None:
         parts["feet"] = lambda block: split_features(block, joints)[1][:, feet]
+    checked = checked_joints(estimator) if options.checks else None
+    if checked:
+        watched = [j for key in ("feet", "thighs", "ankles", "toes") for j in checked[key]]
+        parts["lowest"] = lambda block: np.minimum(split_features(block, joints)[1][..., 1].min(axis=-1), 0.0)
+        parts["checked"] = lambda block: split_features(block, joints)[1][:, watched]
     if smoothing == "auto":
         parts["body_jitter"] = lambda block: body_jitter(split_features(block, joints)[1])
     if with_leg:
@@ -171,7 +200,8 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
     stitched = stitch_windows(predict, features, length, hop, options.batch_size)
     recorded = features.recorded
     return NetworkPass(stitched[:, :3], stitched[:, 3:] if contacts else None, recorded.get("feet"),
-                       float(np.median(recorded["leg"])) if "leg" in recorded else None, recorded.get("body_jitter"))
+                       float(np.median(recorded["leg"])) if "leg" in recorded else None, recorded.get("body_jitter"),
+                       recorded.get("lowest"), recorded.get("checked"))
 
 
 def _resolved(estimator, options: EstimateOptions) -> tuple[bool, float | str, bool]:
@@ -218,7 +248,13 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
     the CPU has it natively (the default model's MSE on the validation split's whole-clip
     estimates: 5.05 cm² against 4.98 in float32), float32 elsewhere.
     """
-    options = options_from(options, changes)
+    return stitched_and_checked(features, estimator, options_from(options, changes))[0]
+
+
+def stitched_and_checked(features, estimator, options: EstimateOptions) -> tuple[np.ndarray, list]:
+    """:func:`stitched_trajectory`, and what the body it gives does that a body cannot
+    (:func:`.plausibility.implausible`, frames at the estimator's rate; none where
+    ``options.checks`` is off or the estimator has no skeleton)."""
     plant, smoothing, from_contacts = _resolved(estimator, options)
     in_legs = getattr(estimator, "floor_in_legs", None) if options.ground == "flat" else None  # the model's floor
     blend = getattr(estimator, "blend", None) if options.blend is not False and plant and from_contacts else None
@@ -238,7 +274,42 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
         roots = smooth_like_body(roots, float(jitter.mean()) if jitter.size else float("nan"), planted)
     else:
         roots = smooth_trajectory(roots, smoothing)
-    return roots if options.floor is None else stand_on_floor(roots, foot_points, estimator.fps, options.floor)
+    if options.floor is not None:
+        roots = stand_on_floor(roots, foot_points, estimator.fps, options.floor)
+    return roots, _implausible(roots, passed, estimator, options)
+
+
+def _implausible(roots: np.ndarray, passed: NetworkPass, estimator, options: EstimateOptions) -> list:
+    from .plausibility import implausible
+
+    checked = checked_joints(estimator) if options.checks else None
+    if not checked or passed.checked is None:
+        return []
+    at, start = {}, 0
+    for key in ("feet", "thighs", "ankles", "toes"):
+        at[key] = passed.checked[:, start: start + len(checked[key])]
+        start += len(checked[key])
+    sides = all(len(checked[key]) == 2 for key in ("thighs", "ankles", "toes"))
+    ground = None if options.keep_height else (options.floor or 0.0)  # the clip's own heights are not the estimate's
+    return implausible(roots, passed.lowest, at["feet"], estimator.fps, ground,
+                       *((at["thighs"], at["ankles"], at["toes"]) if sides else ()))
+
+
+def report_implausible(found: list, model_fps: float, clip_fps: float, clip_frames: int, options: EstimateOptions,
+                       where: str | os.PathLike | None) -> None:
+    """Each of ``found`` (frames at ``model_fps``) as a warning naming the clip's own frames,
+    or with ``options.strict`` the first as an :class:`InputError` (the others counted)."""
+    import warnings
+
+    from ..errors import InputWarning
+    from .plausibility import describe, on_frames
+
+    lines = [describe(on_frames(f, clip_fps / model_fps, clip_frames)) for f in found]
+    if lines and options.strict:
+        more = f" (and {len(lines) - 1} more)" if len(lines) > 1 else ""
+        raise InputError(f"{lines[0]}{more}; refused (--strict)", where)
+    for line in lines:
+        warnings.warn(InputWarning(line, where), stacklevel=3)
 
 
 class _Recorded:
@@ -292,17 +363,26 @@ def estimate(motion: Motion, model: Any = None, options: EstimateOptions | None 
     a root bone (:func:`.rootbone.to_root_motion`).
     """
     options = options_from(options, changes)
+    estimator = resolve_estimator(model)
+    estimated, found = estimate_and_check(motion, estimator, options)
+    report_implausible(found, estimator.fps, options.fps or motion.fps, motion.num_frames, options, motion.name or None)
+    return estimated
+
+
+def estimate_and_check(motion: Motion, estimator, options: EstimateOptions) -> tuple[Motion, list]:
+    """:func:`estimate`, and what its body does that a body cannot (frames at the
+    estimator's rate, :func:`stitched_and_checked`), for the caller to report."""
     if motion.num_frames == 0:
         raise InputError("the clip has no frames", motion.name or None)
-    estimator = resolve_estimator(model)
     clip = motion if options.fps is None else motion.replace(fps=options.fps)
     scale = cm_per_unit(clip, options.units)
     clip = scaled(clip, scale)
     features = ClipFeatures(clip, estimator, options.joint_map)
-    roots = on_clip_frames(stitched_trajectory(features, estimator, options), estimator.fps, clip.fps, clip.num_frames)
+    roots, found = stitched_and_checked(features, estimator, options)
+    roots = on_clip_frames(roots, estimator.fps, clip.fps, clip.num_frames)
     _, local = place_root(roots, root_track(clip, features.joint), options.keep_start, options.keep_height)
     estimated = motion.replace(root_positions=local / scale)
-    return estimated if options.root_bone is None else to_root_motion(estimated, options.root_bone, features.joint)
+    return (estimated if options.root_bone is None else to_root_motion(estimated, options.root_bone, features.joint)), found
 
 
 def root_track(motion: Motion, joint: int | None = None) -> tuple:

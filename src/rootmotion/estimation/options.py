@@ -37,7 +37,9 @@ class EstimateOptions:
     (None: told from the skeleton, :mod:`rootmotion.units`); the result is written in it.
     ``root_bone``: put the travel on a root bone of this name for game engines
     (:mod:`.rootbone`). ``asf``: the skeleton file of AMC inputs (None: found beside each;
-    other formats ignore it)."""
+    other formats ignore it). ``checks``: warn where the estimated body does what a body
+    cannot (:mod:`.plausibility`: under the floor, floating, sliding, left and right
+    crossed), naming the frames; ``strict``: refuse such an estimate instead (nothing written)."""
 
     hop: int | None = None
     batch_size: int = 64
@@ -55,6 +57,8 @@ class EstimateOptions:
     units: str | float | None = None
     root_bone: str | None = None
     asf: str | None = None
+    checks: bool = True
+    strict: bool = False
 
     def __post_init__(self) -> None:
         if self.precision not in PRECISIONS:

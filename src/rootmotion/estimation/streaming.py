@@ -26,8 +26,8 @@ from ..formats.bvh import BVHFrames
 from ..kinematics.resample import resample_at, sample_times
 from ..motion import Motion
 from ..units import cm_per_unit, scaled
-from .estimate import (estimate, feature_function, on_clip_frames, place_root, resolve_estimator, root_track,
-                       stitched_trajectory)
+from .estimate import (estimate_and_check, feature_function, on_clip_frames, place_root, report_implausible, resolve_estimator,
+                       root_track, stitched_and_checked)
 from .options import EstimateOptions, options_from
 
 BLOCK_BYTES = 1 << 23  # frame text parsed at a time: 8 MB, about 7,000 frames of a 22-joint rig
@@ -72,7 +72,8 @@ def _estimate_file(source: str, target: str, estimator, block_bytes: int, option
             pass
     motion = load_motion(source, options.asf)
     scale = cm_per_unit(motion, options.units)  # told once, for the estimate and what it reports
-    estimated = estimate(motion, estimator, options.replace(units=scale))
+    estimated, found = estimate_and_check(motion, estimator, options.replace(units=scale))
+    report_implausible(found, estimator.fps, options.fps or motion.fps, motion.num_frames, options, source)
     estimated.save(target)
     clip_fps = motion.fps if options.fps is None else options.fps
     _, root = scaled(estimated, scale).forward_kinematics([estimated.root])
@@ -87,10 +88,11 @@ def _estimate_bvh(source: str, target: str, estimator, block_bytes: int, options
         features = _StreamedFeatures(frames, estimator, options.joint_map, options.units)
         if not frames.root_has_position_channels():
             raise _NotStreamable  # the root gets position channels: the header changes
-        roots = stitched_trajectory(features, estimator, options)
+        roots, found = stitched_and_checked(features, estimator, options)
         features.read_to_end()
         if not frames.root_holds() or frames.frames_read != frames.frames:
             raise _NotStreamable
+    report_implausible(found, estimator.fps, frames.fps, frames.frames, options, source)
     track = features.track()
     roots = on_clip_frames(roots, estimator.fps, frames.fps, frames.frames)
     world, local = place_root(roots, track, options.keep_start, options.keep_height)
