@@ -63,6 +63,13 @@ def test_generate_then_inspect(tmp_path, capsys):
     assert row["frames"] == 31 and row["root"] == "Hips" and row["distance_travelled_cm"] > 100
 
 
+def test_generate_writes_bvh_and_refuses_what_cannot_hold_its_body(tmp_path, capsys):
+    assert main(["generate", "run", "-o", str(tmp_path / "r.npz")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith(f"{tmp_path / 'r.npz'}: generate writes BVH") and not (tmp_path / "r.npz").exists()
+    assert main(["generate", "run", "-o", str(tmp_path / "r.bvh"), "--seconds", "1"]) == 0 and (tmp_path / "r.bvh").is_file()
+
+
 def test_train_and_evaluate_commands(tiny_dataset, tmp_path, capsys):
     run = tmp_path / "run"
     code = main(["train", "--data", str(tiny_dataset), "--window", "32", "--stride", "8", "--batch-size", "4", "--epochs", "1",

@@ -233,6 +233,9 @@ def _generate(args: argparse.Namespace) -> int:
         print(f"{procedural.write_set(args.out, args.clips, seed=args.seed, fps=args.fps, **_length(args))}: "
               f"{args.clips} procedural clips with a train split and labels.csv")
         return 0
+    if not args.out.lower().endswith((".bvh", ".bvh.gz")):
+        raise InputError("generate writes BVH (.bvh or .bvh.gz): the procedural body is on the Bandai-Namco rig, "
+                         "which AMASS .npz (SMPL's body) and the other formats cannot hold", args.out)
     if args.kind == "demo":
         if args.seconds is not None:
             raise InputError("generate demo has a fixed length (9.5 s); --seconds is for walk, run and set", args.out)
@@ -482,7 +485,7 @@ def build_parser() -> argparse.ArgumentParser:
     generate = commands.add_parser("generate", help="write a procedural walk or run with a known root")
     generate.add_argument("kind", choices=["walk", "run", "demo", "set"],
                           help="demo: a walk that turns into a run; set: a folder of varied walks and runs to train on")
-    generate.add_argument("-o", "--out", required=True, help=".bvh, .bvh.gz or .npz (set: a folder)")
+    generate.add_argument("-o", "--out", required=True, help=".bvh or .bvh.gz (set: a folder)")
     generate.add_argument("--seconds", type=_positive, help="length (walk 4 s, run 3 s, set 8 s each by default; not for demo)")
     generate.add_argument("--clips", type=_positive_int, default=200, help="set: how many clips (default 200)")
     generate.add_argument("--seed", type=int, default=0, help="set: random seed (default 0)")
