@@ -176,6 +176,21 @@ def test_a_missing_extra_is_named_in_one_line(sample_bvh, tmp_path, monkeypatch,
     assert not (tmp_path / "out.png").exists()
 
 
+def test_the_demos_picture_and_video_draw_the_same_clips_in_the_same_colours(tmp_path, monkeypatch):
+    """The input, the default model and the baseline, in one order after the truth: clip i
+    takes colour i in both (the video drew the model blue, the baseline orange and no input,
+    where the picture drew them orange and green)."""
+    from rootmotion import demo
+    from rootmotion.visualisation import plot, render
+
+    drawn = {}
+    monkeypatch.setattr(plot, "plot_clips", lambda truth, others, out, **_: drawn.setdefault("plot", [truth.name, *others]) and out)
+    monkeypatch.setattr(render, "render_clips", lambda clips, out, **_: drawn.setdefault("video", list(clips)) and out)
+    demo.run_demo(tmp_path, progress=False, procedural_clip=True)
+    assert drawn["plot"] == ["ground truth", "input (root removed)", "default model", "kinematic baseline"]
+    assert drawn["video"] == drawn["plot"]
+
+
 def test_demo_writes_everything(tiny_dataset, tmp_path, capsys):
     run = tmp_path / "run"
     assert main(["train", "--data", str(tiny_dataset), "--window", "32", "--stride", "8", "--batch-size", "4", "--epochs", "1",

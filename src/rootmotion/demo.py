@@ -90,9 +90,10 @@ def run_demo(out: str | os.PathLike = "rootmotion-demo", model: Any = None, vide
         motion.save(files[name])
     before = stripped.replace(root_positions=stripped.root_positions + truth.global_positions()[:1, truth.root])
     before.name = "input (root removed)"
-    files["plot"] = plot_clips(truth, {"input (root removed)": before, **estimates}, out / "demo.png", title=f"rootmotion demo: {clip}")
+    compared = {"input (root removed)": before, **estimates}  # one list, one order: one colour each in the picture and the video
+    files["plot"] = plot_clips(truth, compared, out / "demo.png", title=f"rootmotion demo: {clip}")
     if video:
-        files["video"] = render_clips({"ground truth": truth, **estimates}, out / "demo.mp4", progress=progress)
+        files["video"] = render_clips({"ground truth": truth, **compared}, out / "demo.mp4", progress=progress)
     report = {
         "clip": f"{clip}, {truth.num_frames} frames at {truth.fps:g} fps",
         "metrics": {name: clip_metrics(truth, motion) for name, motion in estimates.items()},
