@@ -273,3 +273,16 @@ def test_estimate_refuses_floor_with_keep_height(tmp_path, capsys):
     procedural.walk(seconds=0.5, fps=30.0).save(tmp_path / "walk.bvh")
     assert main(["estimate", str(tmp_path / "walk.bvh"), "--keep-height", "--floor", "0", "-o", str(tmp_path / "out.bvh")]) == 2
     assert "--floor" in capsys.readouterr().err and not (tmp_path / "out.bvh").exists()
+
+
+def test_every_estimate_names_the_models_terms_in_one_short_line(tmp_path, capsys):
+    from rootmotion.pretrained import short_licence
+
+    from rootmotion import procedural
+
+    procedural.walk(seconds=1.0, fps=30.0).save(tmp_path / "walk.bvh")
+    assert main(["estimate", str(tmp_path / "walk.bvh"), "-o", str(tmp_path / "out.bvh")]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first == "model: default (non-commercial use only: CC BY-NC 4.0, see rootmotion/pretrained/MODEL_CARD.md)"
+    assert short_licence(None) == "its terms are those of the data it was trained on"
+    assert short_licence("see the training data's terms: trained on your data") == "see the training data's terms"

@@ -296,8 +296,9 @@ def _estimate(args: argparse.Namespace) -> int:
                                               root_bone=args.root_bone, joint_map=load_joint_map(args.joint_map) if args.joint_map else None,
                                               asf=args.asf, strict=args.strict)
     estimator = resolve_estimator(args.model)
-    licence = getattr(estimator, "licence", None)
-    print(f"model {args.model}: {licence or 'its terms are those of the data it was trained on'}")
+    from .pretrained import short_licence
+
+    print(f"model: {args.model} ({short_licence(getattr(estimator, 'licence', None), args.model == 'default')})")
     jobs = default_jobs() if args.jobs is None else args.jobs
     failed = 0
     for done in estimate_files(pairs, estimator, options, jobs):
