@@ -294,3 +294,27 @@ def test_joint_with_one_rotation_channel():
 
 def quat_about_y(degrees):
     return Rotation.from_euler("Y", [[degrees]], degrees=True).as_quat(scalar_first=True)[None]
+
+
+def test_an_estimate_of_a_root_without_position_channels_keeps_every_offsets_text(tmp_path):
+    """The root gets position channels, so the header is written anew: each OFFSET line
+    still says what the file said (2.59720, not 2.5972)."""
+    import re
+
+    from rootmotion import procedural
+    from rootmotion.estimation import estimate_file
+
+    procedural.walk(seconds=2.0, fps=30.0).save(tmp_path / "walk.bvh")
+    text = (tmp_path / "walk.bvh").read_text()
+    header, motion = text.split("MOTION\n")
+    header = header.replace("CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+                            "CHANNELS 3 Zrotation Xrotation Yrotation", 1)  # the Hips, after joint_Root's 3 rotations
+    header = re.sub(r"OFFSET (\S+) (\S+) (\S+)", lambda m: "OFFSET " + " ".join(f"{float(v) + 0.0002:.5f}" for v in m.groups()), header)
+    lines = motion.splitlines()
+    frames = [" ".join(v for i, v in enumerate(line.split()) if i not in (3, 4, 5)) for line in lines[2:]]
+    (tmp_path / "rotations.bvh").write_text(header + "MOTION\n" + "\n".join(lines[:2] + frames) + "\n")
+    assert "OFFSET 0.00020 90.75020 0.00020" in header
+    estimate_file(tmp_path / "rotations.bvh", tmp_path / "out.bvh")
+    written = (tmp_path / "out.bvh").read_text()
+    assert re.findall(r"OFFSET .*", written) == re.findall(r"OFFSET .*", header)
+    assert "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation" in written  # the root moves now

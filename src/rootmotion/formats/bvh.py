@@ -75,6 +75,8 @@ class BVHLayout:
     frame_time: str  # the Frame Time text, kept when fps is unchanged
     fps: float
     text: bytes = b""  # the frame block as read: unchanged channels are copied from it verbatim
+    # the OFFSET lines' text as read, ("joint", j) or ("end", j, k) -> 3 numbers: written back as they were
+    offset_texts: dict = dataclasses.field(default_factory=dict)
 
 
 # ---------------------------------------------------------------------------------------
@@ -296,7 +298,8 @@ def _parse_hierarchy(header: str) -> dict:
     once (:func:`_hierarchy_of`) and copied: 3 ms a file, more than parsing a second of frames."""
     parsed = _hierarchy_of(header)
     return {**parsed, "names": list(parsed["names"]), "parents": list(parsed["parents"]), "offsets": parsed["offsets"].copy(),
-            "channels": [list(c) for c in parsed["channels"]], "end_sites": {j: [e.copy() for e in ends] for j, ends in parsed["end_sites"].items()}}
+            "channels": [list(c) for c in parsed["channels"]], "end_sites": {j: [e.copy() for e in ends] for j, ends in parsed["end_sites"].items()},
+            "offset_texts": dict(parsed["offset_texts"])}
 
 
 @functools.lru_cache(maxsize=32)
@@ -306,6 +309,7 @@ def _hierarchy_of(header: str) -> dict:
     offsets: list[list[float]] = []
     channels: list[list[str]] = []
     end_sites: dict[int, list[np.ndarray]] = {}
+    offset_texts: dict[tuple, tuple[str, str, str]] = {}
     stack: list[int | str] = []  # open braces: joint index, or "end" for an End Site
     pending: int | str | None = None  # declared joint or End Site awaiting its "{"
     seen_hierarchy = False
@@ -359,8 +363,10 @@ def _hierarchy_of(header: str) -> dict:
                 values = _numbers(tokens[1:4], 3, "OFFSET", line_number)
                 if stack[-1] == "end":
                     end_sites[_last_joint(stack)][-1] = np.array(values)
+                    offset_texts[("end", _last_joint(stack), len(end_sites[_last_joint(stack)]) - 1)] = tuple(tokens[1:4])
                 else:
                     offsets[stack[-1]] = values  # type: ignore[index]
+                    offset_texts[("joint", stack[-1])] = tuple(tokens[1:4])
                 tokens = tokens[4:]
             elif keyword == "CHANNELS":
                 if not stack or stack[-1] == "end":
@@ -388,7 +394,8 @@ def _hierarchy_of(header: str) -> dict:
         raise InputError("unbalanced braces: a joint is not closed before MOTION", line=line_number)
     if not names:
         raise InputError("no joints in HIERARCHY", line=line_number)
-    return {"names": names, "parents": parents, "offsets": np.array(offsets), "channels": channels, "end_sites": end_sites}
+    return {"names": names, "parents": parents, "offsets": np.array(offsets), "channels": channels, "end_sites": end_sites,
+            "offset_texts": offset_texts}
 
 
 def _last_joint(stack: list) -> int:
@@ -601,6 +608,7 @@ def _build_motion(skeleton: dict, values: np.ndarray, frame_time: str, fps: floa
         offsets=np.array(offsets),
         frame_time=frame_time,
         fps=fps,
+        offset_texts=skeleton.get("offset_texts", {}),
     )
     return Motion(
         fps=fps,
@@ -732,15 +740,16 @@ def bvh_bytes(motion: Motion) -> bytes:
         # a joint with position channels gets them as its offset; keep the file's own OFFSET
         # line where the motion did not change that joint's offset
         file_offset = layout.file_offsets[joint] if joint < len(layout.file_offsets) else offsets[joint]
-        offset = file_offset if (joint == motion.root or np.array_equal(layout.offsets, motion.offsets) or _has_position(layout, joint)) else offsets[joint]
-        lines.append(f"{pad}\tOFFSET {_num(offset[0])} {_num(offset[1])} {_num(offset[2])}")
+        kept = joint == motion.root or np.array_equal(layout.offsets, motion.offsets) or _has_position(layout, joint)
+        offset = file_offset if kept else offsets[joint]
+        lines.append(f"{pad}\tOFFSET {_offset_text(layout, ('joint', joint), offset) if kept else _numbers_text(offset)}")
         names = layout.channels[joint]
         if names:
             lines.append(f"{pad}\tCHANNELS {len(names)} {' '.join(names)}")
         for child in children.get(joint, []):
             emit(child, depth + 1)
-        for site in layout.end_sites.get(joint, []):
-            lines.extend([f"{pad}\tEnd Site", f"{pad}\t{{", f"{pad}\t\tOFFSET {_num(site[0])} {_num(site[1])} {_num(site[2])}", f"{pad}\t}}"])
+        for k, site in enumerate(layout.end_sites.get(joint, [])):
+            lines.extend([f"{pad}\tEnd Site", f"{pad}\t{{", f"{pad}\t\tOFFSET {_offset_text(layout, ('end', joint, k), site)}", f"{pad}\t}}"])
         lines.append(pad + "}")
 
     for top in children.get(-1, []):
@@ -807,6 +816,23 @@ def _has_position(layout: BVHLayout, joint: int) -> bool:
 
 def _num(value: float) -> str:
     return f"{float(value):.10g}"
+
+
+def _numbers_text(values) -> str:
+    return " ".join(_num(v) for v in values)
+
+
+def _offset_text(layout: BVHLayout, key: tuple, values) -> str:
+    """An OFFSET line's numbers: the text the file had where it still says them (``2.59720``
+    stays ``2.59720``), else written anew."""
+    text = layout.offset_texts.get(key)
+    if text is not None and len(text) == 3:
+        try:
+            if np.array_equal(np.array([float(t) for t in text]), np.asarray(values, dtype=float)):
+                return " ".join(text)
+        except ValueError:
+            pass
+    return _numbers_text(values)
 
 
 def write_bvh(motion: Motion, path: str | os.PathLike, compresslevel: int = 6) -> None:
