@@ -570,8 +570,8 @@ PELVIS_RIGS = {"genesis8": (GENESIS_8, ("l", "r")), "genesis9": (GENESIS_9, ("l"
 
 
 def onto_rig(clip, rig):
-    """The procedural ``clip`` on ``rig`` (rows as above): each joint turns with the procedural
-    joint it follows, the rig's rest pose is the clip's (T-pose, facing +Z)."""
+    """The procedural ``clip`` on ``rig`` (rows as above, parents first): each joint turns with
+    the procedural joint it follows, the rig's rest pose is the clip's (T-pose, facing +Z)."""
     from rootmotion import Motion
     from rootmotion.kinematics import quaternions as quat
 
@@ -585,6 +585,12 @@ def onto_rig(clip, rig):
                              tuple(fill(w) if isinstance(w, str) else w for w in where), fill(follows), flip))
     names = [row[0] for row in expanded]
     assert len(set(names)) == len(names)
+    order, stack = [], [row[0] for row in expanded if not row[1]][::-1]
+    while stack:  # depth first, as a Motion's joints are (motion.py) and a BVH file writes them
+        order.append(stack.pop())
+        stack += [row[0] for row in expanded if row[1] == order[-1]][::-1]
+    expanded = [expanded[names.index(name)] for name in order]
+    names = order
     parents = [names.index(row[1]) if row[1] else -1 for row in expanded]
     procedural_names = list(clip.joint_names)
     rest = rest_positions(clip.offsets, list(clip.parents))
@@ -648,7 +654,7 @@ def test_legs_from_a_pelvis_beside_the_spine_are_matched_without_a_joint_map(rig
 
 
 @pytest.mark.parametrize("rig", sorted(PELVIS_RIGS))
-def test_a_walk_on_a_pelvis_beside_the_spine_rig_is_estimated_as_on_its_own_rig(rig):
+def test_a_walk_on_a_pelvis_beside_the_spine_rig_is_estimated_as_on_its_own_rig(rig, tmp_path):
     """End to end with the shipped model: the walk put on the rig gets the root it gets on
     the model's own rig, within what placing the model's two spine joints on the rig's
     three to five by length changes (about a centimetre), and lands near the truth."""
@@ -663,3 +669,10 @@ def test_a_walk_on_a_pelvis_beside_the_spine_rig_is_estimated_as_on_its_own_rig(
     assert np.abs(hips - own).max() < 3.0
     assert np.abs(hips - truth.root_positions).max() < 1.05 * np.abs(own - truth.root_positions).max() + 1.0
     assert np.linalg.norm(hips[-1, [0, 2]] - truth.root_positions[-1, [0, 2]]) < 0.15 * truth.motion.distance_travelled()
+    from rootmotion.cli import main  # the same from a BVH file, on the command line
+
+    on_rig.save(tmp_path / "rig.bvh")
+    assert main(["estimate", str(tmp_path / "rig.bvh"), "-o", str(tmp_path / "out.bvh")]) == 0
+    written = rootmotion.load(tmp_path / "out.bvh")
+    assert written.joint_names[written.root] == on_rig.joint_names[on_rig.root]
+    np.testing.assert_allclose(written.global_positions()[:, written.root], hips, atol=0.05)
