@@ -143,3 +143,19 @@ def test_an_estimate_with_left_and_right_swapped_warns_and_strict_refuses(tmp_pa
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "left and right crossed" in err[0] and not (tmp_path / "out.bvh").exists()
     assert main(command[:2] + command[4:] + ["--strict"]) == 0  # the right sides: nothing to refuse
+
+
+def test_a_batchs_warnings_come_in_the_inputs_order_whatever_the_jobs(tmp_path, capsys):
+    from rootmotion.cli import main
+
+    for name, turn in (("a", 0.0), ("b", 20.0)):
+        procedural.walk(seconds=3.0, fps=30.0, turn_deg_per_s=turn).save(tmp_path / f"{name}.bvh")
+    (tmp_path / "swap.json").write_text(__import__("json").dumps(SWAP))
+    printed = []
+    for jobs in ("1", "2"):
+        assert main(["estimate", str(tmp_path / "a.bvh"), str(tmp_path / "b.bvh"), "-o", str(tmp_path / f"out{jobs}"),
+                     "--joint-map", str(tmp_path / "swap.json"), "--jobs", jobs]) == 0
+        printed.append(capsys.readouterr().err)
+    lines = printed[0].strip().splitlines()
+    assert printed[0] == printed[1] and len(lines) == 2
+    assert lines[0].startswith(f"warning: {tmp_path / 'a.bvh'}: implausible") and lines[1].startswith(f"warning: {tmp_path / 'b.bvh'}: implausible")

@@ -302,6 +302,8 @@ def _estimate(args: argparse.Namespace) -> int:
     jobs = default_jobs() if args.jobs is None else args.jobs
     failed = 0
     for done in estimate_files(pairs, estimator, options, jobs):
+        for warning in done.warnings:
+            print(f"warning: {warning}", file=sys.stderr)
         if done.error is not None:
             print(done.error, file=sys.stderr)
             failed += 1

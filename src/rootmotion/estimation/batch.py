@@ -19,19 +19,23 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import warnings
 from typing import Any, Iterator, NamedTuple
 
-from ..errors import RootmotionError
+from ..errors import InputWarning, RootmotionError
 from .options import EstimateOptions
 from .streaming import Estimated, estimate_file
 
 class Done(NamedTuple):
-    """One file's outcome: what was written, or the one-line error that stopped it."""
+    """One file's outcome: what was written, or the one-line error that stopped it; and the
+    one-line warnings it drew (:class:`~rootmotion.errors.InputWarning`), for the caller to
+    print in the inputs' order whatever the worker."""
 
     source: str
     target: str
     estimated: Estimated | None
     error: str | None
+    warnings: tuple[str, ...] = ()
 
 
 def default_jobs() -> int:
@@ -89,8 +93,14 @@ def _interrupt(signum, frame) -> None:
 
 def _estimate_one(pair: tuple[str, str]) -> Done:
     source, target = pair
-    try:
-        os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
-        return Done(source, target, estimate_file(source, target, _worker["estimator"], _worker["options"]), None)
-    except RootmotionError as error:
-        return Done(source, target, None, str(error))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", InputWarning)
+        try:
+            os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
+            done = Done(source, target, estimate_file(source, target, _worker["estimator"], _worker["options"]), None)
+        except RootmotionError as error:
+            done = Done(source, target, None, str(error))
+    for other in caught:
+        if not issubclass(other.category, InputWarning):
+            warnings.warn_explicit(other.message, other.category, other.filename, other.lineno)
+    return done._replace(warnings=tuple(dict.fromkeys(str(w.message) for w in caught if issubclass(w.category, InputWarning))))
