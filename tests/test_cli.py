@@ -102,7 +102,8 @@ def test_estimate_batch_reports_bad_files_and_goes_on(tiny_dataset, tmp_path, ca
     capsys.readouterr()
     code = main(["estimate", str(folder), "--model", str(run), "-o", str(tmp_path / "out"), "--csv", "--npz"])
     captured = capsys.readouterr()
-    assert code == 2 and "broken.bvh" in captured.err and captured.err.count("\n") == 1
+    errors = [line for line in captured.err.splitlines() if not line.startswith("warning: ")]  # a 1-epoch model's walk may slide
+    assert code == 2 and len(errors) == 1 and "broken.bvh" in errors[0]
     assert (tmp_path / "out" / "walk.bvh").exists() and not (tmp_path / "out" / "broken.bvh").exists()
     assert (tmp_path / "out" / "walk.root.csv").read_text().startswith("frame,time_s,x_cm,y_cm,z_cm\n0,")
     estimated = rootmotion.load(tmp_path / "out" / "walk.bvh")
