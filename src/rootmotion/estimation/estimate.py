@@ -187,10 +187,10 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
     if plant or options.floor is not None:
         parts["feet"] = lambda block: split_features(block, joints)[1][:, feet]
     checked = checked_joints(estimator) if options.checks else None
-    if checked:
-        watched = [j for key in ("feet", "thighs", "ankles", "toes") for j in checked[key]]
-        parts["lowest"] = lambda block: np.minimum(split_features(block, joints)[1][..., 1].min(axis=-1), 0.0)
-        parts["checked"] = lambda block: split_features(block, joints)[1][:, watched]
+    if checked:  # in float32: a few joints of every frame, kept for the whole clip
+        watched = _watched(checked)
+        parts["lowest"] = lambda block: np.minimum(split_features(block, joints)[1][..., 1].min(axis=-1), 0.0).astype(np.float32)
+        parts["checked"] = lambda block: split_features(block, joints)[1][:, watched].astype(np.float32)
     if smoothing == "auto":
         parts["body_jitter"] = lambda block: body_jitter(split_features(block, joints)[1])
     if with_leg:
@@ -285,14 +285,16 @@ def _implausible(roots: np.ndarray, passed: NetworkPass, estimator, options: Est
     checked = checked_joints(estimator) if options.checks else None
     if not checked or passed.checked is None:
         return []
-    at, start = {}, 0
-    for key in ("feet", "thighs", "ankles", "toes"):
-        at[key] = passed.checked[:, start: start + len(checked[key])]
-        start += len(checked[key])
+    watched = _watched(checked)
+    at = {key: passed.checked[:, [watched.index(j) for j in checked[key]]].astype(np.float64) for key in ("feet", "thighs", "ankles", "toes")}
     sides = all(len(checked[key]) == 2 for key in ("thighs", "ankles", "toes"))
     ground = None if options.keep_height else (options.floor or 0.0)  # the clip's own heights are not the estimate's
-    return implausible(roots, passed.lowest, at["feet"], estimator.fps, ground,
+    return implausible(roots, passed.lowest.astype(np.float64), at["feet"], estimator.fps, ground,
                        *((at["thighs"], at["ankles"], at["toes"]) if sides else ()))
+
+
+def _watched(checked: dict[str, list[int]]) -> list[int]:
+    return sorted({j for joints in checked.values() for j in joints})
 
 
 def report_implausible(found: list, model_fps: float, clip_fps: float, clip_frames: int, options: EstimateOptions,
@@ -329,7 +331,7 @@ class _Recorded:
         for name, part in self.parts.items():
             values = part(block)
             if name not in self.recorded:
-                self.recorded[name] = np.full((len(self), *values.shape[1:]), np.nan)
+                self.recorded[name] = np.full((len(self), *values.shape[1:]), np.nan, dtype=values.dtype)
             target = self.recorded[name][frames]
             np.copyto(target, values, where=~np.isnan(values))  # NaN: this block cannot tell (a frame another block has)
         return block

@@ -13,8 +13,10 @@ training data stood on):
   (and :data:`FLIGHT_SLACK_CM` more: legs tuck), a rise ``H - L`` allows ``D`` up to that of
   :data:`FLIGHT_SLACK_CM` more and :data:`FLIGHT_SLACK_S` (legs hang);
 - *sliding*: the stillest foot joint moving faster than :data:`SLIDE_CM_S` over the ground
-  in :data:`SLIDE_SHARE` of the frames of a :data:`SLIDE_WINDOW_S` window (a clip stepping
-  in place sent walking, a treadmill; a run's flights, both feet moving, are a third of it);
+  in every frame of a :data:`SLIDE_WINDOW_S` window, no foot still at any moment of it (a
+  clip stepping in place sent walking, a treadmill). Captured runs come near: in a quarter
+  hour of Bandai-Namco clips the stillest foot's slowest moment in a second was at most 32
+  cm/s (their flights keep the feet low and fast; a share of such frames would not do);
 - *left and right crossed*: the left thigh on the body's right, as the toes point, in most
   frames (a joint map with the sides swapped): ``((left - right) x up) . facing < 0``, which
   no pose makes (the hip joints are fixed on the pelvis; feet turn out 90 degrees at most).
@@ -33,9 +35,8 @@ UNDER_FLOOR_CM = 10.0
 OFF_GROUND_CM = 20.0
 FLIGHT_SLACK_CM = 5.0
 FLIGHT_SLACK_S = 0.1
-SLIDE_CM_S = 40.0
+SLIDE_CM_S = 60.0
 SLIDE_WINDOW_S = 1.0
-SLIDE_SHARE = 0.8
 SLIDE_LAG_S = 0.1  # foot speeds over this time, so that a joint's jitter is not speed
 CROSSED_SHARE = 0.5  # of the frames that tell a facing
 CROSSED_SPAN_S = 0.25  # crossed spans shorter than this are not named
@@ -113,7 +114,7 @@ def _sliding(roots: np.ndarray, feet: np.ndarray, fps: float, feet_height: np.nd
         return []
     share = np.convolve(sliding.astype(float), np.ones(window) / window, mode="valid")  # (T - window + 1,)
     flagged = np.zeros(frames, dtype=bool)
-    for start in np.flatnonzero(share >= SLIDE_SHARE):
+    for start in np.flatnonzero(share >= 1.0 - 1e-9):
         flagged[start: start + window] |= sliding[start: start + window]
     if not flagged.any():
         return []
