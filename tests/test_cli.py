@@ -64,6 +64,13 @@ def test_generate_then_inspect(tmp_path, capsys):
     assert row["frames"] == 31 and row["root"] == "Hips" and row["distance_travelled_cm"] > 100
 
 
+def test_generate_writes_bvh_and_refuses_what_cannot_hold_its_body(tmp_path, capsys):
+    assert main(["generate", "run", "-o", str(tmp_path / "r.npz")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith(f"{tmp_path / 'r.npz'}: generate writes BVH") and not (tmp_path / "r.npz").exists()
+    assert main(["generate", "run", "-o", str(tmp_path / "r.bvh"), "--seconds", "1"]) == 0 and (tmp_path / "r.bvh").is_file()
+
+
 def test_train_and_evaluate_commands(tiny_dataset, tmp_path, capsys):
     run = tmp_path / "run"
     code = main(["train", "--data", str(tiny_dataset), "--window", "32", "--stride", "8", "--batch-size", "4", "--epochs", "1",
@@ -96,7 +103,8 @@ def test_estimate_batch_reports_bad_files_and_goes_on(tiny_dataset, tmp_path, ca
     capsys.readouterr()
     code = main(["estimate", str(folder), "--model", str(run), "-o", str(tmp_path / "out"), "--csv", "--npz"])
     captured = capsys.readouterr()
-    assert code == 2 and "broken.bvh" in captured.err and captured.err.count("\n") == 1
+    errors = [line for line in captured.err.splitlines() if not line.startswith("warning: ")]  # a 1-epoch model's walk may slide
+    assert code == 2 and len(errors) == 1 and "broken.bvh" in errors[0]
     assert (tmp_path / "out" / "walk.bvh").exists() and not (tmp_path / "out" / "broken.bvh").exists()
     assert (tmp_path / "out" / "walk.root.csv").read_text().startswith("frame,time_s,x_cm,y_cm,z_cm\n0,")
     estimated = rootmotion.load(tmp_path / "out" / "walk.bvh")
@@ -168,6 +176,21 @@ def test_a_missing_extra_is_named_in_one_line(sample_bvh, tmp_path, monkeypatch,
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "pip install 'rootmotion[plot]'" in err
     assert not (tmp_path / "out.png").exists()
+
+
+def test_the_demos_picture_and_video_draw_the_same_clips_in_the_same_colours(tmp_path, monkeypatch):
+    """The input, the default model and the baseline, in one order after the truth: clip i
+    takes colour i in both (the video drew the model blue, the baseline orange and no input,
+    where the picture drew them orange and green)."""
+    from rootmotion import demo
+    from rootmotion.visualisation import plot, render
+
+    drawn = {}
+    monkeypatch.setattr(plot, "plot_clips", lambda truth, others, out, **_: drawn.setdefault("plot", [truth.name, *others]) and out)
+    monkeypatch.setattr(render, "render_clips", lambda clips, out, **_: drawn.setdefault("video", list(clips)) and out)
+    demo.run_demo(tmp_path, progress=False, procedural_clip=True)
+    assert drawn["plot"] == ["ground truth", "input (root removed)", "default model", "kinematic baseline"]
+    assert drawn["video"] == drawn["plot"]
 
 
 def test_demo_writes_everything(tiny_dataset, tmp_path, capsys):
@@ -274,3 +297,15 @@ def test_commands_that_run_no_network_do_not_import_torch(command, sample_bvh, t
               "assert 'torch' not in sys.modules, 'torch was imported'\nsys.exit(code)" % args)
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-500:]
+
+
+def test_every_estimate_names_the_models_terms_in_one_short_line(tmp_path, capsys):
+    from rootmotion import procedural
+    from rootmotion.pretrained import terms
+
+    procedural.walk(seconds=1.0, fps=30.0).save(tmp_path / "walk.bvh")
+    assert main(["estimate", str(tmp_path / "walk.bvh"), "-o", str(tmp_path / "out.bvh")]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first == "model: default (non-commercial use only: CC BY-NC 4.0, see rootmotion/pretrained/MODEL_CARD.md)"
+    assert terms("run/best.pt", None) == "its terms are those of the data it was trained on"
+    assert terms("run/best.pt", "see the training data's terms") == "see the training data's terms"

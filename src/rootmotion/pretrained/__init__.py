@@ -28,10 +28,17 @@ class Shipped:
 
 
 SHIPPED = {
-    "default": Shipped("DEFAULT_CHECKPOINT", "MODEL_CARD.md", "non-commercial use only (CC BY-NC 4.0: Bandai-Namco's data)", False),
-    "open": Shipped("OPEN_CHECKPOINT", "OPEN_MODEL_CARD.md",
-                    "commercial use allowed (CC BY-SA 3.0 with attribution: HDM05 and CMU capture, procedural clips)", True),
+    "default": Shipped("DEFAULT_CHECKPOINT", "MODEL_CARD.md", "non-commercial use only: CC BY-NC 4.0", False),
+    "open": Shipped("OPEN_CHECKPOINT", "OPEN_MODEL_CARD.md", "commercial use allowed: CC BY-SA 3.0, with attribution", True),
 }
+
+
+def terms(model: str, licence: str | None) -> str:
+    """A model's terms in a few words, for the line every estimate prints: a shipped model's
+    (:data:`SHIPPED`) with its card, else the one line its checkpoint keeps."""
+    if model in SHIPPED:
+        return f"{SHIPPED[model].terms}, see rootmotion/pretrained/{SHIPPED[model].card}"
+    return licence or "its terms are those of the data it was trained on"
 
 
 def model_path(name: str = "default") -> pathlib.Path:
