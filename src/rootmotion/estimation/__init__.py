@@ -1,9 +1,11 @@
 """Estimation: a root trajectory for a whole clip of any length and frame rate.
 
-Its names are imported when first used, so that a command that runs no network (``in-place``
+Its names are imported when first read, so that a command that runs no network (``in-place``
 reads only :mod:`.rootbone`) does not pay for importing torch."""
 
 import importlib
+import sys
+import types
 
 _WHERE = {
     "DEFAULT_MODEL": "estimate", "estimate": "estimate", "resolve_estimator": "estimate", "root_trajectory": "estimate",
@@ -13,7 +15,14 @@ _WHERE = {
 __all__ = list(_WHERE)
 
 
-def __getattr__(name: str):
-    if name not in _WHERE:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+class _Package(types.ModuleType):
+    """Reads each exported name from its module. ``estimate`` is a function and a module both:
+    the import system binds the module here once it is loaded, and the function must win."""
+
+    def __getattribute__(self, name: str):
+        if name in _WHERE:
+            return getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)
+        return super().__getattribute__(name)
+
+
+sys.modules[__name__].__class__ = _Package
