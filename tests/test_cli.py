@@ -309,3 +309,20 @@ def test_every_estimate_names_the_models_terms_in_one_short_line(tmp_path, capsy
     assert first == "model: default (non-commercial use only: CC BY-NC 4.0, see rootmotion/pretrained/MODEL_CARD.md)"
     assert terms("run/best.pt", None) == "its terms are those of the data it was trained on"
     assert terms("run/best.pt", "see the training data's terms") == "see the training data's terms"
+
+
+def test_every_flag_of_every_command_is_in_the_command_line_docs():
+    """docs/command-line.md is where a user looks a flag up: each command's part of it names
+    every flag that command takes."""
+    import argparse
+    import re
+
+    from rootmotion.cli import build_parser
+
+    doc = (pathlib.Path(__file__).parents[1] / "docs" / "command-line.md").read_text()
+    parts = {part.split(None, 1)[0]: part for part in doc.split("\n- `rootmotion ")[1:]}
+    commands = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)).choices
+    missing = [f"{name} {action.option_strings[-1]}" for name, parser in commands.items() for action in parser._actions
+               if action.option_strings and "--help" not in action.option_strings
+               and not any(re.search(re.escape(flag) + r"(?![\w-])", parts.get(name, "")) for flag in action.option_strings)]
+    assert not missing, missing
