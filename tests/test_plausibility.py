@@ -8,7 +8,7 @@ import pytest
 
 import rootmotion
 from rootmotion import InputError, InputWarning, procedural
-from rootmotion.estimation import estimate, resolve_estimator
+from rootmotion.estimation import estimate
 from rootmotion.estimation.plausibility import describe, implausible, on_frames
 
 FEET = ["Foot_L", "Toes_L", "Foot_R", "Toes_R"]

@@ -24,7 +24,7 @@ import numpy as np
 
 from .. import features
 from ..errors import InputError
-from ..features.contacts import CONTACT_SPEED, foot_contacts, leg_chains, leg_length
+from ..features.contacts import foot_contacts, leg_chains, leg_length
 from ..motion import Motion
 from . import save_figure
 
