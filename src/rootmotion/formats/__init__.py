@@ -62,23 +62,24 @@ def load(path: str | os.PathLike, **options) -> Motion:
     """Read a motion file. Bad input raises :class:`~rootmotion.errors.InputError`.
 
     AMC files take ``asf=`` (the skeleton file, else it is looked for beside the AMC) and
-    ``fps=`` (AMC files do not say; 120 unless given)."""
+    ``fps=`` (AMC files do not say; 120 unless given); FBX and glTF files take ``action=``
+    (the take to read, by name; default the file's first)."""
     path = os.fspath(path)
     kind = _format_of(path)
     if kind == "amc":
         from .asf import read_amc
 
         return read_amc(path, **options)
+    if kind == "blender":
+        from .blender import read_blender
+
+        return read_blender(path, **options)
     if options:
-        raise TypeError(f"options {', '.join(sorted(options))} apply to AMC files only")
+        raise TypeError(f"options {', '.join(sorted(options))} apply to AMC, FBX and glTF files only")
     if kind == "bvh":
         from .bvh import read_bvh
 
         return read_bvh(path)
-    if kind == "blender":
-        from .blender import read_blender
-
-        return read_blender(path)
     from .amass import read_amass
 
     return read_amass(path)

@@ -9,21 +9,33 @@ Blender's Z up and metres become Y up and centimetres. The root is the topmost b
 head moves other than its parent carries it; other bones that move so become animated
 offsets.
 
-Writing changes only the root bone's location keys: the file the motion was read from is
-imported again, the root bone's location set at every frame so that its head lands on the
-motion's root (the rest of the pose as it was), and the scene exported in the target's
-format: FBX without curve simplification (Blender's default moves joints by up to 0.4 cm)
-and without leaf bones, glTF at the scene's frame rate. A motion read from another format
-cannot be written as FBX or glTF (there is no armature to put it on): write BVH.
+Writing changes only the root bone's translation keys, in the file's own terms: the file
+the motion was read from is edited, not re-exported (:mod:`.fbxbin`, :mod:`.gltfdoc`), so
+its rest and bind pose, every other bone's keys, every other take and every name stay as
+they were, byte for byte, and the root's new keys fall at the source's key times and frame
+rate. How a change of the root's translation moves its head in Blender's world is measured
+once per file by a probe (the root's keys nudged along each axis, the file imported again):
+the file's units, axes, parents and pivots, whatever they are; the file written is imported
+once more to check that the root lands where the motion puts it (0.01 cm). A motion read
+from another format cannot be written as FBX or glTF (there is no armature to put it on):
+write BVH.
 
-Blender's frame rate for glTF is the scene's (glTF keys are seconds): files are read at
-``GLTF_FPS``.
+A file holds takes (FBX animation stacks, glTF animations; Blender's actions): one is read,
+``action`` by name or the file's first with more than one frame. Blender's own output
+(importer warnings, tracebacks) is hidden unless ``VERBOSE``; lights are skipped on FBX
+import (Blender 5.0's importer fails on them: ``CyclesLightSettings.cast_shadow``).
+
+glTF keys are seconds and say no rate: files are read at the rate their keys were made at
+(the commonest spacing of their key times), else ``GLTF_FPS``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
+import sys
+import tempfile
 
 import numpy as np
 
@@ -34,7 +46,9 @@ from ..motion import Motion
 GLTF_FPS = 60
 TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # Blender (x, y, z up) -> (x, y up, z)
 CM_PER_BLENDER_UNIT = 100.0  # Blender's unit is the metre
+LANDS_CM = 0.01  # a root written must land this close to where the motion puts it
 _MOVES_CM = 1e-3  # a head that leaves where its parent carries it by more than this has its own translation
+VERBOSE = False  # show Blender's own output (the command line's --verbose)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,6 +60,10 @@ class BlenderSource:
     bones: list[str]  # the motion's joints, in its order
     first_frame: int
     root_positions: np.ndarray  # as read, to tell whether the root moved
+    take: str | None = None  # the file's take (FBX animation stack, glTF animation) read; None: no animation
+    takes: tuple = ()  # every take of the file, in its order
+    root_world: np.ndarray | None = None  # (T, 3) the root's world positions as read, cm, Y up
+    fps: float = 0.0  # Blender's scene rate when read (frames <-> the file's times)
 
 
 def _bpy():
@@ -58,25 +76,83 @@ def _bpy():
     return bpy
 
 
+@contextlib.contextmanager
+def blender_output():
+    """Blender's prints, C and Python alike, kept from the terminal unless ``VERBOSE``."""
+    if VERBOSE:
+        yield
+        return
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 1)
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            os.close(saved[0])
+            os.close(saved[1])
+
+
+@contextlib.contextmanager
+def _lights_skipped():
+    """Blender 5.0.1's FBX importer fails on every light (it sets ``cycles.cast_shadow``,
+    which Cycles no longer has): lights become empties, which no animation needs."""
+    try:
+        from io_scene_fbx import import_fbx
+    except ImportError:
+        yield
+        return
+    original = import_fbx.blen_read_light
+    import_fbx.blen_read_light = lambda *args, **kwargs: None
+    try:
+        yield
+    finally:
+        import_fbx.blen_read_light = original
+
+
 def _import(path: str) -> None:
     """An empty scene with the file imported into it; any failure of Blender's importer is
     one InputError naming the file."""
     bpy = _bpy()
-    bpy.ops.wm.read_homefile(use_empty=True)
-    lowered = path.lower()
     if not os.path.exists(path):
         raise InputError("no such file", path)
-    try:
-        if lowered.endswith(".fbx"):
-            result = bpy.ops.import_scene.fbx(filepath=path, use_anim=True)
-        else:
-            bpy.context.scene.render.fps, bpy.context.scene.render.fps_base = GLTF_FPS, 1.0
-            result = bpy.ops.import_scene.gltf(filepath=path)
-    except Exception as error:  # Blender's importers raise anything: RuntimeError, AttributeError, ...
-        problem = str(error).strip().splitlines()[-1] if str(error).strip() else type(error).__name__
-        raise InputError(f"Blender cannot import it: {problem[:200]}", path) from None
+    lowered = path.lower()
+    fps = None
+    if not lowered.endswith(".fbx"):
+        from . import gltfdoc
+
+        fps = gltfdoc.parse(path).frame_rate() or GLTF_FPS
+    with blender_output():
+        bpy.ops.wm.read_homefile(use_empty=True)
+        try:
+            if lowered.endswith(".fbx"):
+                import addon_utils
+
+                addon_utils.enable("io_scene_fbx", default_set=False)
+                with _lights_skipped():
+                    result = bpy.ops.import_scene.fbx(filepath=path, use_anim=True)
+            else:
+                bpy.context.scene.render.fps, bpy.context.scene.render.fps_base = int(round(fps)), round(fps) / fps
+                result = bpy.ops.import_scene.gltf(filepath=path)
+        except Exception as error:  # Blender's importers raise anything: RuntimeError, AttributeError, ...
+            result, problem = None, _cause(error)
+    if result is None:
+        raise InputError(f"Blender cannot import it: {problem}", path) from None
     if "FINISHED" not in result:
         raise InputError("Blender cannot import it", path)
+
+
+def _cause(error: Exception) -> str:
+    """The last line of Blender's traceback that says what went wrong (not where)."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    causes = [line for line in lines if not line.startswith(("Location:", "File ", "Traceback", "^", "~")) and ":" in line]
+    return (causes[-1] if causes else lines[-1] if lines else type(error).__name__)[:200]
 
 
 def _armature(path: str):
@@ -87,12 +163,69 @@ def _armature(path: str):
     return max(armatures, key=lambda o: len(o.data.bones))
 
 
-def _frame_range(armature) -> tuple[int, int]:
-    action = armature.animation_data.action if armature.animation_data else None
-    if action is None:
-        return 0, 0  # a pose, no animation: one frame
+def file_takes(path: str) -> list[str]:
+    """The file's takes in its own order and names: FBX animation stacks, glTF animations."""
+    if path.lower().endswith(".fbx"):
+        from . import fbxbin
+
+        with open(path, "rb") as handle:
+            data = handle.read()
+        if not data.startswith(fbxbin.MAGIC):
+            return []
+        return list(fbxbin.Scene(fbxbin.parse(data, path)).stacks())
+    from . import gltfdoc
+
+    return gltfdoc.parse(path).animation_names()
+
+
+def _action_of(take: str, armature):
+    """Blender's action for the file's take on this armature (the importers name them
+    ``OBJECT|STACK[|LAYER]`` for FBX, ``ANIMATION[_OBJECT]`` for glTF)."""
+    bpy = _bpy()
+    for action in bpy.data.actions:
+        name = action.name
+        if name in (take, f"{take}_{armature.name}", f"{armature.name}|{take}") or name.startswith(f"{armature.name}|{take}|"):
+            return action
+    return None
+
+
+def actions(armature, path: str) -> list[tuple[str, int, int]]:
+    """(take, first frame, last frame) of every take of the file that animates the armature."""
+    found = []
+    for take in file_takes(path):
+        action = _action_of(take, armature)
+        if action is not None:
+            first, last = action.frame_range
+            found.append((take, int(round(first)), int(round(last))))
+    return found
+
+
+def _use_action(armature, take: str | None, path: str) -> tuple[str | None, tuple, tuple[int, int]]:
+    """Make the take (default: the file's first of more than one frame) the armature's only
+    animation: its action active, the NLA muted. (take, all takes, frame range)."""
+    listed = actions(armature, path)
+    names = tuple(name for name, _, _ in listed)
+    if take is not None and take not in names:
+        known = ", ".join(names) if names else "none"
+        raise InputError(f"no action {take!r} in the file (its actions: {known})", path)
+    if take is None:
+        longer = [name for name, first, last in listed if last > first]
+        take = longer[0] if longer else names[0] if names else None
+    data = armature.animation_data
+    if take is None:
+        if data is not None and data.action is not None:
+            first, last = data.action.frame_range
+            return None, names, (int(round(first)), int(round(last)))
+        return None, names, (0, 0)  # a pose, no animation: one frame
+    action = _action_of(take, armature)
+    data = armature.animation_data or armature.animation_data_create()
+    for track in data.nla_tracks:
+        track.mute = True
+    data.action = action
+    if len(action.slots):
+        data.action_slot = next((slot for slot in action.slots if slot.target_id_type == "OBJECT"), action.slots[0])
     first, last = action.frame_range
-    return int(round(first)), int(round(last))
+    return take, names, (int(round(first)), int(round(last)))
 
 
 def _rotation_of(matrices: np.ndarray) -> np.ndarray:
@@ -104,11 +237,15 @@ def _rotation_of(matrices: np.ndarray) -> np.ndarray:
     return xyzw[:, [3, 0, 1, 2]].reshape(*matrices.shape[:-2], 4)
 
 
-def read_blender(path: str | os.PathLike) -> Motion:
-    """The motion of the armature in an FBX or glTF file (see the module's docstring)."""
+def read_blender(path: str | os.PathLike, action: str | None = None) -> Motion:
+    """The motion of the armature in an FBX or glTF file over one of its takes, ``action``
+    (see the module's docstring)."""
     path = os.fspath(path)
     _import(path)
-    return armature_motion(_armature(path), path)
+    armature = _armature(path)
+    take, takes, frames = _use_action(armature, action, path)
+    motion = armature_motion(armature, path, frames)
+    return motion.replace(source=dataclasses.replace(motion.source, take=take, takes=takes))
 
 
 def armature_motion(armature, path: str = "", frames: tuple[int, int] | None = None) -> Motion:
@@ -116,7 +253,10 @@ def armature_motion(armature, path: str = "", frames: tuple[int, int] | None = N
     last; default its action's), as :func:`read_blender` reads it; ``path`` names its file."""
     bpy = _bpy()
     scene = bpy.context.scene
-    first, last = _frame_range(armature) if frames is None else frames
+    if frames is None:
+        action = armature.animation_data.action if armature.animation_data else None
+        frames = (0, 0) if action is None else tuple(int(round(f)) for f in action.frame_range)
+    first, last = frames
     order = _depth_first(armature)
     names = [b.name for b in order]
     index = {name: i for i, name in enumerate(names)}
@@ -156,42 +296,202 @@ def armature_motion(armature, path: str = "", frames: tuple[int, int] | None = N
     root_positions = translations[:, root].copy()
     return Motion(fps=float(fps), joint_names=names, parents=parents, offsets=joint_offsets, rotations=quat.normalize(local),
                   root_positions=root_positions, root=root, name=os.path.splitext(os.path.basename(path))[0] or armature.name,
-                  source=BlenderSource(path, armature.name, names, first, root_positions.copy()), units="cm")
+                  source=BlenderSource(path, armature.name, names, first, root_positions.copy(), root_world=heads[:, root].copy(),
+                                       fps=float(scene.render.fps)), units="cm")
 
 
-def write_blender(motion: Motion, path: str | os.PathLike) -> None:
-    """``motion`` (read from FBX or glTF) written to ``path`` with only its root bone's
-    location keys changed (see the module's docstring)."""
+def write_blender(motion: Motion | list[Motion], path: str | os.PathLike) -> None:
+    """``motion`` (read from FBX or glTF; or several takes of one file) written to ``path``
+    in the format of the file it was read from, with only its root bone's translation keys
+    changed (see the module's docstring)."""
     path = os.fspath(path)
-    source = motion.source
-    if not isinstance(source, BlenderSource):
+    motions = motion if isinstance(motion, list) else [motion]
+    sources = [m.source for m in motions]
+    if not all(isinstance(source, BlenderSource) for source in sources):
         raise InputError("FBX and glTF are written only for a motion read from FBX or glTF (its armature is the file's); "
                          "write BVH instead", path)
+    source = sources[0]
+    if any(s.path != source.path for s in sources):
+        raise InputError("the takes to write come from different files", path)
+    input_kind, output_kind = _kind(source.path), _kind(path)
+    if input_kind != output_kind:
+        raise InputError(f"a motion read from {input_kind} is written as {input_kind} (its file edited), not {output_kind}", path)
     from ..formats import atomic_files, check_finite
 
-    check_finite(motion.root_positions, "the root positions", path)
-    bpy = _bpy()
-    _import(source.path)
-    armature = bpy.context.scene.objects.get(source.armature)
-    if armature is None or [b.name for b in _depth_first(armature)] != source.bones:
-        raise InputError(f"{source.path} no longer holds the armature this motion was read from", path)
-    if not np.array_equal(motion.root_positions, source.root_positions):
-        set_root_keys(armature, motion, source.first_frame)
-    scene = bpy.context.scene  # the exporters take the scene's range: the motion's frames, no more
-    scene.frame_start, scene.frame_end = source.first_frame, source.first_frame + motion.num_frames - 1
-    lowered = path.lower()
+    for m in motions:
+        check_finite(m.root_positions, "the root positions", path)
+    changes = []
+    for m, s in zip(motions, sources):
+        if m.joint_names != s.bones:
+            raise InputError("only the root's translation can be written back to FBX or glTF; the joints are not the file's", path)
+        moved = m.global_positions()[:, m.root] - s.root_world
+        if s.take is not None and np.abs(moved).max() > 1e-9:
+            changes.append((s.take, m.joint_names[m.root], moved, s))
+    editor = _Editor(source.path)
+    if changes:
+        with tempfile.TemporaryDirectory(prefix="rootmotion-probe-") as folder:
+            probe = os.path.join(folder, "probe" + os.path.splitext(path)[1])
+            take, bone, _, s = changes[0]
+            to_world = _probe(editor, take, bone, s, probe)
+        for take, bone, moved, s in changes:
+            editor.move_root(take, bone, moved / CM_PER_BLENDER_UNIT @ TO_Y_UP @ np.linalg.inv(to_world).T, s)
     with atomic_files(path) as staged:
-        if lowered.endswith(".fbx"):
-            result = bpy.ops.export_scene.fbx(filepath=staged, bake_anim_simplify_factor=0.0, add_leaf_bones=False)
+        for written, data in editor.files(staged, path):
+            with open(written, "wb") as handle:
+                handle.write(data)
+        for m, s in zip(motions, sources):
+            if s.take is not None and changes:
+                _check_lands(staged, m, s, path)
+
+
+def _kind(path: str) -> str:
+    return "FBX" if path.lower().endswith(".fbx") else "glTF"
+
+
+class _Editor:
+    """The file read, for setting one bone's translation keys in a take, in its own terms."""
+
+    def __init__(self, path: str):
+        self.path = path
+        if path.lower().endswith(".fbx"):
+            from . import fbxbin
+
+            with open(path, "rb") as handle:
+                self.fbx = fbxbin.parse(handle.read(), path)
+            self.gltf = None
         else:
-            result = bpy.ops.export_scene.gltf(filepath=staged, export_format="GLB" if lowered.endswith(".glb") else "GLTF_SEPARATE",
-                                               export_frame_range=True)
-        if "FINISHED" not in result:
-            raise InputError("Blender could not export it", path)
+            from . import gltfdoc
+
+            self.gltf, self.fbx = gltfdoc.parse(path), None
+
+    def keys_at(self, take: str, bone: str, frames: np.ndarray, fps: float):
+        """(times in the file's unit, translations (N, 3) in the file's terms, a setter) of the
+        bone in the take at the union of its key times and ``frames`` (Blender's)."""
+        if self.fbx is not None:
+            return self._fbx_keys(take, bone, frames, fps)
+        return self._gltf_keys(take, bone, frames, fps)
+
+    def _fbx_keys(self, take, bone, frames, fps):
+        from . import fbxbin
+
+        scene = fbxbin.Scene(self.fbx)
+        model = scene.model(bone)
+        stack = scene.stacks().get(take)
+        if model is None or stack is None:
+            raise InputError(f"no bone {bone!r} or take {take!r} in the FBX file's objects", self.path)
+        layers = scene.layers(stack)
+        if not layers:
+            raise InputError(f"the take {take!r} has no animation layer", self.path)
+        per_second = fbxbin.KTIME_PER_SECOND if self.fbx.version < 8000 else 141120000
+        frame_times = np.round((frames - 1.0) * per_second / fps).astype(np.int64)  # the importer's frame 1 is time 0
+        node = scene.translation_node(model, layers[0])
+        curves = scene.curves(node) if node is not None else {}
+        key_times = np.unique(np.concatenate([np.empty(0, np.int64), *(fbxbin.curve_keys(scene.objects[c])[0] for c in curves.values())]))
+        frame_times = _snapped(frame_times, key_times, per_second * 1e-4)
+        times = np.unique(np.concatenate([frame_times, key_times]))
+        default = scene.default_translation(model)
+        values = np.stack([fbxbin.evaluate_curve(scene.objects[curves[axis]], times) if axis in curves else np.full(len(times), default[axis])
+                           for axis in range(3)], axis=1)
+
+        def put(new_values: np.ndarray) -> None:
+            target = node if node is not None else fbxbin.new_translation_node(scene, model, layers[0], default)
+            found = scene.curves(target)
+            for axis in range(3):
+                if axis in found:
+                    fbxbin.set_curve_keys(scene.objects[found[axis]], times, new_values[:, axis])
+                else:
+                    curve = fbxbin.new_curve(scene, times, new_values[:, axis])
+                    scene.connect(b"OP", curve, target, f"d|{'XYZ'[axis]}".encode())
+
+        return times, frame_times, values, put
+
+    def _gltf_keys(self, take, bone, frames, fps):
+        document = self.gltf
+        node = document.node(bone)
+        names = document.animation_names()
+        if node is None or take not in names:
+            raise InputError(f"no node {bone!r} or animation {take!r} in the glTF file", self.path)
+        animation = names.index(take)
+        sampler = document.translation_sampler(animation, node)
+        frame_times = frames / fps
+        key_times = document.keys(sampler)[0] if sampler is not None else np.empty(0)
+        frame_times = _snapped(frame_times, key_times, 1e-4)
+        times = np.unique(np.concatenate([frame_times, key_times]))
+        values = document.evaluate(sampler, node, times)
+        return times, frame_times, values, lambda new_values: document.set_translation(animation, node, times, new_values)
+
+    def move_root(self, take: str, bone: str, moved: np.ndarray, source: BlenderSource, set_keys: bool = True) -> None:
+        """Move the bone's translation keys in the take by ``moved`` (T, 3), one row per frame
+        read, in the file's terms."""
+        frames = source.first_frame + np.arange(len(moved), dtype=float)
+        times, frame_times, values, put = self.keys_at(take, bone, frames, source.fps)
+        shift = np.stack([np.interp(times.astype(float), frame_times.astype(float), moved[:, axis]) for axis in range(3)], axis=1)
+        put(values + shift)
+
+    def files(self, staged: str, target: str) -> list[tuple[str, bytes]]:
+        if self.fbx is not None:
+            from . import fbxbin
+
+            return [(staged, fbxbin.write(self.fbx))]
+        from . import gltfdoc
+
+        return gltfdoc.write(self.gltf, staged, target)
+
+
+def _snapped(times: np.ndarray, keys: np.ndarray, within) -> np.ndarray:
+    """``times`` moved onto the nearest of ``keys`` within ``within``: a writer's rounding of
+    its frame times (Blender's FBX exporter puts 60 fps keys 183 ticks late) is not a new key."""
+    if len(keys) == 0:
+        return times
+    nearest = keys[np.clip(np.searchsorted(keys, times), 1, len(keys) - 1) - 1 + 0]
+    after = keys[np.clip(np.searchsorted(keys, times), 0, len(keys) - 1)]
+    best = np.where(np.abs(after - times) < np.abs(nearest - times), after, nearest)
+    return np.where(np.abs(best - times) <= within, best, times).astype(times.dtype)
+
+
+def _probe(editor: _Editor, take: str, bone: str, source: BlenderSource, probe: str) -> np.ndarray:
+    """(3, 3) how the bone's head moves in Blender's world per unit of its translation in the
+    file: the keys nudged along each axis in turn, frame by frame, and the file imported again."""
+    frames = len(source.root_world)
+    if frames < 3:
+        raise InputError("a take of fewer than 3 frames cannot be written back (its root's axes cannot be measured)", source.path)
+    trial = _Editor(source.path)
+    nudges = np.eye(3)[np.arange(frames) % 3]
+    trial.move_root(take, bone, nudges, source)
+    for written, data in trial.files(probe, probe):
+        with open(written, "wb") as handle:
+            handle.write(data)
+    moved = _root_world(probe, take, source) - source.root_world  # cm, Y up
+    moved_blender = moved / CM_PER_BLENDER_UNIT @ TO_Y_UP
+    to_world, residual, *_ = np.linalg.lstsq(nudges, moved_blender, rcond=None)
+    fitted = nudges @ to_world
+    if np.abs(fitted - moved_blender).max() * CM_PER_BLENDER_UNIT > LANDS_CM / 10 or np.linalg.matrix_rank(to_world) < 3:
+        raise InputError(f"the root bone {bone!r} does not move with its translation keys alone (a parent that moves, or "
+                         "constraints): its root cannot be written in the file's terms", source.path)
+    return to_world.T  # world = to_world @ file translation
+
+
+def _root_world(path: str, take: str, source: BlenderSource) -> np.ndarray:
+    _import(path)
+    armature = _armature(path)
+    _use_action(armature, take, path)
+    motion = armature_motion(armature, path, (source.first_frame, source.first_frame + len(source.root_world) - 1))
+    if motion.joint_names != source.bones:
+        raise InputError("the file written no longer holds the armature it was read from", path)
+    return motion.source.root_world
+
+
+def _check_lands(staged: str, motion: Motion, source: BlenderSource, path: str) -> None:
+    landed = _root_world(staged, source.take, source)
+    wanted = motion.global_positions()[:, motion.root]
+    off = np.abs(landed - wanted).max()
+    if off > LANDS_CM:
+        raise InputError(f"the root written lands {off:.3g} cm from the motion's (more than {LANDS_CM} cm); nothing written", path)
 
 
 def set_root_keys(armature, motion: Motion, first_frame: int) -> None:
-    """The root bone's location keys at every frame from ``first_frame``, so that its head
+    """(For the Blender extension, on the armature in the open scene.) The root bone's
+    location keys at every frame from ``first_frame``, so that its head
     lands on the motion's root in the world: its pose matrix with the translation moved,
     back to the bone's own location channels by Blender."""
     import mathutils
