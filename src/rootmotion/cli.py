@@ -40,6 +40,7 @@ def _inspect(args: argparse.Namespace) -> int:
             print(error.about_file(path) if isinstance(error, InputError) else error, file=sys.stderr)
             failed += 1
             continue
+        takes = _takes_of(path)
         rows.append(
             {
                 "file": path,
@@ -51,6 +52,7 @@ def _inspect(args: argparse.Namespace) -> int:
                 "units": next((name for name, factor in UNITS.items() if factor == scale), f"{scale:g} cm"),
                 "skeleton_height_cm": round(motion.skeleton_height() * scale, 2),
                 "distance_travelled_cm": round(motion.distance_travelled() * scale, 2),
+                **({"action": motion.source.take, "actions": takes} if takes else {}),
             }
         )
     if args.json:
@@ -61,8 +63,46 @@ def _inspect(args: argparse.Namespace) -> int:
                 f"{row['file']}: {row['frames']} frames at {row['fps']:g} fps ({row['duration_s']:.2f} s), "
                 f"{row['joints']} joints, root {row['root']}, skeleton height {row['skeleton_height_cm']:.1f} cm, "
                 f"travelled {row['distance_travelled_cm']:.1f} cm" + _unit_note(row["units"])
+                + (f" (action {row['action']})" if "action" in row else "")
             )
+            for take in row.get("actions", []):
+                print(f"  action {take['name']}: frames {take['first_frame']}-{take['last_frame']} at {take['fps']:g} fps "
+                      f"({take['duration_s']:.2f} s)" + (" (read above; others with --action NAME)" if take["name"] == row["action"] else ""))
     return EXIT_BAD_INPUT if failed else 0
+
+
+def _takes_of(path: str) -> list[dict]:
+    """Every action (take) of an FBX or glTF file with its frame range and rate; [] for other files."""
+    from .formats import BLENDER_SUFFIXES
+
+    if not path.lower().endswith(BLENDER_SUFFIXES):
+        return []
+    import bpy
+
+    from .formats.blender import _armature, actions
+
+    armature = _armature(path)  # the scene load() left
+    fps = bpy.context.scene.render.fps / bpy.context.scene.render.fps_base
+    return [{"name": name, "first_frame": first, "last_frame": last, "fps": fps, "duration_s": round((last - first) / fps, 4)}
+            for name, first, last in actions(armature, path)]
+
+
+def _default_action_note(pairs: list[tuple[str, str]], action: str | None) -> None:
+    """One line for each FBX or glTF file of several actions read without --action: which one."""
+    from .formats import BLENDER_SUFFIXES
+
+    if action is not None:
+        return
+    for source, _ in pairs:
+        if source.lower().endswith(BLENDER_SUFFIXES):
+            from .formats.blender import default_take, file_takes
+
+            try:
+                takes = file_takes(source)
+                if len(takes) > 1:
+                    print(f"{source}: action {default_take(source)} of {len(takes)} ({', '.join(takes)}); choose with --action NAME or all")
+            except RootmotionError:
+                pass  # said when the file is read
 
 
 def _unit_note(units: str) -> str:
@@ -290,11 +330,13 @@ def _estimate(args: argparse.Namespace) -> int:
 
     pairs = _inputs_and_targets(args, "-root")
     options = _estimate_options(args).replace(keep_start=not args.origin, keep_height=args.keep_height, fps=args.fps, units=args.units,
-                                              root_bone=args.root_bone, joint_map=load_joint_map(args.joint_map) if args.joint_map else None)
+                                              root_bone=args.root_bone, joint_map=load_joint_map(args.joint_map) if args.joint_map else None,
+                                              action=args.action)
     estimator = resolve_estimator(args.model)
     licence = getattr(estimator, "licence", None)
     print(f"model {args.model}: {licence or 'its terms are those of the data it was trained on'}")
     jobs = default_jobs() if args.jobs is None else args.jobs
+    _default_action_note(pairs, args.action)
     failed = 0
     for done in estimate_files(pairs, estimator, options, jobs):
         if done.error is not None:
@@ -323,16 +365,34 @@ def _in_place(args: argparse.Namespace) -> int:
     from .formats import load
 
     failed = 0
-    for source, target in _inputs_and_targets(args, "-inplace"):
+    pairs = _inputs_and_targets(args, "-inplace")
+    _default_action_note(pairs, args.action)
+    for source, target in pairs:
         try:
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
-            to_in_place(load(source), args.root_bone).save(target)
+            _write_in_place(source, target, args.root_bone, args.action)
         except RootmotionError as error:
             print(error.about_file(source) if isinstance(error, InputError) else error, file=sys.stderr)
             failed += 1
             continue
         print(f"{source} -> {target}")
     return EXIT_BAD_INPUT if failed else 0
+
+
+def _write_in_place(source: str, target: str, root_bone: str | None, action: str | None) -> None:
+    from .estimation.rootbone import to_in_place
+    from .formats import BLENDER_SUFFIXES, load
+
+    if action is None or not source.lower().endswith(BLENDER_SUFFIXES):
+        if action is not None:
+            raise InputError("--action is for FBX and glTF files", source)
+        to_in_place(load(source), root_bone).save(target)
+        return
+    from .formats.blender import file_takes, write_blender
+
+    takes = file_takes(source) if action == "all" else [action]
+    motions = [load(source, action=take) for take in takes]
+    write_blender([to_in_place(m, root_bone) for m in motions if m.source.take is not None], target)
 
 
 def _target(path, out: str | None, single_file: bool, suffix: str, under: str) -> str:
@@ -474,6 +534,7 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_argument("--json", action="store_true", help="print JSON for machines")
     inspect.add_argument("--units", metavar=UNITS_METAVAR,
                          help="the files' length unit (default: told from the skeleton's leg length); lengths are shown in cm")
+    _add_verbose_argument(inspect)
     inspect.set_defaults(run=_inspect)
 
     generate = commands.add_parser("generate", help="write a procedural walk or run with a known root")
@@ -505,6 +566,8 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("--csv", action="store_true", help="also write the root positions (.root.csv beside each output)")
     estimate.add_argument("--joint-map", metavar="FILE", help="JSON or TOML map of body parts to the clip's joint names, for a rig "
                           "not matched by itself (keys: hips, neck, head, left_thigh, left_shin, left_foot, left_toe, left_clavicle, ...)")
+    _add_action_argument(estimate)
+    _add_verbose_argument(estimate)
     estimate.set_defaults(run=_estimate)
 
     train = commands.add_parser("train", help="train a model (paper defaults; resumable; torchrun for DDP)")
@@ -574,6 +637,8 @@ def build_parser() -> argparse.ArgumentParser:
     in_place.add_argument("-o", "--out", help="output file (one input) or folder; default NAME-inplace.EXT beside each input")
     in_place.add_argument("--root-bone", metavar="NAME", help="the root bone that carries the travel (default: the root's own)")
     in_place.add_argument("--overwrite", action="store_true", help="allow an output to replace its input")
+    _add_action_argument(in_place)
+    _add_verbose_argument(in_place)
     in_place.set_defaults(run=_in_place)
     plot = commands.add_parser("plot", help="picture of the root path and height of a clip against others (where they drift, where feet slide)")
     plot.add_argument("clip", metavar="CLIP", help="the reference (ground truth or the input): .bvh, .bvh.gz, .amc, .amc.gz or .npz")
@@ -593,6 +658,15 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--units", metavar=UNITS_METAVAR, help="the files' length unit (default: told from each skeleton); drawn in cm")
     render.set_defaults(run=_render)
     return parser
+
+
+def _add_verbose_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--verbose", action="store_true", help="FBX and glTF: show Blender's own output (its importers' messages)")
+
+
+def _add_action_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--action", metavar="NAME|all", help="FBX and glTF: the action (take) to process, by the name inspect "
+                        "lists, or all of them, each in the same output file (default: the file's first; said when there are several)")
 
 
 def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> None:
@@ -645,6 +719,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, _terminate)
     if not isinstance(warnings.showwarning, functools.partial):
         warnings.showwarning = functools.partial(_show_warning, _default=warnings.showwarning)
+    if getattr(args, "verbose", False):
+        from .formats import blender
+
+        blender.VERBOSE = True
     run: Callable[[argparse.Namespace], int] = args.run
     try:
         return run(args)

@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..errors import InputError
-from ..formats import load
+from ..formats import BLENDER_SUFFIXES, load
 from ..formats.bvh import BVHFrames
 from ..kinematics.resample import resample_at, sample_times
 from ..motion import Motion
@@ -70,6 +70,8 @@ def _estimate_file(source: str, target: str, estimator, block_bytes: int, option
             return _estimate_bvh(source, target, estimator, block_bytes, options)
         except _NotStreamable:
             pass
+    if options.action is not None and source.lower().endswith(BLENDER_SUFFIXES):
+        return _estimate_takes(source, target, estimator, options)
     motion = load(source)
     scale = cm_per_unit(motion, options.units)  # told once, for the estimate and what it reports
     estimated = estimate(motion, estimator, options.replace(units=scale))
@@ -77,6 +79,24 @@ def _estimate_file(source: str, target: str, estimator, block_bytes: int, option
     clip_fps = motion.fps if options.fps is None else options.fps
     _, root = scaled(estimated, scale).forward_kinematics([estimated.root])
     return Estimated(root[:, 0], clip_fps, estimated.joint_names[estimated.root])
+
+
+def _estimate_takes(source: str, target: str, estimator, options: EstimateOptions) -> Estimated:
+    """An FBX or glTF file's take ``options.action``, or every take ("all"), estimated and
+    written into one file (each take's root keys replaced)."""
+    from ..formats.blender import file_takes, write_blender
+
+    takes = file_takes(source) if options.action == "all" else [options.action]
+    motions = [load(source, action=take) for take in takes]
+    if options.action == "all":
+        motions = [m for m in motions if m.source.take is not None and m.num_frames > 1]
+    if not motions:
+        raise InputError("no action with more than one frame to estimate", source)
+    scale = cm_per_unit(motions[0], options.units)
+    estimated = [estimate(m, estimator, options.replace(units=scale)) for m in motions]
+    write_blender(estimated, target)
+    _, root = scaled(estimated[0], scale).forward_kinematics([estimated[0].root])
+    return Estimated(root[:, 0], motions[0].fps if options.fps is None else options.fps, estimated[0].joint_names[estimated[0].root])
 
 
 def _estimate_bvh(source: str, target: str, estimator, block_bytes: int, options: EstimateOptions) -> Estimated:

@@ -160,7 +160,23 @@ def _armature(path: str):
     armatures = [o for o in bpy.context.scene.objects if o.type == "ARMATURE"]
     if not armatures:
         raise InputError("the file has no armature (no skeleton to estimate a root for)", path)
-    return max(armatures, key=lambda o: len(o.data.bones))
+    armature = max(armatures, key=lambda o: len(o.data.bones))
+    _disconnect(armature)
+    return armature
+
+
+def _disconnect(armature) -> None:
+    """Bones the importer connected to their parent's tail (where a bind pose puts the child's
+    head there) ignore their location keys in Blender: disconnected, they follow the file."""
+    bpy = _bpy()
+    if not any(bone.use_connect for bone in armature.data.bones):
+        return
+    with blender_output():
+        bpy.context.view_layer.objects.active = armature
+        bpy.ops.object.mode_set(mode="EDIT")
+        for bone in armature.data.edit_bones:
+            bone.use_connect = False
+        bpy.ops.object.mode_set(mode="OBJECT")
 
 
 def file_takes(path: str) -> list[str]:
@@ -176,6 +192,19 @@ def file_takes(path: str) -> list[str]:
     from . import gltfdoc
 
     return gltfdoc.parse(path).animation_names()
+
+
+def default_take(path: str) -> str | None:
+    """The take read when none is named: the file's first that lasts more than an instant."""
+    if path.lower().endswith(".fbx"):
+        takes = file_takes(path)
+        return takes[0] if takes else None
+    from . import gltfdoc
+
+    document = gltfdoc.parse(path)
+    names = document.animation_names()
+    lasting = [name for i, name in enumerate(names) if np.subtract(*document.animation_span(i)[::-1]) > 0]
+    return (lasting or names or [None])[0]
 
 
 def _action_of(take: str, armature):
@@ -209,8 +238,10 @@ def _use_action(armature, take: str | None, path: str) -> tuple[str | None, tupl
         known = ", ".join(names) if names else "none"
         raise InputError(f"no action {take!r} in the file (its actions: {known})", path)
     if take is None:
-        longer = [name for name, first, last in listed if last > first]
-        take = longer[0] if longer else names[0] if names else None
+        take = default_take(path)
+        if take not in names:
+            longer = [name for name, first, last in listed if last > first]
+            take = longer[0] if longer else names[0] if names else None
     data = armature.animation_data
     if take is None:
         if data is not None and data.action is not None:
