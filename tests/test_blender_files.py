@@ -200,3 +200,52 @@ def test_a_skinned_glb_keeps_its_mesh_and_only_the_roots_keys_change(made, tmp_p
     source = made["skinned.glb"]
     assert main(["in-place", str(source), "-o", str(tmp_path / "still.glb")]) == 0
     assert_only_the_root_changed(source, tmp_path / "still.glb", "Hips", {rootmotion.load(source).source.take})
+
+
+PEER_FILES = (sorted(PEER.glob("*.gz")) + sorted(PEER.glob("*/*.gltf"))) if PEER.is_dir() else []
+
+
+def _unpacked(packed, folder):
+    if packed.suffix == ".gltf":
+        shutil.copytree(packed.parent, folder / packed.parent.name)
+        return folder / packed.parent.name / packed.name
+    target = folder / packed.name[: -len(".gz")]
+    target.write_bytes(gzip.decompress(packed.read_bytes()))
+    return target
+
+
+@pytest.mark.skipif(not PEER_FILES, reason=f"peer files not found at {PEER}")
+@pytest.mark.parametrize("command", ["estimate", "in-place"])
+@pytest.mark.parametrize("packed", PEER_FILES, ids=lambda path: path.name.split("__")[-1].split(".")[0])
+def test_a_peer_file_is_written_with_only_its_root_changed_or_refused_in_one_line(packed, command, tmp_path, capsys):
+    source = _unpacked(packed, tmp_path)
+    written = tmp_path / "out" / ("written" + "".join(source.suffixes))
+    code = main([command, str(source), "-o", str(written), *(["--jobs", "1"] if command == "estimate" else [])])
+    error = capsys.readouterr().err.strip().splitlines()
+    if code == 2:
+        assert len(error) == 1 and source.name in error[0] and "Traceback" not in error[0], error
+        assert not written.exists()
+        return
+    assert code == 0 and not error, error
+    before = rootmotion.load(source)
+    assert_only_the_root_changed(source, written, before.joint_names[before.root], {before.source.take})
+
+
+def test_a_quadruped_is_refused_not_estimated(tmp_path, capsys):
+    """Godot's Fox: two back legs with feet, front legs that read as arms, a level spine."""
+    fox = next((p for p in PEER_FILES if "Fox" in p.name), None)
+    if fox is None:
+        pytest.skip("the Fox is not among the peer files")
+    source = _unpacked(fox, tmp_path)
+    assert main(["estimate", str(source), "-o", str(tmp_path / "fox.glb"), "--jobs", "1"]) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and "not a biped" in error[0] and source.name in error[0]
+
+
+def test_an_ik_control_beside_the_body_is_not_taken_for_its_root(tmp_path, capsys):
+    """Maya's kenney character: foot controls at the top of the hierarchy before the hips'."""
+    kenney = next((p for p in PEER_FILES if "kenney" in p.name), None)
+    if kenney is None:
+        pytest.skip("the kenney character is not among the peer files")
+    motion = rootmotion.load(_unpacked(kenney, tmp_path))
+    assert motion.joint_names[motion.root] == "HipsCtrl" and "Hips" in motion.joint_names[motion.root:motion.root + 2]

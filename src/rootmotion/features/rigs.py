@@ -72,7 +72,38 @@ def match_to_rig(motion: Motion, rig: Any, joint_map: Mapping[str, str] | str | 
     except ValueError as error:
         raise InputError(f"skeleton is not the model's and cannot be matched to it: {error}; "
                          "name its joints in a joint map (--joint-map FILE)", motion.name or "clip") from None
+    _refuse_all_fours(names, parents, rest_positions(offsets, parents), joint_map, motion.name or "clip")
     return match, int(subtree[match.first[0]])
+
+
+UPRIGHT_DEGREES = 45.0  # a biped's shoulders stand within this of straight above its hips, over its feet
+
+
+def _refuse_all_fours(names: list[str], parents: list[int], positions: np.ndarray, joint_map, where: str) -> None:
+    """A rig whose chest is not above its hips in the rest pose, the legs telling which way is
+    down (a fox: the "arms" are its front legs, the spine level) is not a biped: its root
+    would be estimated as if it walked upright (Godot's Fox got 12 m of travel)."""
+    from .skeletons import read_body
+
+    try:
+        body = read_body(names, parents, positions, joint_map)
+    except ValueError:
+        return
+    arms = [body.chains[f"arm_{side}"][0] for side in ("left", "right") if f"arm_{side}" in body.chains]
+    legs = [body.chains[f"leg_{side}"][-1] for side in ("left", "right") if f"leg_{side}" in body.chains]
+    spine = body.chains.get("spine")
+    top = arms[0] if arms else (spine[-1] if spine else None)
+    if top is None or len(legs) < 2:
+        return
+    hips = positions[body.parts["hips"]]
+    up, chest = hips - positions[legs].mean(axis=0), positions[top] - hips
+    if np.linalg.norm(up) < 1e-6 or np.linalg.norm(chest) < 1e-6:
+        return
+    angle = np.degrees(np.arccos(np.clip(up @ chest / np.linalg.norm(up) / np.linalg.norm(chest), -1.0, 1.0)))
+    if angle > UPRIGHT_DEGREES:
+        raise InputError(f"not a biped: in its rest pose the chest ({names[top]}) is {angle:.0f} degrees off straight above the "
+                         f"hips ({names[body.parts['hips']]}) over the feet, as on all fours; the root is estimated only for "
+                         "people on two legs", where)
 
 
 def matched_features(motion: Motion, match: JointMatch, joints: int) -> np.ndarray:

@@ -6,8 +6,8 @@ bones) and samples every bone's pose at every frame of its action; the motion is
 BVH way, the rest pose's joints with identity rotations: each joint's rotation is its
 bone's turn from the rest pose, its offset the rest pose's vector from its parent's head.
 Blender's Z up and metres become Y up and centimetres. The root is the topmost bone whose
-head moves other than its parent carries it; other bones that move so become animated
-offsets.
+head moves other than its parent carries it (of several, the one with the most bones below:
+the body, not an IK control beside it); other bones that move so become animated offsets.
 
 Writing changes only the root bone's translation keys, in the file's own terms: the file
 the motion was read from is edited, not re-exported (:mod:`.fbxbin`, :mod:`.gltfdoc`), so
@@ -317,7 +317,7 @@ def armature_motion(armature, path: str = "", frames: tuple[int, int] | None = N
     translations[:, has_parent] = quat.rotate(quat.conjugate(turns[:, parents[has_parent]]), heads[:, has_parent] - heads[:, parents[has_parent]])
     moves = np.abs(translations - offsets).max(axis=(0, 2)) > _MOVES_CM
     moves[parents < 0] |= np.ptp(translations[:, parents < 0], axis=0).max(axis=-1) > _MOVES_CM
-    root = int(np.flatnonzero(moves)[0]) if moves.any() else 0
+    root = _body_root(moves, parents)
     animated = moves.copy()
     animated[root] = False
     joint_offsets = np.repeat(offsets[None], frames, axis=0) if animated.any() else offsets
@@ -329,6 +329,24 @@ def armature_motion(armature, path: str = "", frames: tuple[int, int] | None = N
                   root_positions=root_positions, root=root, name=os.path.splitext(os.path.basename(path))[0] or armature.name,
                   source=BlenderSource(path, armature.name, names, first, root_positions.copy(), root_world=heads[:, root].copy(),
                                        fps=float(scene.render.fps)), units="cm")
+
+
+def _body_root(moves: np.ndarray, parents: np.ndarray) -> int:
+    """Of the moving joints that no moving joint carries, the one with the most joints below
+    it: the body, not an IK control beside it (Maya's foot controls at the top of the kenney
+    character's hierarchy)."""
+    if not moves.any():
+        return 0
+    below = np.ones(len(parents), dtype=int)
+    for joint in range(len(parents) - 1, -1, -1):  # parents come before children (depth first)
+        if parents[joint] >= 0:
+            below[parents[joint]] += below[joint]
+    carried = np.zeros(len(parents), dtype=bool)
+    for joint in range(len(parents)):
+        if parents[joint] >= 0:
+            carried[joint] = carried[parents[joint]] or moves[parents[joint]]
+    tops = np.flatnonzero(moves & ~carried)
+    return int(tops[np.argmax(below[tops])])
 
 
 def write_blender(motion: Motion | list[Motion], path: str | os.PathLike) -> None:
