@@ -24,7 +24,7 @@ def hips_on_top(motion):
 
 def test_the_travel_moves_onto_a_root_bone_and_the_body_stays_where_it_was(walk, tmp_path):
     for clip, name in ((walk, "joint_Root"), (hips_on_top(walk), "root")):
-        moved = to_root_motion(clip, name)
+        moved = to_root_motion(clip, name, keep_sway=True)
         bone, hips = moved.joint_names.index(name), moved.joint_names.index("Hips")
         assert moved.parents[hips] == bone and moved.parents[bone] == -1
         world = moved.global_positions()
@@ -53,6 +53,22 @@ def test_in_place_to_root_motion_to_in_place_holds(walk):
     back = to_in_place(to_root_motion(in_place, "joint_Root"), "joint_Root")
     body = in_place.descendants()  # the bone itself now stands under where the hips start
     np.testing.assert_allclose(back.global_positions()[:, body], in_place.global_positions()[:, body], atol=0.01)
+
+
+def test_the_root_bone_carries_the_travel_without_the_gaits_sway(walk):
+    """The hips sway from side to side with each step; the bone under them, by default, does
+    not (an engine's capsule follows it), and still ends where the hips end."""
+    from rootmotion.estimation.rootbone import lateral_sway
+
+    hips = walk.global_positions()[:, walk.root]
+    moved, swaying = to_root_motion(walk, "joint_Root"), to_root_motion(walk, "joint_Root", keep_sway=True)
+    bone = moved.global_positions()[:, moved.joint_names.index("joint_Root")]
+    hips_sway, bone_sway = lateral_sway(hips, walk.fps), lateral_sway(bone, walk.fps)
+    assert hips_sway > 1.0  # the procedural walk sways
+    assert bone_sway < 0.1 * hips_sway
+    assert lateral_sway(swaying.global_positions()[:, 0], walk.fps) == pytest.approx(hips_sway, rel=1e-6)
+    np.testing.assert_allclose(bone[[0, -1]][:, [0, 2]], hips[[0, -1]][:, [0, 2]], atol=2.0)  # a steady walk's ends kept
+    np.testing.assert_allclose(moved.global_positions()[:, 1:], walk.global_positions()[:, 1:], atol=1e-6)  # the body where it was
 
 
 def test_a_root_bone_must_be_the_hips_parent_at_the_top(walk):

@@ -331,7 +331,7 @@ def _estimate(args: argparse.Namespace) -> int:
     pairs = _inputs_and_targets(args, "-root")
     options = _estimate_options(args).replace(keep_start=not args.origin, keep_height=args.keep_height, fps=args.fps, units=args.units,
                                               root_bone=args.root_bone, joint_map=load_joint_map(args.joint_map) if args.joint_map else None,
-                                              action=args.action)
+                                              action=args.action, keep_sway=args.keep_sway)
     estimator = resolve_estimator(args.model)
     licence = getattr(estimator, "licence", None)
     print(f"model {args.model}: {licence or 'its terms are those of the data it was trained on'}")
@@ -561,6 +561,8 @@ def build_parser() -> argparse.ArgumentParser:
                           help="files estimated at once, in worker processes (default: the cores; 1: in this process)")
     estimate.add_argument("--root-bone", metavar="NAME", help="put the travel on a root bone on the ground for game engines (the hips' "
                           "parent if it is so named, else a new top joint), the hips relative to it")
+    estimate.add_argument("--keep-sway", action="store_true", help="with --root-bone: the hips' whole ground position on the bone, "
+                          "the gait's side-to-side sway included (default: their path smoothed, as engines extract root motion)")
     estimate.add_argument("--overwrite", action="store_true", help="allow an output to replace its input (the original root is lost)")
     estimate.add_argument("--npz", action="store_true", help="also write the root positions (.root.npz beside each output)")
     estimate.add_argument("--csv", action="store_true", help="also write the root positions (.root.csv beside each output)")

@@ -302,7 +302,7 @@ def estimate(motion: Motion, model: Any = None, options: EstimateOptions | None 
     roots = on_clip_frames(stitched_trajectory(features, estimator, options), estimator.fps, clip.fps, clip.num_frames)
     _, local = place_root(roots, root_track(clip, features.joint), options.keep_start, options.keep_height)
     estimated = motion.replace(root_positions=local / scale)
-    return estimated if options.root_bone is None else to_root_motion(estimated, options.root_bone, features.joint)
+    return estimated if options.root_bone is None else to_root_motion(estimated, options.root_bone, features.joint, options.keep_sway)
 
 
 def root_track(motion: Motion, joint: int | None = None) -> tuple:

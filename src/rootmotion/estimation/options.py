@@ -36,7 +36,8 @@ class EstimateOptions:
     the file's unit, a name ("cm", "m", "mm", "inch", "cgspeed") or centimetres per unit
     (None: told from the skeleton, :mod:`rootmotion.units`); the result is written in it.
     ``root_bone``: put the travel on a root bone of this name for game engines
-    (:mod:`.rootbone`). ``action``: the take of an FBX or glTF file to estimate, by name, or
+    (:mod:`.rootbone`); ``keep_sway``: the hips' whole ground position on it, the gait's sway
+    included (else their path smoothed, as engines extract root motion). ``action``: the take of an FBX or glTF file to estimate, by name, or
     "all" (None: the file's first)."""
 
     hop: int | None = None
@@ -54,6 +55,7 @@ class EstimateOptions:
     fps: float | None = None
     units: str | float | None = None
     root_bone: str | None = None
+    keep_sway: bool = False
     action: str | None = None
 
     def __post_init__(self) -> None:

@@ -10,7 +10,11 @@ point where they started.
 
 The facing is the hips' (up x (right hip - left hip), as the network reads it), through a
 Gaussian of ``FACING_SMOOTHING_S`` so that the pelvis's sway in each step stays on the hips
-rather than turning the whole character back and forth.
+rather than turning the whole character back and forth. The bone's path is likewise the
+hips' on the ground through a low-pass below ``PATH_CUTOFF_HZ``, as engines' root motion
+extraction filters it: the gait's side-to-side sway (one cycle a stride, about 1 Hz) stays on
+the hips instead of wobbling the engine's capsule; turns and starts are kept. ``keep_sway``
+puts the hips' whole ground position on the bone.
 """
 
 from __future__ import annotations
@@ -25,13 +29,16 @@ from ..kinematics import quaternions as quat
 from ..motion import Motion
 
 FACING_SMOOTHING_S = 0.25
+PATH_CUTOFF_HZ = 0.4  # the bone's path: a stride's 0.8-1 Hz sway kept to 5 % or less, a 12 s circle's radius to 99.8 %
+SWAY_BAND_HZ = 0.5  # lateral_sway measures the oscillation faster than this
 
 
-def to_root_motion(motion: Motion, name: str = "root", joint: int | None = None) -> Motion:
+def to_root_motion(motion: Motion, name: str = "root", joint: int | None = None, keep_sway: bool = False) -> Motion:
     """``motion`` with the travel of its ``joint`` (default: the root, the hips) on a root
     bone ``name``: the joint's parent if it is called so and is the top of the hierarchy
     (Bandai-Namco's ``joint_Root``, Unreal's ``root``), else a new joint above the hips. The
-    world positions of every joint are unchanged."""
+    world positions of every joint are unchanged; the bone's path is smoothed unless
+    ``keep_sway`` (see the module's docstring)."""
     joint = motion.root if joint is None else joint
     parent = int(motion.parents[joint])
     if parent >= 0 and (motion.joint_names[parent] != name or motion.parents[parent] >= 0):
@@ -44,6 +51,8 @@ def to_root_motion(motion: Motion, name: str = "root", joint: int | None = None)
     hips_rotation, hips_position = rotations[:, 0], positions[:, 0]
     bone_rotation = quat.about_axis("Y", facing(motion))
     bone_position = hips_position * [1.0, 0.0, 1.0]
+    if not keep_sway:
+        bone_position = smoothed_path(bone_position, motion.fps)
     local_rotation = quat.multiply(quat.conjugate(bone_rotation), hips_rotation)
     local_position = quat.rotate(quat.conjugate(bone_rotation), hips_position - bone_position)
     if parent < 0:
@@ -65,6 +74,36 @@ def to_in_place(motion: Motion, name: str | None = None) -> Motion:
     translation = _translation(motion, joint).copy()
     translation[:, [0, 2]] = translation[:1, [0, 2]]
     return _with_translation(motion, joint, translation)
+
+
+def smoothed_path(path: np.ndarray, fps: float, cutoff_hz: float = PATH_CUTOFF_HZ, order: int = 2) -> np.ndarray:
+    """(T, 3) ``path`` through a zero-phase Butterworth low-pass (forwards and backwards, the
+    ends padded by point reflection, so a steady travel comes out as it went in): flat below
+    the cutoff, so a turn keeps its radius, where a Gaussian as strong would cut inside it."""
+    from scipy.signal import butter, filtfilt
+
+    path = np.asarray(path, dtype=float)
+    if len(path) < 4 or cutoff_hz >= fps / 2:
+        return path.copy()
+    b, a = butter(order, cutoff_hz, fs=fps)
+    return filtfilt(b, a, path, axis=0, padtype="odd", padlen=min(3 * max(len(a), len(b)) * 10, len(path) - 1))
+
+
+def lateral_sway(path: np.ndarray, fps: float) -> float:
+    """RMS (cm) of ``path``'s (T, 3) side-to-side oscillation on the ground faster than
+    ``SWAY_BAND_HZ`` (a gait's, one cycle a stride), across its direction of travel, a second
+    at each end left out: the sway of the hips, or what is left of it on a root bone."""
+    ground = np.asarray(path, dtype=float) * [1.0, 0.0, 1.0]
+    reference = smoothed_path(ground, fps, SWAY_BAND_HZ, order=4)
+    direction = np.gradient(reference, axis=0)
+    across = np.stack([direction[:, 2], np.zeros(len(direction)), -direction[:, 0]], axis=1)
+    length = np.linalg.norm(across, axis=1)
+    inside = np.zeros(len(ground), dtype=bool)  # a second at each end left out, where the reference's own padding shows
+    edge = int(fps) if len(ground) > 3 * fps else 0
+    inside[edge:len(ground) - edge] = True
+    moving = (length > 1e-6) & inside
+    side = ((ground - reference) * across).sum(axis=1)[moving] / length[moving]
+    return float(np.sqrt(np.mean(side ** 2))) if side.size else 0.0
 
 
 def _translation(motion: Motion, joint: int) -> np.ndarray:
