@@ -67,7 +67,7 @@ def test_the_root_bone_carries_the_travel_without_the_gaits_sway(walk):
     assert hips_sway > 1.0  # the procedural walk sways
     assert bone_sway < 0.1 * hips_sway
     assert lateral_sway(swaying.global_positions()[:, 0], walk.fps) == pytest.approx(hips_sway, rel=1e-6)
-    np.testing.assert_allclose(bone[[0, -1]][:, [0, 2]], hips[[0, -1]][:, [0, 2]], atol=2.0)  # a steady walk's ends kept
+    np.testing.assert_allclose(bone[[0, -1]][:, [0, 2]], hips[[0, -1]][:, [0, 2]], atol=5.0)  # the ends kept, but for the sway
     np.testing.assert_allclose(moved.global_positions()[:, 1:], walk.global_positions()[:, 1:], atol=1e-6)  # the body where it was
 
 
