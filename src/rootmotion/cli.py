@@ -338,9 +338,10 @@ def _estimate(args: argparse.Namespace) -> int:
     jobs = default_jobs() if args.jobs is None else args.jobs
     _default_action_note(pairs, args.action)
     failed = 0
-    for done in estimate_files(pairs, estimator, options, jobs):
+    results, say = _with_progress(estimate_files(pairs, estimator, options, jobs), len(pairs), args.quiet)
+    for done in results:
         if done.error is not None:
-            print(done.error, file=sys.stderr)
+            say(done.error, file=sys.stderr)
             failed += 1
             continue
         roots, stem = done.estimated.root_positions, strip_motion_suffix(done.target)
@@ -354,7 +355,7 @@ def _estimate(args: argparse.Namespace) -> int:
             times = np.arange(len(roots)) / done.estimated.fps
             rows = [f"{i},{t:.6f},{x:.4f},{y:.4f},{z:.4f}" for i, (t, (x, y, z)) in enumerate(zip(times, roots))]
             atomic_write(stem + ".root.csv", ("frame,time_s,x_cm,y_cm,z_cm\n" + "\n".join(rows) + "\n").encode())
-        print(f"{done.source} -> {done.target}")
+        say(f"{done.source} -> {done.target}")
     return EXIT_BAD_INPUT if failed else 0
 
 
@@ -367,16 +368,28 @@ def _in_place(args: argparse.Namespace) -> int:
     failed = 0
     pairs = _inputs_and_targets(args, "-inplace")
     _default_action_note(pairs, args.action)
-    for source, target in pairs:
+    results, say = _with_progress(pairs, len(pairs), args.quiet)
+    for source, target in results:
         try:
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
             _write_in_place(source, target, args.root_bone, args.action)
         except RootmotionError as error:
-            print(error.about_file(source) if isinstance(error, InputError) else error, file=sys.stderr)
+            say(error.about_file(source) if isinstance(error, InputError) else error, file=sys.stderr)
             failed += 1
             continue
-        print(f"{source} -> {target}")
+        say(f"{source} -> {target}")
     return EXIT_BAD_INPUT if failed else 0
+
+
+def _with_progress(items, total: int, quiet: bool):
+    """``items`` with a progress bar (files done, time left) on the terminal for several files,
+    and the print that keeps lines above it; as they are when quiet, alone, or not on a terminal."""
+    if quiet or total < 2 or not (sys.stdout.isatty() and sys.stderr.isatty()):
+        return items, print
+    from tqdm import tqdm
+
+    bar = tqdm(items, total=total, unit="file", file=sys.stderr, dynamic_ncols=True)
+    return bar, lambda text, file=sys.stdout: bar.write(str(text), file=file)
 
 
 def _write_in_place(source: str, target: str, root_bone: str | None, action: str | None) -> None:
@@ -569,6 +582,7 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("--joint-map", metavar="FILE", help="JSON or TOML map of body parts to the clip's joint names, for a rig "
                           "not matched by itself (keys: hips, neck, head, left_thigh, left_shin, left_foot, left_toe, left_clavicle, ...)")
     _add_action_argument(estimate)
+    estimate.add_argument("--quiet", action="store_true", help="no progress bar (shown on a terminal for several files)")
     _add_verbose_argument(estimate)
     estimate.set_defaults(run=_estimate)
 
@@ -640,6 +654,7 @@ def build_parser() -> argparse.ArgumentParser:
     in_place.add_argument("--root-bone", metavar="NAME", help="the root bone that carries the travel (default: the root's own)")
     in_place.add_argument("--overwrite", action="store_true", help="allow an output to replace its input")
     _add_action_argument(in_place)
+    in_place.add_argument("--quiet", action="store_true", help="no progress bar (shown on a terminal for several files)")
     _add_verbose_argument(in_place)
     in_place.set_defaults(run=_in_place)
     plot = commands.add_parser("plot", help="picture of the root path and height of a clip against others (where they drift, where feet slide)")

@@ -70,6 +70,9 @@ def _estimate_file(source: str, target: str, estimator, block_bytes: int, option
             return _estimate_bvh(source, target, estimator, block_bytes, options)
         except _NotStreamable:
             pass
+    if options.root_bone is not None and target.lower().endswith(BLENDER_SUFFIXES):
+        raise InputError("--root-bone is not yet written to FBX or glTF (a bone would have to be added to the file's own "
+                         "armature); write BVH (-o NAME.bvh), or estimate the hips alone into FBX or glTF", target)
     if options.action is not None and source.lower().endswith(BLENDER_SUFFIXES):
         return _estimate_takes(source, target, estimator, options)
     motion = load(source)
