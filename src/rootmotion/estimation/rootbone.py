@@ -49,10 +49,7 @@ def to_root_motion(motion: Motion, name: str = "root", joint: int | None = None,
         raise InputError(f"the clip's joint {name!r} {where}: name the root bone otherwise (--root-bone NAME)", motion.name or None)
     rotations, positions = motion.forward_kinematics([joint])
     hips_rotation, hips_position = rotations[:, 0], positions[:, 0]
-    bone_rotation = quat.about_axis("Y", facing(motion))
-    bone_position = hips_position * [1.0, 0.0, 1.0]
-    if not keep_sway:
-        bone_position = smoothed_path(bone_position, motion.fps)
+    bone_rotation, bone_position = root_bone_path(motion, joint, keep_sway)
     local_rotation = quat.multiply(quat.conjugate(bone_rotation), hips_rotation)
     local_position = quat.rotate(quat.conjugate(bone_rotation), hips_position - bone_position)
     if parent < 0:
@@ -62,6 +59,17 @@ def to_root_motion(motion: Motion, name: str = "root", joint: int | None = None,
     rotations[:, parent], rotations[:, joint] = bone_rotation, local_rotation
     motion = _with_translation(motion.replace(rotations=rotations), parent, bone_position)
     return _with_translation(motion, joint, local_position)
+
+
+def root_bone_path(motion: Motion, joint: int | None = None, keep_sway: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 4) the root bone's rotation, the body's facing about Y, and (T, 3) its position
+    on the ground under the ``joint`` (default: the root), in the world (see the module's docstring)."""
+    joint = motion.root if joint is None else joint
+    _, positions = motion.forward_kinematics([joint])
+    bone_position = positions[:, 0] * [1.0, 0.0, 1.0]
+    if not keep_sway:
+        bone_position = smoothed_path(bone_position, motion.fps)
+    return quat.about_axis("Y", facing(motion)), bone_position
 
 
 def to_in_place(motion: Motion, name: str | None = None) -> Motion:

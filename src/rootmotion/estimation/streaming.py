@@ -71,8 +71,7 @@ def _estimate_file(source: str, target: str, estimator, block_bytes: int, option
         except _NotStreamable:
             pass
     if options.root_bone is not None and target.lower().endswith(BLENDER_SUFFIXES):
-        raise InputError("--root-bone is not yet written to FBX or glTF (a bone would have to be added to the file's own "
-                         "armature); write BVH (-o NAME.bvh), or estimate the hips alone into FBX or glTF", target)
+        return _estimate_root_bone(source, target, estimator, options)
     if options.action is not None and source.lower().endswith(BLENDER_SUFFIXES):
         return _estimate_takes(source, target, estimator, options)
     motion = load(source)
@@ -82,6 +81,23 @@ def _estimate_file(source: str, target: str, estimator, block_bytes: int, option
     clip_fps = motion.fps if options.fps is None else options.fps
     _, root = scaled(estimated, scale).forward_kinematics([estimated.root])
     return Estimated(root[:, 0], clip_fps, estimated.joint_names[estimated.root])
+
+
+def _estimate_root_bone(source: str, target: str, estimator, options: EstimateOptions) -> Estimated:
+    """A glTF take estimated, its travel and facing written on a new root bone above the hips."""
+    from ..formats.blender import write_root_bone
+
+    if not target.lower().endswith((".glb", ".gltf")) or not source.lower().endswith((".glb", ".gltf")):
+        raise InputError("--root-bone is not yet written to FBX (a bone would have to be added to its armature); "
+                         "write BVH (-o NAME.bvh), or glTF from glTF", target)
+    if options.action == "all":
+        raise InputError("--root-bone takes one --action at a time", source)
+    motion = load(source, action=options.action)
+    scale = cm_per_unit(motion, options.units)
+    estimated = estimate(motion, estimator, options.replace(units=scale, root_bone=None))
+    write_root_bone(estimated, target, options.root_bone, options.keep_sway)
+    _, root = scaled(estimated, scale).forward_kinematics([estimated.root])
+    return Estimated(root[:, 0], motion.fps if options.fps is None else options.fps, options.root_bone)
 
 
 def _estimate_takes(source: str, target: str, estimator, options: EstimateOptions) -> Estimated:

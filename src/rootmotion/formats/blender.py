@@ -393,6 +393,88 @@ def write_blender(motion: Motion | list[Motion], path: str | os.PathLike) -> Non
                 _check_lands(staged, m, s, path)
 
 
+def write_root_bone(motion: Motion, path: str | os.PathLike, name: str = "root", keep_sway: bool = False) -> None:
+    """``motion`` (read from glTF, its root estimated) written to ``path`` with its travel and
+    facing on a new bone ``name``, the parent of its root (the hips), at the top: Unreal's
+    root motion (:mod:`..estimation.rootbone`). The new bone is at rest where the hips'
+    parent is and keyed in this take only, so other takes play as they did; the hips' keys in
+    this take become relative to it; nothing else changes."""
+    from ..estimation.rootbone import root_bone_path
+    from ..formats import atomic_files, check_finite
+    from . import gltfdoc
+
+    path = os.fspath(path)
+    source = motion.source
+    if not isinstance(source, BlenderSource) or source.take is None:
+        raise InputError("a root bone is written into FBX or glTF only for an animated motion read from one", path)
+    if _kind(source.path) != "glTF" or _kind(path) != "glTF":
+        raise InputError("--root-bone is not yet written to FBX (a bone would have to be added to its armature); write glTF or BVH", path)
+    check_finite(motion.root_positions, "the root positions", path)
+    document = gltfdoc.parse(source.path)
+    hips_name = motion.joint_names[motion.root]
+    hips = document.node(hips_name)
+    if hips is None or source.take not in document.animation_names():
+        raise InputError(f"no node {hips_name!r} or animation {source.take!r} in the glTF file", source.path)
+    if document.node(name) is not None:
+        raise InputError(f"the file already has a node {name!r}: name the root bone otherwise (--root-bone NAME)", source.path)
+    animation = document.animation_names().index(source.take)
+    parent = document.parent_of(hips)
+    above, node = set(), parent
+    while node is not None:
+        above.add(node)
+        node = document.parent_of(node)
+    frames = source.first_frame + np.arange(motion.num_frames)
+    times = frames / source.fps
+    for node in above & document.animated(animation):  # keyed, as exporters key every bone, but still?
+        if np.ptp(document.local_matrices(animation, node, times), axis=0).max() > 1e-6:
+            raise InputError(f"the hips' parents move in {source.take!r}: a root bone cannot be put between them", source.path)
+    to_parent = document.world_matrix(parent) if parent is None or not above & document.animated(animation) else \
+        document.world_matrix(document.parent_of(parent)) @ document.local_matrices(animation, parent, times[:1])[0]
+    hips_world = to_parent @ document.local_matrices(animation, hips, times)
+    metres = 1.0 / CM_PER_BLENDER_UNIT  # glTF's metres, Y up: the motion's axes, Blender's importer and the reader undoing each other
+    off = np.abs(hips_world[:, :3, 3] - source.root_world * metres).max() / metres
+    if off > LANDS_CM:
+        raise InputError(f"the file's hips are not where Blender puts them ({off:.3g} cm off): a root bone cannot be placed", source.path)
+    hips_world[:, :3, 3] = motion.global_positions()[:, motion.root] * metres
+    rotation, position = root_bone_path(motion, motion.root, keep_sway)
+    from scipy.spatial.transform import Rotation
+
+    bone_world = np.repeat(np.eye(4)[None], motion.num_frames, axis=0)
+    bone_world[:, :3, :3] = Rotation.from_quat(rotation[:, [1, 2, 3, 0]]).as_matrix() @ to_parent[:3, :3]
+    bone_world[:, :3, 3] = position * metres
+    bone_local = np.linalg.solve(to_parent, bone_world)
+    hips_local = np.linalg.solve(bone_world, hips_world)
+    bone_translation, bone_rotation, _ = gltfdoc.decompose(bone_local)
+    hips_translation, hips_rotation, _ = gltfdoc.decompose(hips_local)
+    nodes = document.gltf["nodes"]
+    nodes.append({"name": name, "children": [hips]})
+    bone = len(nodes) - 1
+    if parent is None:
+        for scene in document.gltf.get("scenes", []):
+            scene["nodes"] = [bone if n == hips else n for n in scene.get("nodes", [])]
+    else:
+        nodes[parent]["children"] = [bone if n == hips else n for n in nodes[parent]["children"]]
+    document.add_to_skins(bone, hips, np.linalg.inv(to_parent))
+    document.set_channel(animation, bone, "translation", times, bone_translation)
+    document.set_channel(animation, bone, "rotation", times, bone_rotation)
+    document.set_channel(animation, hips, "translation", times, hips_translation)
+    document.set_channel(animation, hips, "rotation", times, hips_rotation)
+    with atomic_files(path) as staged:
+        for written, data in gltfdoc.write(document, staged, path):
+            with open(written, "wb") as handle:
+                handle.write(data)
+        _import(staged)
+        armature = _armature(staged)
+        _use_action(armature, source.take, staged)
+        landed = armature_motion(armature, staged, (source.first_frame, source.first_frame + motion.num_frames - 1))
+        if name not in landed.joint_names or landed.parents[landed.joint_names.index(hips_name)] != landed.joint_names.index(name):
+            raise InputError(f"Blender does not read the bone {name!r} above the hips in the file written; nothing written", path)
+        ours = [landed.joint_names.index(n) for n in motion.joint_names]
+        off = np.abs(landed.global_positions()[:, ours] - motion.global_positions()).max()
+        if off > LANDS_CM:
+            raise InputError(f"the body written lands {off:.3g} cm from the motion's (more than {LANDS_CM} cm); nothing written", path)
+
+
 def _kind(path: str) -> str:
     return "FBX" if path.lower().endswith(".fbx") else "glTF"
 

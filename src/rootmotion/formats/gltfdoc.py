@@ -109,19 +109,96 @@ class Document:
 
     def set_translation(self, animation: int, node: int, times: np.ndarray, values: np.ndarray) -> None:
         """The node's translation keys in the animation: new linear keys (times kept where they are the old ones)."""
-        sampler = self.translation_sampler(animation, node)
+        self.set_channel(animation, node, "translation", times, values)
+
+    def set_channel(self, animation: int, node: int, path: str, times: np.ndarray, values: np.ndarray) -> None:
         entry = self.gltf["animations"][animation]
+        sampler = next((entry["samplers"][c["sampler"]] for c in entry["channels"]
+                        if c["target"].get("node") == node and c["target"]["path"] == path), None)
         if sampler is None:
             entry["samplers"].append({"input": 0, "output": 0, "interpolation": "LINEAR"})
-            entry["channels"].append({"sampler": len(entry["samplers"]) - 1, "target": {"node": node, "path": "translation"}})
+            entry["channels"].append({"sampler": len(entry["samplers"]) - 1, "target": {"node": node, "path": path}})
             sampler = entry["samplers"][-1]
             old_times = None
         else:
             old_times = self.accessor(sampler["input"])
         if old_times is None or len(old_times) != len(times) or not np.allclose(old_times, times, atol=1e-7):
             sampler["input"] = self.add_accessor(times, "SCALAR")
-        sampler["output"] = self.add_accessor(values, "VEC3")
+        sampler["output"] = self.add_accessor(values, "VEC4" if path == "rotation" else "VEC3")
         sampler["interpolation"] = "LINEAR"
+
+    def parent_of(self, node: int) -> int | None:
+        return next((i for i, n in enumerate(self.gltf.get("nodes", [])) if node in n.get("children", [])), None)
+
+    def local_matrix(self, node: int) -> np.ndarray:
+        entry = self.gltf["nodes"][node]
+        if "matrix" in entry:
+            return np.array(entry["matrix"], dtype=float).reshape(4, 4).T  # column-major
+        return trs_matrix(np.array(entry.get("translation", [0.0, 0.0, 0.0]))[None], np.array(entry.get("rotation", [0.0, 0.0, 0.0, 1.0]))[None],
+                          np.array(entry.get("scale", [1.0, 1.0, 1.0]))[None])[0]
+
+    def world_matrix(self, node: int | None) -> np.ndarray:
+        matrix = np.eye(4)
+        while node is not None:
+            matrix = self.local_matrix(node) @ matrix
+            node = self.parent_of(node)
+        return matrix
+
+    def animated(self, animation: int) -> set[int]:
+        return {c["target"].get("node") for c in self.gltf["animations"][animation]["channels"]}
+
+    def local_matrices(self, animation: int, node: int, times: np.ndarray) -> np.ndarray:
+        """(N, 4, 4) the node's local transform at ``times`` in the animation (rotations read
+        linearly between keys, normalised)."""
+        entry = self.gltf["nodes"][node]
+        if "matrix" in entry:
+            return np.repeat(self.local_matrix(node)[None], len(times), axis=0)
+        parts = {}
+        for path, default in (("translation", [0.0, 0.0, 0.0]), ("rotation", [0.0, 0.0, 0.0, 1.0]), ("scale", [1.0, 1.0, 1.0])):
+            channel = next((self.gltf["animations"][animation]["samplers"][c["sampler"]] for c in self.gltf["animations"][animation]["channels"]
+                            if c["target"].get("node") == node and c["target"]["path"] == path), None)
+            if channel is None:
+                parts[path] = np.tile(entry.get(path, default), (len(times), 1)).astype(float)
+                continue
+            key_times, values = self.keys(channel)
+            if channel.get("interpolation") == "STEP":
+                parts[path] = values[np.clip(np.searchsorted(key_times, times, side="right") - 1, 0, len(values) - 1)]
+            else:
+                parts[path] = np.stack([np.interp(times, key_times, values[:, axis]) for axis in range(values.shape[1])], axis=1)
+        return trs_matrix(parts["translation"], parts["rotation"] / np.linalg.norm(parts["rotation"], axis=1, keepdims=True), parts["scale"])
+
+    def add_to_skins(self, joint: int, beside: int, inverse_bind: np.ndarray) -> None:
+        """``joint`` added to every skin that has ``beside``, with its inverse bind matrix."""
+        for skin in self.gltf.get("skins", []):
+            if beside not in skin["joints"] or joint in skin["joints"]:
+                continue
+            skin["joints"].append(joint)
+            if "inverseBindMatrices" in skin:
+                matrices = self.accessor(skin["inverseBindMatrices"]).reshape(-1, 16)
+                skin["inverseBindMatrices"] = self.add_accessor(np.concatenate([matrices, inverse_bind.T.reshape(1, 16)]), "MAT4")
+
+
+def trs_matrix(translation: np.ndarray, rotation: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) from (N, 3) translations, (N, 4) quaternions (x, y, z, w: glTF's order) and (N, 3) scales."""
+    from scipy.spatial.transform import Rotation
+
+    matrix = np.zeros((len(translation), 4, 4))
+    matrix[:, :3, :3] = Rotation.from_quat(rotation).as_matrix() * scale[:, None, :]
+    matrix[:, :3, 3] = translation
+    matrix[:, 3, 3] = 1.0
+    return matrix
+
+
+def decompose(matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(translation, rotation x y z w, scale) of (N, 4, 4) matrices without shear, the
+    quaternions' signs kept continuous."""
+    from scipy.spatial.transform import Rotation
+
+    scale = np.linalg.norm(matrices[:, :3, :3], axis=1)
+    rotation = Rotation.from_matrix(matrices[:, :3, :3] / scale[:, None, :]).as_quat()
+    flips = np.concatenate([[1.0], np.sign((rotation[1:] * rotation[:-1]).sum(axis=1) + 1e-12)])
+    rotation *= np.cumprod(flips)[:, None]
+    return matrices[:, :3, 3].copy(), rotation, scale
 
 
 def parse(path: str) -> Document:
