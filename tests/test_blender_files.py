@@ -251,16 +251,22 @@ def test_an_ik_control_beside_the_body_is_not_taken_for_its_root(tmp_path, capsy
     assert motion.joint_names[motion.root] == "HipsCtrl" and "Hips" in motion.joint_names[motion.root:motion.root + 2]
 
 
-def test_root_motion_in_a_glb_is_a_root_bone_above_the_hips_other_actions_untouched(made, tmp_path, capsys):
+@pytest.mark.parametrize("name", ["actions.glb", "mixamo.fbx", "skinned.fbx"])
+def test_root_motion_is_a_root_bone_above_the_hips_and_comes_off_again(made, name, tmp_path, capsys):
     """Unreal's convention: a bone named root at the top, the hips its child, on the ground
-    under them and turned with the body; the walk's sway left on the hips."""
+    under them and turned with the body; the walk's sway left on the hips; other actions as
+    they were; in place again, the travel comes off the bone exactly (0.01 cm)."""
     from rootmotion.estimation.rootbone import lateral_sway
 
-    source, written = made["actions.glb"], tmp_path / "rm.glb"
-    assert main(["estimate", str(source), "--root-bone", "root", "--action", "walk", "-o", str(written), "--jobs", "1"]) == 0
-    before = rootmotion.load(source, action="walk")
-    after = rootmotion.load(written, action="walk")
-    bone, hips = after.joint_names.index("root"), after.joint_names.index("Hips")
+    source, written = made[name], tmp_path / f"rm-{name}"
+    if name == "mixamo.fbx":  # in place first, as Mixamo hands it over: in place -> root motion -> in place
+        assert main(["in-place", str(source), "-o", str(tmp_path / "inplace.fbx")]) == 0
+        source = tmp_path / "inplace.fbx"
+    take = "walk" if name == "actions.glb" else rootmotion.load(source).source.take
+    assert main(["estimate", str(source), "--root-bone", "root", "--action", take, "-o", str(written), "--jobs", "1"]) == 0
+    before = rootmotion.load(source, action=take)
+    after = rootmotion.load(written, action=take)
+    bone, hips = after.joint_names.index("root"), after.joint_names.index(before.joint_names[before.root])
     assert after.parents[hips] == bone and after.parents[bone] == -1
     world = after.global_positions()
     expected = rootmotion.estimate(before)
@@ -270,20 +276,21 @@ def test_root_motion_in_a_glb_is_a_root_bone_above_the_hips_other_actions_untouc
     np.testing.assert_allclose(turns[:, [1, 3]], 0.0, atol=1e-5)  # a turn about Y only
     assert np.linalg.norm(world[-1, bone] - world[0, bone]) > 100  # the travel is on it
     assert lateral_sway(world[:, bone], after.fps) < 0.2 * lateral_sway(world[:, hips], after.fps)
-    stand_before, stand_after = rootmotion.load(source, action="stand"), rootmotion.load(written, action="stand")
-    ours = [stand_after.joint_names.index(n) for n in stand_before.joint_names]
-    np.testing.assert_allclose(stand_after.global_positions()[:, ours], stand_before.global_positions(), atol=1e-3)
+    rest, _, _ = blender_view(source)
+    rest_after, _, _ = blender_view(written)
+    for bone_name in rest:  # the rest pose as it was, the new bone at the hips' parent's frame
+        np.testing.assert_allclose(rest_after[bone_name], rest[bone_name], atol=1e-5)
+    if name == "actions.glb":
+        stand_before, stand_after = rootmotion.load(source, action="stand"), rootmotion.load(written, action="stand")
+        ours = [stand_after.joint_names.index(n) for n in stand_before.joint_names]
+        np.testing.assert_allclose(stand_after.global_positions()[:, ours], stand_before.global_positions(), atol=1e-3)
     assert os.path.getsize(written) <= 1.2 * os.path.getsize(source)
 
     # in place again: the travel comes off the root bone exactly, the body follows
-    assert main(["in-place", str(written), "--root-bone", "root", "--action", "walk", "-o", str(tmp_path / "still.glb")]) == 0
-    still = rootmotion.load(tmp_path / "still.glb", action="walk")
+    still_path = tmp_path / f"still-{name}"
+    assert main(["in-place", str(written), "--root-bone", "root", "--action", take, "-o", str(still_path)]) == 0
+    still = rootmotion.load(still_path, action=take)
     travel = world[:, bone] - world[:1, bone]
     np.testing.assert_allclose(still.global_positions(), world - travel[:, None], atol=0.01)
 
 
-def test_root_motion_into_fbx_is_refused_in_one_line(made, tmp_path, capsys):
-    assert main(["estimate", str(made["mixamo.fbx"]), "--root-bone", "root", "-o", str(tmp_path / "rm.fbx"), "--jobs", "1"]) == 2
-    error = capsys.readouterr().err.strip().splitlines()
-    assert len(error) == 1 and "not yet written to FBX" in error[0]
-    assert not (tmp_path / "rm.fbx").exists()

@@ -84,12 +84,9 @@ def _estimate_file(source: str, target: str, estimator, block_bytes: int, option
 
 
 def _estimate_root_bone(source: str, target: str, estimator, options: EstimateOptions) -> Estimated:
-    """A glTF take estimated, its travel and facing written on a new root bone above the hips."""
+    """An FBX or glTF take estimated, its travel and facing written on a new root bone above the hips."""
     from ..formats.blender import write_root_bone
 
-    if not target.lower().endswith((".glb", ".gltf")) or not source.lower().endswith((".glb", ".gltf")):
-        raise InputError("--root-bone is not yet written to FBX (a bone would have to be added to its armature); "
-                         "write BVH (-o NAME.bvh), or glTF from glTF", target)
     if options.action == "all":
         raise InputError("--root-bone takes one --action at a time", source)
     motion = load(source, action=options.action)

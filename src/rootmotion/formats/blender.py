@@ -407,9 +407,11 @@ def write_root_bone(motion: Motion, path: str | os.PathLike, name: str = "root",
     source = motion.source
     if not isinstance(source, BlenderSource) or source.take is None:
         raise InputError("a root bone is written into FBX or glTF only for an animated motion read from one", path)
-    if _kind(source.path) != "glTF" or _kind(path) != "glTF":
-        raise InputError("--root-bone is not yet written to FBX (a bone would have to be added to its armature); write glTF or BVH", path)
+    if _kind(source.path) != _kind(path):
+        raise InputError(f"a motion read from {_kind(source.path)} is written as {_kind(source.path)}, not {_kind(path)}", path)
     check_finite(motion.root_positions, "the root positions", path)
+    if _kind(path) == "FBX":
+        return _fbx_root_bone(motion, path, name, keep_sway)
     document = gltfdoc.parse(source.path)
     hips_name = motion.joint_names[motion.root]
     hips = document.node(hips_name)
@@ -463,16 +465,123 @@ def write_root_bone(motion: Motion, path: str | os.PathLike, name: str = "root",
         for written, data in gltfdoc.write(document, staged, path):
             with open(written, "wb") as handle:
                 handle.write(data)
-        _import(staged)
-        armature = _armature(staged)
-        _use_action(armature, source.take, staged)
-        landed = armature_motion(armature, staged, (source.first_frame, source.first_frame + motion.num_frames - 1))
-        if name not in landed.joint_names or landed.parents[landed.joint_names.index(hips_name)] != landed.joint_names.index(name):
-            raise InputError(f"Blender does not read the bone {name!r} above the hips in the file written; nothing written", path)
-        ours = [landed.joint_names.index(n) for n in motion.joint_names]
-        off = np.abs(landed.global_positions()[:, ours] - motion.global_positions()).max()
-        if off > LANDS_CM:
-            raise InputError(f"the body written lands {off:.3g} cm from the motion's (more than {LANDS_CM} cm); nothing written", path)
+        _check_root_bone(staged, motion, source, name, hips_name, path)
+
+
+_EULER_ORDERS = {0: "xyz", 1: "xzy", 2: "yzx", 3: "yxz", 4: "zxy", 5: "zyx"}  # FBX's RotationOrder: X first for "xyz"
+
+
+def _fbx_root_bone(motion: Motion, path: str, name: str, keep_sway: bool) -> None:
+    """:func:`write_root_bone` for FBX: a LimbNode ``name`` between the hips and their parent,
+    its Lcl Translation and Rotation keyed in the take, the hips' made relative to it. How the
+    hips' translation maps to the world is the probe's; the parent's frame must be a rotation
+    and a uniform scale of the world's (as the importers make it)."""
+    import copy
+
+    from scipy.spatial.transform import Rotation
+
+    from ..estimation.rootbone import root_bone_path
+    from ..formats import atomic_files
+    from . import fbxbin
+
+    source = motion.source
+    hips_name = motion.joint_names[motion.root]
+    editor = _Editor(source.path)
+    scene = fbxbin.Scene(editor.fbx)
+    hips, stack = scene.model(hips_name), scene.stacks().get(source.take)
+    if hips is None or stack is None or not scene.layers(stack):
+        raise InputError(f"no bone {hips_name!r} or take {source.take!r} in the FBX file's objects", source.path)
+    if scene.model(name) is not None:
+        raise InputError(f"the file already has a bone {name!r}: name the root bone otherwise (--root-bone NAME)", source.path)
+    layer = scene.layers(stack)[0]
+    for pivot in (b"RotationPivot", b"RotationOffset", b"ScalingPivot", b"ScalingOffset"):
+        if np.abs(scene.property(hips, pivot, np.zeros(3))).max() > 1e-9:
+            raise InputError(f"the hips have a {pivot.decode()}: a root bone is not put above them", source.path)
+    with tempfile.TemporaryDirectory(prefix="rootmotion-probe-") as folder:
+        to_world = _probe(editor, source.take, hips_name, source, os.path.join(folder, "probe.fbx"))  # Blender world per file unit
+    scale = np.cbrt(np.linalg.det(to_world))
+    turn = to_world / scale
+    if np.abs(turn.T @ turn - np.eye(3)).max() > 1e-4:
+        raise InputError("the hips' parent's frame is not a turn and a uniform scale of the world's: a root bone is not put above them", source.path)
+    frames = source.first_frame + np.arange(motion.num_frames, dtype=float)
+    _, frame_times, _, _ = editor.keys_at(source.take, hips_name, frames, source.fps)
+    node = lambda prop: scene.translation_node(hips, layer, prop)
+    curves = lambda prop: scene.curves(node(prop)) if node(prop) is not None else {}
+
+    def evaluated(prop: bytes) -> np.ndarray:
+        default, found = scene.default_translation(hips, prop), curves(prop)
+        return np.stack([fbxbin.evaluate_curve(scene.objects[found[a]], frame_times) if a in found else np.full(len(frame_times), default[a])
+                         for a in range(3)], axis=1)
+
+    old_translation, old_euler = evaluated(b"Lcl Translation"), evaluated(b"Lcl Rotation")
+    world_old = source.root_world / CM_PER_BLENDER_UNIT @ TO_Y_UP
+    origin = world_old - old_translation @ to_world.T  # where the parent's frame has its origin in the world
+    if np.abs(origin - origin.mean(axis=0)).max() * CM_PER_BLENDER_UNIT > LANDS_CM:
+        raise InputError("the hips' parent moves: a root bone is not put between them", source.path)
+    origin = origin.mean(axis=0)
+    from_world = np.linalg.inv(to_world)
+    hips_translation = (motion.global_positions()[:, motion.root] / CM_PER_BLENDER_UNIT @ TO_Y_UP - origin) @ from_world.T
+    facing, position = root_bone_path(motion, motion.root, keep_sway)
+    facing_world = TO_Y_UP.T @ Rotation.from_quat(facing[:, [1, 2, 3, 0]]).as_matrix() @ TO_Y_UP  # about Blender's Z
+    root_turn = turn.T @ facing_world @ turn  # in the parent's frame
+    root_translation = (position / CM_PER_BLENDER_UNIT @ TO_Y_UP - origin) @ from_world.T
+    order = _EULER_ORDERS.get(int(scene.property(hips, b"RotationOrder", 0)))
+    if order is None:
+        raise InputError("the hips' rotation order is spheric: a root bone is not put above them", source.path)
+    pre = Rotation.from_euler("xyz", scene.property(hips, b"PreRotation", np.zeros(3)), degrees=True).as_matrix()
+    post = Rotation.from_euler("xyz", scene.property(hips, b"PostRotation", np.zeros(3)), degrees=True).as_matrix()
+    old_turn = pre @ Rotation.from_euler(order, old_euler, degrees=True).as_matrix() @ post.T
+    new_turn = np.linalg.inv(pre) @ np.transpose(root_turn, (0, 2, 1)) @ old_turn @ post
+    hips_euler = np.degrees(np.unwrap(Rotation.from_matrix(new_turn).as_euler(order), axis=0))
+    hips_local = np.einsum("tji,tj->ti", root_turn, hips_translation - root_translation)  # the root's turn undone
+    root_euler = np.degrees(np.unwrap(Rotation.from_matrix(root_turn).as_euler("xyz"), axis=0))
+    # the bone, its attribute and links: a copy of the hips' with the rest at the parent's frame
+    hips_node = scene.objects[hips]
+    bone = scene.new_id()
+    model = fbxbin.Node(b"Model", [], [copy.deepcopy(c) for c in hips_node.children if c.name != b"Properties70"], True)
+    model.props = [fbxbin.Node.make(b"x", [(b"L", bone)]).props[0], fbxbin.Node.make(b"x", [(b"S", name.encode() + b"\x00\x01Model")]).props[0],
+                   hips_node.props[2]]
+    properties = fbxbin.Node(b"Properties70", [], [fbxbin.p70(b"Lcl Translation", b"Lcl Translation", (0, 0, 0)),
+                                                   fbxbin.p70(b"Lcl Rotation", b"Lcl Rotation", (0, 0, 0)),
+                                                   fbxbin.p70(b"Lcl Scaling", b"Lcl Scaling", (1, 1, 1))], True)
+    model.children.insert(1 if model.children and model.children[0].name == b"Version" else 0, properties)
+    scene.add_object(model)
+    attributes = [c for c, linked in scene.children(hips) if linked is None and scene.objects.get(c) is not None and scene.objects[c].name == b"NodeAttribute"]
+    if attributes:
+        attribute = copy.deepcopy(scene.objects[attributes[0]])
+        attribute.props[0] = fbxbin.Node.make(b"x", [(b"L", scene.new_id())]).props[0]
+        attribute.props[1] = fbxbin.Node.make(b"x", [(b"S", name.encode() + b"\x00\x01NodeAttribute")]).props[0]
+        scene.connect(b"OO", scene.add_object(attribute), bone)
+    parents = [(i, c) for i, c in enumerate(scene.connections_node.children) if c.value(0) == b"OO" and c.value(1) == hips
+               and (c.value(2) == 0 or getattr(scene.objects.get(c.value(2)), "name", None) == b"Model")]  # not a skin's cluster
+    if len(parents) != 1:
+        raise InputError("the hips hang from no single parent in the FBX file", source.path)
+    index, link = parents[0]
+    parent = link.value(2)
+    link.props[2] = fbxbin.Node.make(b"x", [(b"L", bone)]).props[0]
+    scene.links = [(k, c, bone if (k, c, p) == (b"OO", hips, parent) else p, q) for k, c, p, q in scene.links]
+    scene.connect(b"OO", bone, parent)
+    fbxbin.set_curves(scene, bone, layer, b"Lcl Translation", b"T", frame_times, root_translation)
+    fbxbin.set_curves(scene, bone, layer, b"Lcl Rotation", b"R", frame_times, root_euler)
+    fbxbin.set_curves(scene, hips, layer, b"Lcl Translation", b"T", frame_times, hips_local)
+    fbxbin.set_curves(scene, hips, layer, b"Lcl Rotation", b"R", frame_times, hips_euler)
+    with atomic_files(path) as staged:
+        with open(staged, "wb") as handle:
+            handle.write(fbxbin.write(editor.fbx))
+        _check_root_bone(staged, motion, source, name, hips_name, path)
+
+
+def _check_root_bone(staged: str, motion: Motion, source: BlenderSource, name: str, hips_name: str, path: str) -> None:
+    _import(staged)
+    armature = _armature(staged)
+    _use_action(armature, source.take, staged)
+    landed = armature_motion(armature, staged, (source.first_frame, source.first_frame + motion.num_frames - 1))
+    if name not in landed.joint_names or landed.parents[landed.joint_names.index(hips_name)] != landed.joint_names.index(name):
+        raise InputError(f"Blender does not read the bone {name!r} above the hips in the file written; nothing written", path)
+    ours = [landed.joint_names.index(n) for n in motion.joint_names]
+    off = np.abs(landed.global_positions()[:, ours] - motion.global_positions()).max()
+    if off > LANDS_CM:
+        raise InputError(f"the body written lands {off:.3g} cm from the motion's (more than {LANDS_CM} cm); nothing written", path)
 
 
 def _kind(path: str) -> str:

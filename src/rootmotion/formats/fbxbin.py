@@ -199,26 +199,30 @@ class Scene:
     def layers(self, stack: int) -> list[int]:
         return [c for c, _ in self.children(stack) if self.objects.get(c) is not None and self.objects[c].name == b"AnimationLayer"]
 
-    def translation_node(self, model: int, layer: int) -> int | None:
-        """The curve node that animates the model's Lcl Translation in ``layer``."""
-        for child, prop in self.children(model):
+    def translation_node(self, model: int, layer: int, prop: bytes = b"Lcl Translation") -> int | None:
+        """The curve node that animates the model's ``prop`` (Lcl Translation) in ``layer``."""
+        for child, linked in self.children(model):
             node = self.objects.get(child)
-            if node is not None and node.name == b"AnimationCurveNode" and prop == b"Lcl Translation" and (layer, None) in self.parents(child):
+            if node is not None and node.name == b"AnimationCurveNode" and linked == prop and (layer, None) in self.parents(child):
                 return child
         return None
+
+    def property(self, model: int, name: bytes, default):
+        """A model's Properties70 value (a number or a 3-vector)."""
+        properties = self.objects[model].child(b"Properties70")
+        for p in properties.children if properties else []:
+            if p.value(0) == name:
+                values = [p.value(i) for i in range(4, len(p.props))]
+                return np.array(values, dtype=float) if len(values) > 1 else values[0]
+        return default
 
     def curves(self, curve_node: int) -> dict[int, int]:
         """axis (0, 1, 2) -> AnimationCurve id."""
         return {b"XYZ".index(prop[-1:]): c for c, prop in self.children(curve_node)
                 if prop in (b"d|X", b"d|Y", b"d|Z") and self.objects[c].name == b"AnimationCurve"}
 
-    def default_translation(self, model: int) -> np.ndarray:
-        found = np.zeros(3)
-        properties = self.objects[model].child(b"Properties70")
-        for p in properties.children if properties else []:
-            if p.value(0) == b"Lcl Translation":
-                found = np.array([p.value(4), p.value(5), p.value(6)], dtype=float)
-        return found
+    def default_translation(self, model: int, name: bytes = b"Lcl Translation") -> np.ndarray:
+        return np.asarray(self.property(model, name, np.zeros(3)), dtype=float)
 
     def new_id(self) -> int:
         return max([*self.objects, 0]) + 1 + len(self.links)
@@ -282,17 +286,36 @@ def new_curve(scene: Scene, times: np.ndarray, values: np.ndarray) -> int:
     return scene.add_object(curve)
 
 
-def new_translation_node(scene: Scene, model: int, layer: int, default: np.ndarray) -> int:
+def new_translation_node(scene: Scene, model: int, layer: int, default: np.ndarray, kind: bytes = b"T",
+                         prop: bytes = b"Lcl Translation") -> int:
     identifier = scene.new_id()
     properties = Node.make(b"Properties70", [], [
         Node.make(b"P", [(b"S", f"d|{axis}".encode()), (b"S", b"Number"), (b"S", b""), (b"S", b"A"), (b"D", float(value))])
         for axis, value in zip("XYZ", default)])
     properties.closed = True
-    node = Node.make(b"AnimationCurveNode", [(b"L", identifier), (b"S", b"T\x00\x01AnimCurveNode"), (b"S", b"")], [properties])
+    node = Node.make(b"AnimationCurveNode", [(b"L", identifier), (b"S", kind + b"\x00\x01AnimCurveNode"), (b"S", b"")], [properties])
     scene.add_object(node)
     scene.connect(b"OO", identifier, layer)
-    scene.connect(b"OP", identifier, model, b"Lcl Translation")
+    scene.connect(b"OP", identifier, model, prop)
     return identifier
+
+
+def set_curves(scene: Scene, model: int, layer: int, prop: bytes, kind: bytes, times: np.ndarray, values: np.ndarray) -> None:
+    """The model's ``prop`` (Lcl Translation, Lcl Rotation) keyed anew in ``layer``: (N, 3) ``values`` at ``times``."""
+    node = scene.translation_node(model, layer, prop)
+    if node is None:
+        node = new_translation_node(scene, model, layer, values[0], kind, prop)
+    found = scene.curves(node)
+    for axis in range(3):
+        if axis in found:
+            set_curve_keys(scene.objects[found[axis]], times, values[:, axis])
+        else:
+            curve = new_curve(scene, times, values[:, axis])
+            scene.connect(b"OP", curve, node, f"d|{'XYZ'[axis]}".encode())
+
+
+def p70(name: bytes, kind: bytes, values) -> Node:
+    return Node.make(b"P", [(b"S", name), (b"S", kind), (b"S", b""), (b"S", b"A"), *((b"D", float(v)) for v in values)])
 
 
 def frame_rate(document: Document) -> float | None:
