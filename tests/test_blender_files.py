@@ -215,12 +215,13 @@ def _unpacked(packed, folder):
 
 
 @pytest.mark.skipif(not PEER_FILES, reason=f"peer files not found at {PEER}")
-@pytest.mark.parametrize("command", ["estimate", "in-place"])
+@pytest.mark.parametrize("command", ["estimate", "in-place", "root-bone"])
 @pytest.mark.parametrize("packed", PEER_FILES, ids=lambda path: path.name.split("__")[-1].split(".")[0])
 def test_a_peer_file_is_written_with_only_its_root_changed_or_refused_in_one_line(packed, command, tmp_path, capsys):
     source = _unpacked(packed, tmp_path)
     written = tmp_path / "out" / ("written" + "".join(source.suffixes))
-    code = main([command, str(source), "-o", str(written), *(["--jobs", "1"] if command == "estimate" else [])])
+    arguments = {"estimate": ["estimate", "--jobs", "1"], "in-place": ["in-place"], "root-bone": ["estimate", "--jobs", "1", "--root-bone", "root"]}
+    code = main([*arguments[command], str(source), "-o", str(written)])
     error = capsys.readouterr().err.strip().splitlines()
     if code == 2:
         assert len(error) == 1 and source.name in error[0] and "Traceback" not in error[0], error
@@ -228,7 +229,20 @@ def test_a_peer_file_is_written_with_only_its_root_changed_or_refused_in_one_lin
         return
     assert code == 0 and not error, error
     before = rootmotion.load(source)
-    assert_only_the_root_changed(source, written, before.joint_names[before.root], {before.source.take})
+    hips = before.joint_names[before.root]
+    if command != "root-bone":
+        assert_only_the_root_changed(source, written, hips, {before.source.take})
+        return
+    after = rootmotion.load(written, action=before.source.take)
+    assert after.parents[after.joint_names.index(hips)] == after.joint_names.index("root")
+    rest, keys, names = blender_view(source)
+    rest_after, keys_after, names_after = blender_view(written)
+    assert names_after == names
+    for bone in rest:
+        np.testing.assert_allclose(rest_after[bone], rest[bone], atol=1e-5, err_msg=f"rest pose of {bone}")
+    for key, value in keys.items():  # every bone's keys but the hips' in the take estimated
+        if f'pose.bones["{hips}"]' not in key[1]:
+            np.testing.assert_array_equal(keys_after[key], value, err_msg=str(key))
 
 
 def test_a_quadruped_is_refused_not_estimated(tmp_path, capsys):
