@@ -308,3 +308,20 @@ def test_root_motion_is_a_root_bone_above_the_hips_and_comes_off_again(made, nam
     np.testing.assert_allclose(still.global_positions(), world - travel[:, None], atol=0.01)
 
 
+
+
+def test_in_place_of_every_action_writes_them_all_into_one_file(made, tmp_path, capsys):
+    source, written = made["actions.glb"], tmp_path / "still.glb"
+    assert main(["in-place", str(source), "--action", "all", "-o", str(written)]) == 0
+    assert_only_the_root_changed(source, written, "Hips", {"walk", "stand"})
+    for take in ("walk", "stand"):
+        hips = rootmotion.load(written, action=take).global_positions()[:, 0]
+        np.testing.assert_allclose(hips[:, [0, 2]], hips[:1, [0, 2]].repeat(len(hips), 0), atol=0.01)
+
+
+def test_inspect_lists_every_action_with_its_frames_and_rate(made, capsys):
+    assert main(["inspect", str(made["actions.glb"])]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "(action stand)" in lines[0]
+    assert [line.split(":")[0].strip() for line in lines[1:]] == ["action stand", "action walk"]
+    assert all("at 24 fps" in line for line in lines[1:])

@@ -85,8 +85,10 @@ def blender_output():
     sys.stdout.flush()
     sys.stderr.flush()
     saved = os.dup(1), os.dup(2)
-    with tempfile.TemporaryFile() as sink:
-        os.dup2(sink.fileno(), 1)
+    import io
+
+    with tempfile.TemporaryFile() as sink, contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        os.dup2(sink.fileno(), 1)  # C's prints, and Python's where sys.stdout is the terminal's
         os.dup2(sink.fileno(), 2)
         try:
             yield
