@@ -685,9 +685,9 @@ def _snapped(times: np.ndarray, keys: np.ndarray, within) -> np.ndarray:
     its frame times (Blender's FBX exporter puts 60 fps keys 183 ticks late) is not a new key."""
     if len(keys) == 0:
         return times
-    nearest = keys[np.clip(np.searchsorted(keys, times), 1, len(keys) - 1) - 1 + 0]
-    after = keys[np.clip(np.searchsorted(keys, times), 0, len(keys) - 1)]
-    best = np.where(np.abs(after - times) < np.abs(nearest - times), after, nearest)
+    place = np.searchsorted(keys, times)
+    before, after = keys[np.clip(place - 1, 0, len(keys) - 1)], keys[np.clip(place, 0, len(keys) - 1)]
+    best = np.where(np.abs(after - times) < np.abs(before - times), after, before)
     return np.where(np.abs(best - times) <= within, best, times).astype(times.dtype)
 
 
