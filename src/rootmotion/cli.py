@@ -40,6 +40,7 @@ def _inspect(args: argparse.Namespace) -> int:
             print(error.about_file(path) if isinstance(error, InputError) else error, file=sys.stderr)
             failed += 1
             continue
+        takes = _takes_of(path)
         rows.append(
             {
                 "file": path,
@@ -51,6 +52,7 @@ def _inspect(args: argparse.Namespace) -> int:
                 "units": next((name for name, factor in UNITS.items() if factor == scale), f"{scale:g} cm"),
                 "skeleton_height_cm": round(motion.skeleton_height() * scale, 2),
                 "distance_travelled_cm": round(motion.distance_travelled() * scale, 2),
+                **({"action": motion.source.take, "actions": takes} if takes else {}),
             }
         )
     if args.json:
@@ -61,8 +63,46 @@ def _inspect(args: argparse.Namespace) -> int:
                 f"{row['file']}: {row['frames']} frames at {row['fps']:g} fps ({row['duration_s']:.2f} s), "
                 f"{row['joints']} joints, root {row['root']}, skeleton height {row['skeleton_height_cm']:.1f} cm, "
                 f"travelled {row['distance_travelled_cm']:.1f} cm" + _unit_note(row["units"])
+                + (f" (action {row['action']})" if "action" in row else "")
             )
+            for take in row.get("actions", []):
+                print(f"  action {take['name']}: frames {take['first_frame']}-{take['last_frame']} at {take['fps']:g} fps "
+                      f"({take['duration_s']:.2f} s)" + (" (read above; others with --action NAME)" if take["name"] == row["action"] else ""))
     return EXIT_BAD_INPUT if failed else 0
+
+
+def _takes_of(path: str) -> list[dict]:
+    """Every action (take) of an FBX or glTF file with its frame range and rate; [] for other files."""
+    from .formats import BLENDER_SUFFIXES
+
+    if not path.lower().endswith(BLENDER_SUFFIXES):
+        return []
+    import bpy
+
+    from .formats.blender import _armature, actions
+
+    armature = _armature(path)  # the scene load() left
+    fps = bpy.context.scene.render.fps / bpy.context.scene.render.fps_base
+    return [{"name": name, "first_frame": first, "last_frame": last, "fps": fps, "duration_s": round((last - first) / fps, 4)}
+            for name, first, last in actions(armature, path)]
+
+
+def _default_action_note(pairs: list[tuple[str, str]], action: str | None) -> None:
+    """One line for each FBX or glTF file of several actions read without --action: which one."""
+    from .formats import BLENDER_SUFFIXES
+
+    if action is not None:
+        return
+    for source, _ in pairs:
+        if source.lower().endswith(BLENDER_SUFFIXES):
+            from .formats.blender import default_take, file_takes
+
+            try:
+                takes = file_takes(source)
+                if len(takes) > 1:
+                    print(f"{source}: action {default_take(source)} of {len(takes)} ({', '.join(takes)}); choose with --action NAME or all")
+            except RootmotionError:
+                pass  # said when the file is read
 
 
 def _unit_note(units: str) -> str:
@@ -292,18 +332,21 @@ def _estimate(args: argparse.Namespace) -> int:
     pairs = _inputs_and_targets(args, "-root")
     options = _estimate_options(args).replace(keep_start=not args.origin, keep_height=args.keep_height, fps=args.fps, units=args.units,
                                               root_bone=args.root_bone, joint_map=load_joint_map(args.joint_map) if args.joint_map else None,
-                                              asf=args.asf, strict=args.strict)
+                                              asf=args.asf, strict=args.strict,
+                                              action=args.action, keep_sway=args.keep_sway)
     estimator = resolve_estimator(args.model)
     from .pretrained import terms
 
     print(f"model: {args.model} ({terms(args.model, getattr(estimator, 'licence', None))})")
     jobs = default_jobs() if args.jobs is None else args.jobs
+    _default_action_note(pairs, args.action)
     failed = 0
-    for done in estimate_files(pairs, estimator, options, jobs):
+    results, say = _with_progress(estimate_files(pairs, estimator, options, jobs), len(pairs), args.quiet)
+    for done in results:
         for warning in done.warnings:
-            print(f"warning: {warning}", file=sys.stderr)
+            say(f"warning: {warning}", file=sys.stderr)
         if done.error is not None:
-            print(done.error, file=sys.stderr)
+            say(done.error, file=sys.stderr)
             failed += 1
             continue
         roots, stem = done.estimated.root_positions, strip_motion_suffix(done.target)
@@ -317,27 +360,55 @@ def _estimate(args: argparse.Namespace) -> int:
             times = np.arange(len(roots)) / done.estimated.fps
             rows = [f"{i},{t:.6f},{x:.4f},{y:.4f},{z:.4f}" for i, (t, (x, y, z)) in enumerate(zip(times, roots))]
             atomic_write(stem + ".root.csv", ("frame,time_s,x_cm,y_cm,z_cm\n" + "\n".join(rows) + "\n").encode())
-        print(f"{done.source} -> {done.target}")
+        say(f"{done.source} -> {done.target}")
     return EXIT_BAD_INPUT if failed else 0
 
 
 def _in_place(args: argparse.Namespace) -> int:
     import os
 
-    from .estimation.rootbone import to_in_place
-    from .formats import load_motion
 
     failed = 0
-    for source, target in _inputs_and_targets(args, "-inplace"):
+    pairs = _inputs_and_targets(args, "-inplace")
+    _default_action_note(pairs, args.action)
+    results, say = _with_progress(pairs, len(pairs), args.quiet)
+    for source, target in results:
         try:
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
-            to_in_place(load_motion(source, args.asf), args.root_bone).save(target)
+            _write_in_place(source, target, args.root_bone, args.action, args.asf)
         except RootmotionError as error:
-            print(error.about_file(source) if isinstance(error, InputError) else error, file=sys.stderr)
+            say(error.about_file(source) if isinstance(error, InputError) else error, file=sys.stderr)
             failed += 1
             continue
-        print(f"{source} -> {target}")
+        say(f"{source} -> {target}")
     return EXIT_BAD_INPUT if failed else 0
+
+
+def _with_progress(items, total: int, quiet: bool):
+    """``items`` with a progress bar (files done, time left) on the terminal for several files,
+    and the print that keeps lines above it; as they are when quiet, alone, or not on a terminal."""
+    if quiet or total < 2 or not (sys.stdout.isatty() and sys.stderr.isatty()):
+        return items, print
+    from tqdm import tqdm
+
+    bar = tqdm(items, total=total, unit="file", file=sys.stderr, dynamic_ncols=True)
+    return bar, lambda text, file=sys.stdout: bar.write(str(text), file=file)
+
+
+def _write_in_place(source: str, target: str, root_bone: str | None, action: str | None, asf: str | None = None) -> None:
+    from .estimation.rootbone import to_in_place
+    from .formats import BLENDER_SUFFIXES, load, load_motion
+
+    if action is None or not source.lower().endswith(BLENDER_SUFFIXES):
+        if action is not None:
+            raise InputError("--action is for FBX and glTF files", source)
+        to_in_place(load_motion(source, asf), root_bone).save(target)
+        return
+    from .formats.blender import file_takes, write_blender
+
+    takes = file_takes(source) if action == "all" else [action]
+    motions = [load(source, action=take) for take in takes]
+    write_blender([to_in_place(m, root_bone) for m in motions if m.source.take is not None], target)
 
 
 def _target(path, out: str | None, single_file: bool, suffix: str, under: str) -> str:
@@ -481,6 +552,7 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_argument("--units", metavar=UNITS_METAVAR,
                          help="the files' length unit (default: told from the skeleton's leg length); lengths are shown in cm")
     inspect.add_argument("--asf", metavar="FILE", help="the ASF skeleton of AMC files (default: found beside each)")
+    _add_verbose_argument(inspect)
     inspect.set_defaults(run=_inspect)
 
     generate = commands.add_parser("generate", help="write a procedural walk or run with a known root")
@@ -509,6 +581,8 @@ def build_parser() -> argparse.ArgumentParser:
                           help="files estimated at once, in worker processes (default: the cores; 1: in this process)")
     estimate.add_argument("--root-bone", metavar="NAME", help="put the travel on a root bone on the ground for game engines (the hips' "
                           "parent if it is so named, else a new top joint), the hips relative to it")
+    estimate.add_argument("--keep-sway", action="store_true", help="with --root-bone: the hips' whole ground position on the bone, "
+                          "the gait's side-to-side sway included (default: their path smoothed, as engines extract root motion)")
     estimate.add_argument("--overwrite", action="store_true", help="allow an output to replace its input (the original root is lost)")
     estimate.add_argument("--npz", action="store_true", help="also write the root positions (.root.npz beside each output)")
     estimate.add_argument("--csv", action="store_true", help="also write the root positions (.root.csv beside each output)")
@@ -517,6 +591,9 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("--asf", metavar="FILE", help="the ASF skeleton of AMC files (default: found beside each)")
     estimate.add_argument("--strict", action="store_true", help="refuse an estimate whose body cannot be (under the floor, floating, "
                           "sliding as on a treadmill, left and right crossed: warnings otherwise), nothing written, exit 2")
+    _add_action_argument(estimate)
+    estimate.add_argument("--quiet", action="store_true", help="no progress bar (shown on a terminal for several files)")
+    _add_verbose_argument(estimate)
     estimate.set_defaults(run=_estimate)
 
     train = commands.add_parser("train", help="train a model (paper defaults; resumable; torchrun for DDP)")
@@ -587,6 +664,9 @@ def build_parser() -> argparse.ArgumentParser:
     in_place.add_argument("--root-bone", metavar="NAME", help="the root bone that carries the travel (default: the root's own)")
     in_place.add_argument("--overwrite", action="store_true", help="allow an output to replace its input")
     in_place.add_argument("--asf", metavar="FILE", help="the ASF skeleton of AMC files (default: found beside each)")
+    _add_action_argument(in_place)
+    in_place.add_argument("--quiet", action="store_true", help="no progress bar (shown on a terminal for several files)")
+    _add_verbose_argument(in_place)
     in_place.set_defaults(run=_in_place)
     plot = commands.add_parser("plot", help="picture of the root path and height of a clip against others (where they drift, where feet slide)")
     plot.add_argument("clip", metavar="CLIP", help="the reference (ground truth or the input): .bvh, .bvh.gz, .amc, .amc.gz or .npz")
@@ -608,6 +688,15 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--asf", metavar="FILE", help="the ASF skeleton of AMC files (default: found beside each)")
     render.set_defaults(run=_render)
     return parser
+
+
+def _add_verbose_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--verbose", action="store_true", help="FBX and glTF: show Blender's own output (its importers' messages)")
+
+
+def _add_action_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--action", metavar="NAME|all", help="FBX and glTF: the action (take) to process, by the name inspect "
+                        "lists, or all of them, each in the same output file (default: the file's first; said when there are several)")
 
 
 def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> None:
@@ -660,6 +749,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, _terminate)
     if not isinstance(warnings.showwarning, functools.partial):
         warnings.showwarning = functools.partial(_show_warning, _default=warnings.showwarning)
+    if getattr(args, "verbose", False):
+        from .formats import blender
+
+        blender.VERBOSE = True
     run: Callable[[argparse.Namespace], int] = args.run
     try:
         return run(args)

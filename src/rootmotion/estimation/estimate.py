@@ -391,7 +391,7 @@ def estimate_and_check(motion: Motion, estimator, options: EstimateOptions) -> t
     roots = on_clip_frames(roots, estimator.fps, clip.fps, clip.num_frames)
     _, local = place_root(roots, root_track(clip, features.joint), options.keep_start, options.keep_height)
     estimated = motion.replace(root_positions=local / scale)
-    return (estimated if options.root_bone is None else to_root_motion(estimated, options.root_bone, features.joint)), found
+    return (estimated if options.root_bone is None else to_root_motion(estimated, options.root_bone, features.joint, options.keep_sway)), found
 
 
 def root_track(motion: Motion, joint: int | None = None) -> tuple:

@@ -36,7 +36,10 @@ class EstimateOptions:
     the file's unit, a name ("cm", "m", "mm", "inch", "cgspeed") or centimetres per unit
     (None: told from the skeleton, :mod:`rootmotion.units`); the result is written in it.
     ``root_bone``: put the travel on a root bone of this name for game engines
-    (:mod:`.rootbone`). ``asf``: the skeleton file of AMC inputs (None: found beside each;
+    (:mod:`.rootbone`); ``keep_sway``: the hips' whole ground position on it, the gait's sway
+    included (else their path smoothed, as engines extract root motion). ``action``: the take of an FBX or glTF file to estimate, by name, or
+    "all" (None: the file's first).
+    ``asf``: the skeleton file of AMC inputs (None: found beside each;
     other formats ignore it). ``checks``: warn where the estimated body does what a body
     cannot (:mod:`.plausibility`: under the floor, floating, sliding, left and right
     crossed), naming the frames; ``strict``: refuse such an estimate instead (nothing written)."""
@@ -59,6 +62,8 @@ class EstimateOptions:
     asf: str | None = None
     checks: bool = True
     strict: bool = False
+    keep_sway: bool = False
+    action: str | None = None
 
     def __post_init__(self) -> None:
         if self.precision not in PRECISIONS:

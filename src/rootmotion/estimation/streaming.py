@@ -21,12 +21,12 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..errors import InputError
-from ..formats import load_motion
+from ..formats import BLENDER_SUFFIXES, load, load_motion
 from ..formats.bvh import BVHFrames
 from ..kinematics.resample import resample_at, sample_times
 from ..motion import Motion
 from ..units import cm_per_unit, scaled
-from .estimate import (estimate_and_check, feature_function, on_clip_frames, place_root, report_implausible, resolve_estimator,
+from .estimate import (estimate, estimate_and_check, feature_function, on_clip_frames, place_root, report_implausible, resolve_estimator,
                        root_track, stitched_and_checked)
 from .options import EstimateOptions, options_from
 
@@ -70,6 +70,10 @@ def _estimate_file(source: str, target: str, estimator, block_bytes: int, option
             return _estimate_bvh(source, target, estimator, block_bytes, options)
         except _NotStreamable:
             pass
+    if options.root_bone is not None and target.lower().endswith(BLENDER_SUFFIXES):
+        return _estimate_root_bone(source, target, estimator, options)
+    if options.action is not None and source.lower().endswith(BLENDER_SUFFIXES):
+        return _estimate_takes(source, target, estimator, options)
     motion = load_motion(source, options.asf)
     scale = cm_per_unit(motion, options.units)  # told once, for the estimate and what it reports
     estimated, found = estimate_and_check(motion, estimator, options.replace(units=scale))
@@ -78,6 +82,38 @@ def _estimate_file(source: str, target: str, estimator, block_bytes: int, option
     clip_fps = motion.fps if options.fps is None else options.fps
     _, root = scaled(estimated, scale).forward_kinematics([estimated.root])
     return Estimated(root[:, 0], clip_fps, estimated.joint_names[estimated.root])
+
+
+def _estimate_root_bone(source: str, target: str, estimator, options: EstimateOptions) -> Estimated:
+    """An FBX or glTF take estimated, its travel and facing written on a new root bone above the hips."""
+    from ..formats.blender import write_root_bone
+
+    if options.action == "all":
+        raise InputError("--root-bone takes one --action at a time", source)
+    motion = load(source, action=options.action)
+    scale = cm_per_unit(motion, options.units)
+    estimated = estimate(motion, estimator, options.replace(units=scale, root_bone=None))
+    write_root_bone(estimated, target, options.root_bone, options.keep_sway)
+    _, root = scaled(estimated, scale).forward_kinematics([estimated.root])
+    return Estimated(root[:, 0], motion.fps if options.fps is None else options.fps, options.root_bone)
+
+
+def _estimate_takes(source: str, target: str, estimator, options: EstimateOptions) -> Estimated:
+    """An FBX or glTF file's take ``options.action``, or every take ("all"), estimated and
+    written into one file (each take's root keys replaced)."""
+    from ..formats.blender import file_takes, write_blender
+
+    takes = file_takes(source) if options.action == "all" else [options.action]
+    motions = [load(source, action=take) for take in takes]
+    if options.action == "all":
+        motions = [m for m in motions if m.source.take is not None and m.num_frames > 1]
+    if not motions:
+        raise InputError("no action with more than one frame to estimate", source)
+    scale = cm_per_unit(motions[0], options.units)
+    estimated = [estimate(m, estimator, options.replace(units=scale)) for m in motions]
+    write_blender(estimated, target)
+    _, root = scaled(estimated[0], scale).forward_kinematics([estimated[0].root])
+    return Estimated(root[:, 0], motions[0].fps if options.fps is None else options.fps, estimated[0].joint_names[estimated[0].root])
 
 
 def _estimate_bvh(source: str, target: str, estimator, block_bytes: int, options: EstimateOptions) -> Estimated:
