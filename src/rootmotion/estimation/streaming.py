@@ -82,7 +82,7 @@ def _estimate_file(source: str, target: str, estimator, block_bytes: int, option
 def _estimate_bvh(source: str, target: str, estimator, block_bytes: int, options: EstimateOptions) -> Estimated:
     with BVHFrames(source, block_bytes) as frames:
         frames.fps = frames.fps if options.fps is None else float(options.fps)
-        if frames.frames > frames.most_frames():
+        if not 0 < frames.frames <= frames.most_frames():
             raise _NotStreamable  # a header that lies: no room made for its count
         features = _StreamedFeatures(frames, estimator, options.joint_map, options.units)
         if not frames.root_has_position_channels():
@@ -128,6 +128,8 @@ class _StreamedFeatures:
             if motion is None:
                 return False
             motion = scaled(motion, self.scale)
+        if self.frames.frames_read > self.frames.frames:
+            raise _NotStreamable  # more frame lines than the header says: read whole (up to the size limit), with a warning
         self.buffer.append(motion)
         self.tracks.append(root_track(motion, self.joint))
         return True

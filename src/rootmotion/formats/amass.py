@@ -94,6 +94,25 @@ def read_amass(path: str | os.PathLike) -> Motion:
     )
 
 
+def _check_unpacked_size(path: str) -> None:
+    """Refuse an archive whose arrays we read unpack to more than the size limit (a zip bomb),
+    before any is unpacked: the zip's directory says each one's size, and reading stops there."""
+    import zipfile
+
+    from . import check_regular_file, max_file_bytes, too_large
+
+    check_regular_file(path)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            size = sum(info.file_size for info in archive.infolist() if info.filename.removesuffix(".npy") in _KEYS)
+    except (zipfile.BadZipFile, ValueError, EOFError):
+        return  # not a zip: np.load says what it is
+    except OSError as error:
+        raise InputError(f"cannot read file ({error.strerror or error})", path) from None
+    if size > max_file_bytes():
+        raise InputError(f"its arrays unpack to {too_large('')[1:]}", path)
+
+
 def _load_arrays(path: str) -> dict[str, np.ndarray]:
     """The arrays we use, read out of the archive now, while its errors can still be mapped.
 
@@ -102,6 +121,7 @@ def _load_arrays(path: str) -> dict[str, np.ndarray]:
     archives raise a zoo of exception types (zipfile, zlib, numpy's header parser), hence
     the broad ``except`` clauses, each around one read.
     """
+    _check_unpacked_size(path)
     try:
         archive = np.load(path, allow_pickle=False)
     except OSError as error:

@@ -68,7 +68,7 @@ import numpy as np
 from ..errors import InputError
 from ..kinematics import quaternions as quat
 from ..motion import Motion
-from . import strip_motion_suffix, text_bytes
+from . import read_text_file, strip_motion_suffix, text_bytes
 from .bvh import MAX_VALUE, _WHITESPACE, _decode
 
 DEFAULT_FPS = 120.0
@@ -161,17 +161,8 @@ class AMCLayout:
 
 
 def _read_bytes(path: str, what: str) -> bytes:
-    try:
-        with open(path, "rb") as file:
-            data = file.read()
-    except OSError as error:
-        raise InputError(f"cannot read {what} ({error.strerror or error})", path) from None
-    if data[:2] == b"\x1f\x8b":
-        try:
-            data = gzip.decompress(data)
-        except (OSError, EOFError, gzip.BadGzipFile) as error:
-            raise InputError(f"broken gzip data ({error})", path) from None
-    return data
+    """The decoded file, within the limits of :func:`~rootmotion.formats.read_text_file`."""
+    return read_text_file(path, f"an {what}")
 
 
 _ASF_CACHE: dict[tuple, ASFSkeleton] = {}  # a dataset reads each skeleton once, not once per clip
@@ -188,7 +179,7 @@ def read_asf(path: str | os.PathLike) -> ASFSkeleton:
         key = None
     if key in _ASF_CACHE:
         return _ASF_CACHE[key]
-    data = _read_bytes(path, "file")
+    data = _read_bytes(path, "ASF")
     try:
         skeleton = parse_asf(data)
     except InputError as error:
@@ -204,7 +195,7 @@ def read_amc(path: str | os.PathLike, asf: str | os.PathLike | ASFSkeleton | Non
     """Read an ``.amc`` or ``.amc.gz`` file with its skeleton: ``asf`` (a path or a parsed
     :class:`ASFSkeleton`), else the ASF :func:`find_asf` finds. ``fps`` defaults to 120."""
     path = os.fspath(path)
-    data = _read_bytes(path, "file")
+    data = _read_bytes(path, "AMC")
     if isinstance(asf, ASFSkeleton):
         skeleton, asf_path = asf, None
     else:
@@ -975,7 +966,7 @@ def _skeleton_to_place(motion: Motion, amc_path: str) -> tuple[str, bytes] | Non
     found = _found_asf(amc_path)
     if found is not None and os.path.samefile(found, source):  # written beside its own: nothing to read
         return None
-    if found is not None and _read_bytes(found, "ASF file") == _read_bytes(source, "ASF file"):  # an identical copy
+    if found is not None and _read_bytes(found, "ASF") == _read_bytes(source, "ASF"):  # an identical copy
         return None
     target = os.path.join(os.path.dirname(os.path.abspath(amc_path)), os.path.basename(source))
     if os.path.exists(target) or _found_asf(amc_path, target) != target:

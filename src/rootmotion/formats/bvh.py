@@ -43,7 +43,7 @@ import numpy as np
 from ..errors import InputError, InputWarning
 from ..kinematics import quaternions as quat
 from ..motion import Motion
-from . import strip_motion_suffix, text_bytes
+from . import BOM, MAX_LINE_BYTES, DecodedReader, longest_line, read_text_file, strip_motion_suffix, text_bytes, too_long_line
 
 _POSITION = {"xposition": 0, "yposition": 1, "zposition": 2}
 _ROTATION = {"xrotation": "X", "yrotation": "Y", "zrotation": "Z"}
@@ -59,6 +59,8 @@ _STATIC_TOLERANCE = 1e-4
 # (still exact to 1e-9 degrees). Beyond it forward kinematics loses the millimetre, and
 # near float64's limit it overflows into NaN.
 MAX_VALUE = 1e7
+_MOTION_LINE = re.compile(rb"^[ \t]*MOTION[ \t]*\r?$", flags=re.MULTILINE | re.IGNORECASE)
+_MAX_HEADER_BYTES = 1 << 26  # 64 MiB of HIERARCHY: a 100,000-joint rig
 
 
 @dataclasses.dataclass
@@ -82,18 +84,10 @@ class BVHLayout:
 
 
 def read_bvh(path: str | os.PathLike) -> Motion:
-    """Read a ``.bvh`` or gzip-compressed ``.bvh.gz`` file (gzip is detected by content)."""
+    """Read a ``.bvh`` or gzip-compressed ``.bvh.gz`` file (gzip is detected by content),
+    within the limits of :func:`~rootmotion.formats.read_text_file`."""
     path = os.fspath(path)
-    try:
-        with open(path, "rb") as file:
-            data = file.read()
-    except OSError as error:
-        raise InputError(f"cannot read file ({error.strerror or error})", path) from None
-    try:
-        if data[:2] == b"\x1f\x8b":
-            data = gzip.decompress(data)
-    except (OSError, EOFError, gzip.BadGzipFile) as error:
-        raise InputError(f"broken gzip data ({error})", path) from None
+    data = read_text_file(path, "a BVH")
     try:
         motion = parse_bvh(data, path)
     except InputError as error:
@@ -106,7 +100,7 @@ def parse_bvh(data: bytes | str, path: str | None = None) -> Motion:
     """Parse BVH text (bytes or str). Errors are :class:`InputError` naming the line;
     ``path`` names the file in warnings."""
     data = text_bytes(data, "a BVH")
-    match = re.search(rb"^[ \t]*MOTION[ \t]*\r?$", data, flags=re.MULTILINE | re.IGNORECASE)
+    match = _MOTION_LINE.search(data)
     if match is None:
         if not data.lstrip().upper().startswith(b"HIERARCHY"):
             raise InputError("not a BVH file: it does not start with HIERARCHY", line=1)
@@ -133,36 +127,53 @@ class BVHFrames:
 
     def __init__(self, path: str | os.PathLike, block_bytes: int = 1 << 23):
         self.path, self.block_bytes = os.fspath(path), block_bytes
-        try:
-            self._raw = open(self.path, "rb")
-        except OSError as error:
-            raise InputError(f"cannot read file ({error.strerror or error})", self.path) from None
+        self._reader = DecodedReader(self.path)  # the size limit holds here too
+        self._raw, self._carried, self._lines, self.old_mac = self._reader.raw, 0, 1, False
         try:
             self._header()
         except BaseException:
             self.close()
             raise
 
+    def _read(self, size: int) -> bytes:
+        """Decoded bytes, refused at the first line longer than MAX_LINE_BYTES; CR line ends
+        read as LF in a file that has no LF (old Mac)."""
+        chunk = self._reader.read(size)
+        if b"\x00" in chunk:
+            raise InputError("binary data, not a BVH text file", self.path)
+        longest, start, self._carried = longest_line(chunk, self._carried)
+        if longest > MAX_LINE_BYTES:
+            raise too_long_line(self._lines + chunk.count(b"\n", 0, start)).at(self.path)
+        if self.old_mac:
+            chunk = chunk.replace(b"\r", b"\n")
+        self._lines += chunk.count(b"\n")
+        return chunk
+
     def _header(self) -> None:
-        try:
-            raw = self._raw
-            self._file = gzip.GzipFile(fileobj=raw) if raw.read(2) == b"\x1f\x8b" else raw
-            raw.seek(0)
-            data = b""
-            while True:  # up to the MOTION line and the Frame Time line after it
-                chunk = self._file.read(1 << 16)
-                data += chunk
-                match = re.search(rb"^[ \t]*MOTION[ \t]*\r?$", data, flags=re.MULTILINE | re.IGNORECASE)
-                if not chunk or (match and re.search(rb"^[ \t]*frame[ \t]*time[^\n]*\n", data[match.end():], re.MULTILINE | re.IGNORECASE)):
-                    break
-        except (EOFError, gzip.BadGzipFile) as error:
-            raise InputError(f"broken gzip data ({error})", self.path) from None
-        except OSError as error:
-            raise InputError(f"cannot read file ({error.strerror or error})", self.path) from None
+        """Read up to the MOTION line and the two lines after it (Frames, Frame Time), each
+        byte looked at once."""
+        data, searched, match = bytearray(), 0, None
+        while True:
+            chunk = self._read(1 << 16)
+            if not data and b"\r" in chunk and b"\n" not in chunk:
+                self.old_mac, chunk = True, chunk.replace(b"\r", b"\n")
+            data += chunk
+            if match is None:
+                complete = len(data) if not chunk else data.rfind(b"\n") + 1
+                match = _MOTION_LINE.search(data, searched, complete)
+                searched = max(searched, complete)
+            if match is not None and (not chunk or _lines_after(data, match.end(), 2)):
+                break
+            if not chunk:
+                break
+            if match is None and len(data) > _MAX_HEADER_BYTES:
+                raise InputError(f"no MOTION line in the first {_MAX_HEADER_BYTES >> 20} MiB: not a BVH file", self.path)
+        data = bytes(data)
+        skip = len(BOM) if data.startswith(BOM) else 0
         try:
             if b"\x00" in data or match is None:
                 parse_bvh(data)  # names the problem
-            header = _decode(data[: match.start()])
+            header = _decode(data[skip: match.start()])
             self.skeleton = _parse_hierarchy(header)
             self.frames, self.frame_time, self.fps, self.frames_line, self.first_line, rest = _parse_motion_header(
                 data[match.end():], header.count("\n") + 1)
@@ -180,9 +191,7 @@ class BVHFrames:
         self.close()
 
     def close(self) -> None:
-        if getattr(self, "_file", None) is not None:
-            self._file.close()
-        self._raw.close()
+        self._reader.close()
 
     def blocks(self) -> Iterator[tuple[int, bytes, bool]]:
         """``(first line number, text of whole frame lines, whether it is the last)``; one
@@ -204,16 +213,13 @@ class BVHFrames:
             chunk = following
 
     def _read_chunk(self) -> bytes:
-        try:
-            return self._file.read(self.block_bytes)
-        except (EOFError, gzip.BadGzipFile) as error:
-            raise InputError(f"broken gzip data ({error})", self.path) from None
+        return self._read(self.block_bytes)
 
     def most_frames(self) -> int:
         """The most frame lines the file's size leaves room for (each value takes at least
         two bytes; deflate packs at most 1032 bytes into one): a Frames count above it is
         a header that lies, not a clip to make room for."""
-        size = os.fstat(self._raw.fileno()).st_size * (1032 if self._file is not self._raw else 1)
+        size = os.fstat(self._raw.fileno()).st_size * (1032 if self._reader.compressed else 1)
         return size // (2 * max(self.channels, 1)) + 1
 
     def motions(self) -> Iterator[Motion]:
@@ -266,6 +272,14 @@ class BVHFrames:
             for (_, block, _), count in zip(copy.blocks(), self.block_frames):
                 out.write(_splice(block, copy.channels, columns, values[done : done + count]))
                 done += count
+
+
+def _lines_after(data: bytearray, start: int, count: int) -> bool:
+    """Whether ``data`` holds ``count`` complete non-blank lines after the line ``start`` is on
+    (or a megabyte of blank ones: the header reader then says what is missing)."""
+    if len(data) - start > 1 << 20:
+        return True
+    return sum(1 for line in bytes(data[start:]).split(b"\n")[1:-1] if line.strip()) >= count
 
 
 def _decode(data: bytes) -> str:
@@ -418,8 +432,6 @@ def _parse_motion_header(data: bytes, motion_line: int):
         frames = int(frames_text)
     except ValueError:
         raise InputError(f"Frames is not a whole number: {frames_text!r}", line=frames_line) from None
-    if frames <= 0:
-        raise InputError("the file has zero frames", line=frames_line)
     time_text, time_line = fields["frame time"]
     try:
         frame_time = float(time_text)
@@ -487,10 +499,13 @@ def _name_bad_line(block: bytes, frames: int | None, channels: int, first_line: 
 def _check_count(announced: int, found: int, frames_line: int, first_line: int, path: str | None) -> None:
     """No frame lines is an error; a Frames count that disagrees with the complete frame
     lines is a warning (Blender's importer reads the lines too)."""
+    said = f"{announced}, a negative count," if announced < 0 else f"{announced}"
     if not found:
-        raise InputError(f"no frame lines after Frame Time ({announced} announced)", path, first_line)
+        announced_text = (f"{announced} announced" if announced > 0 else "Frames says 0: the file has zero frames" if announced == 0
+                          else f"Frames says {announced}, a negative count")
+        raise InputError(f"no frame lines after Frame Time ({announced_text})", path, first_line)
     if found != announced:
-        warnings.warn(InputWarning(f"Frames says {announced} but the file has {found} frame lines; read {found}", path, frames_line),
+        warnings.warn(InputWarning(f"Frames says {said} but the file has {found} frame lines; read {found}", path, frames_line),
                       stacklevel=2)
 
 
