@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from typing import Callable, Sequence
 
@@ -302,16 +303,21 @@ def _estimate(args: argparse.Namespace) -> int:
             failed += 1
             continue
         roots, stem = done.estimated.root_positions, strip_motion_suffix(done.target)
-        if args.npz:
-            import io
+        try:
+            if args.npz:
+                import io
 
-            buffer = io.BytesIO()
-            np.savez(buffer, root_positions=roots, fps=done.estimated.fps, root=done.estimated.root)
-            atomic_write(stem + ".root.npz", buffer.getvalue())
-        if args.csv:
-            times = np.arange(len(roots)) / done.estimated.fps
-            rows = [f"{i},{t:.6f},{x:.4f},{y:.4f},{z:.4f}" for i, (t, (x, y, z)) in enumerate(zip(times, roots))]
-            atomic_write(stem + ".root.csv", ("frame,time_s,x_cm,y_cm,z_cm\n" + "\n".join(rows) + "\n").encode())
+                buffer = io.BytesIO()
+                np.savez(buffer, root_positions=roots, fps=done.estimated.fps, root=done.estimated.root)
+                atomic_write(stem + ".root.npz", buffer.getvalue())
+            if args.csv:
+                times = np.arange(len(roots)) / done.estimated.fps
+                rows = [f"{i},{t:.6f},{x:.4f},{y:.4f},{z:.4f}" for i, (t, (x, y, z)) in enumerate(zip(times, roots))]
+                atomic_write(stem + ".root.csv", ("frame,time_s,x_cm,y_cm,z_cm\n" + "\n".join(rows) + "\n").encode())
+        except RootmotionError as error:  # a full disk: this file fails, the rest go on
+            print(error, file=sys.stderr)
+            failed += 1
+            continue
         print(f"{done.source} -> {done.target}")
     return EXIT_BAD_INPUT if failed else 0
 
@@ -327,12 +333,22 @@ def _in_place(args: argparse.Namespace) -> int:
         try:
             os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
             to_in_place(load(source), args.root_bone).save(target)
-        except RootmotionError as error:
-            print(error.about_file(source) if isinstance(error, InputError) else error, file=sys.stderr)
+        except (RootmotionError, OSError) as error:
+            print(_one_line(error, source, target), file=sys.stderr)
             failed += 1
             continue
         print(f"{source} -> {target}")
     return EXIT_BAD_INPUT if failed else 0
+
+
+def _one_line(error: Exception, source: str, target: str) -> str:
+    """A failure of one file of a batch as its line: an input error naming the input, an OS
+    error the file it names (else the output)."""
+    from .errors import os_problem
+
+    if isinstance(error, InputError):
+        return str(error.about_file(source))
+    return os_problem(error, target) if isinstance(error, OSError) else str(error)
 
 
 def _target(path, out: str | None, single_file: bool, suffix: str, under: str) -> str:
@@ -351,40 +367,93 @@ def _target(path, out: str | None, single_file: bool, suffix: str, under: str) -
     return os.path.join(out, under)
 
 
-def _smoothing(text: str) -> float | str:
-    if text == "auto":
-        return text
-    try:
-        value = float(text)
-    except ValueError:
-        value = -1.0
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f"must be auto or a number of frames (0 or more), got {text}")
-    return value
+class _Ranged:
+    """An argparse type: a number from ``low`` to ``high`` (both included unless ``above``
+    says ``low`` is not), refused in one line naming the range; ``words`` are accepted as
+    they are (``auto``). The range is also shown in ``--help`` (:func:`_show_ranges`)."""
+
+    def __init__(self, kind: type, low: float, high: float, unit: str = "", above: bool = False, odd: bool = False,
+                 words: tuple[str, ...] = ()):
+        self.kind, self.low, self.high, self.unit, self.above, self.odd, self.words = kind, low, high, unit, above, odd, words
+        self.__name__ = kind.__name__
+
+    @property
+    def range_text(self) -> str:
+        low = f"above {self.low:g}" if self.above else f"{self.low:g}"
+        text = f"{low} to {self.high:g}" + (f" {self.unit}" if self.unit else "") + (", odd" if self.odd else "")
+        return ", or ".join([*self.words, text])
+
+    def __call__(self, text: str):
+        if text in self.words:
+            return text
+        try:
+            value = self.kind(text)
+        except ValueError:
+            value = None
+        if value is None or not (self.low < value if self.above else self.low <= value) or not value <= self.high or (self.odd and value % 2 == 0):
+            number = "a whole number" if self.kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"must be {''.join(w + ' or ' for w in self.words)}{number} from "
+                                             f"{self.range_text.split(', or ')[-1]}, got {text}")
+        return value
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive whole number, got {text}")
-    return value
+def _units(text: str) -> str:
+    """--units: a unit's name, or centimetres per unit in the range :data:`UNITS_RANGE`."""
+    from .units import UNITS
+
+    if text not in UNITS:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be one of {', '.join(UNITS)} or centimetres per unit, got {text}") from None
+        low, high = UNITS_RANGE
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be one of {', '.join(UNITS)} or {low:g} to {high:g} centimetres per unit, got {text}")
+    return text
 
 
-def _odd_int(text: str) -> int:
-    value = _positive_int(text)
-    if value % 2 == 0:
-        raise argparse.ArgumentTypeError(f"must be odd (as many steps either side), got {text}")
-    return value
+def _bone_name(text: str) -> str:
+    """A joint name every BVH reader reads back: not empty, no whitespace, no braces."""
+    if not text or any(c.isspace() or c in "{}" for c in text):
+        raise argparse.ArgumentTypeError(f"must be a joint name without spaces or braces (BVH readers cut names there), got {text!r}")
+    return text
 
 
-def _positive(text: str) -> float:
-    value = float(text)
-    if not (value > 0 and value < float("inf")):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
-    return value
+UNITS_RANGE = (0.01, 1000.0)  # centimetres per unit: a tenth of a millimetre to ten metres
+_FPS = _Ranged(float, 1, 1000, "frames per second")
+_SEED = _Ranged(int, 0, 2**32 - 1)
+_THREADS = _Ranged(int, 1, 1024)
+_positive_int = _Ranged(int, 1, 1_000_000)
+_smoothing = _Ranged(float, 0, 1000, "frames", words=("auto",))
+
+
+_TRAIN_RANGES = {  # the numeric flags of _TRAIN_FLAGS
+    "--epochs": _Ranged(float, 0, 1e6, above=True), "--minutes": _Ranged(float, 0, 1e7, above=True),
+    "--batch-size": _Ranged(int, 1, 65536), "--lr": _Ranged(float, 0, 10, above=True), "--window": _Ranged(int, 2, 100_000),
+    "--stride": _Ranged(int, 1, 100_000), "--fps": _FPS, "--augment-proportions": _Ranged(float, 0, 2),
+    "--augment-tempo": _Ranged(float, 0, 2), "--foot-sliding-weight": _Ranged(float, 0, 1e6),
+    "--contact-weight": _Ranged(float, 0, 1e6), "--grad-clip": _Ranged(float, 0, 1e6, above=True), "--seed": _SEED,
+    "--threads": _THREADS, "--workers": _Ranged(int, 0, 256),
+}
+
+
+def _show_ranges(parser: argparse.ArgumentParser) -> None:
+    """Put each ranged option's range into its ``--help`` text, for every subcommand."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _show_ranges(sub)
+        elif isinstance(action.type, _Ranged):
+            action.help = f"{action.help or ''} [{action.type.range_text}]".strip()
+        elif action.type is _units:
+            action.help = f"{action.help or ''} [a name, or {UNITS_RANGE[0]:g} to {UNITS_RANGE[1]:g} cm per unit]".strip()
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, its errors one line (no usage block) with exit code 2."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: {message} (--help lists the options)\n")
 
 
 def _add_data_argument(parser: argparse.ArgumentParser) -> None:
@@ -430,12 +499,8 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _render(args: argparse.Namespace) -> int:
-    import math
-
     from .visualisation.render import joint_differences, render_clips
 
-    if args.fps is not None and not (args.fps > 0 and math.isfinite(args.fps)):
-        raise InputError(f"--fps must be a positive number, got {args.fps:g}")
     reference, label, others = _load_compared(args.clip, args.compare, args.units)
     for path, motion in others.values():
         difference = joint_differences(reference, motion)
@@ -457,7 +522,7 @@ def _demo(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
-    parser = argparse.ArgumentParser(prog="rootmotion", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="rootmotion", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"rootmotion {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -472,7 +537,7 @@ def build_parser() -> argparse.ArgumentParser:
     inspect = commands.add_parser("inspect", help="summarise motion files (frames, fps, root, height, distance)")
     inspect.add_argument("files", nargs="+", metavar="FILE", help=".bvh, .bvh.gz, .amc, .amc.gz (its .asf found beside it) or AMASS .npz")
     inspect.add_argument("--json", action="store_true", help="print JSON for machines")
-    inspect.add_argument("--units", metavar=UNITS_METAVAR,
+    inspect.add_argument("--units", type=_units, metavar=UNITS_METAVAR,
                          help="the files' length unit (default: told from the skeleton's leg length); lengths are shown in cm")
     inspect.set_defaults(run=_inspect)
 
@@ -480,10 +545,10 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("kind", choices=["walk", "run", "demo", "set"],
                           help="demo: a walk that turns into a run; set: a folder of varied walks and runs to train on")
     generate.add_argument("-o", "--out", required=True, help=".bvh, .bvh.gz or .npz (set: a folder)")
-    generate.add_argument("--seconds", type=_positive, help="length (walk 4 s, run 3 s, set 8 s each by default; not for demo)")
-    generate.add_argument("--clips", type=_positive_int, default=200, help="set: how many clips (default 200)")
-    generate.add_argument("--seed", type=int, default=0, help="set: random seed (default 0)")
-    generate.add_argument("--fps", type=_positive, default=60.0, help="frame rate (default 60)")
+    generate.add_argument("--seconds", type=_Ranged(float, 0, 3600, "s", above=True), help="length (walk 4 s, run 3 s, set 8 s each by default; not for demo)")
+    generate.add_argument("--clips", type=_Ranged(int, 1, 100_000), default=200, help="set: how many clips (default 200)")
+    generate.add_argument("--seed", type=_SEED, default=0, help="set: random seed (default 0)")
+    generate.add_argument("--fps", type=_FPS, default=60.0, help="frame rate (default 60)")
     generate.set_defaults(run=_generate)
 
     estimate = commands.add_parser("estimate", help="put an estimated root trajectory under motion files")
@@ -493,12 +558,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_estimate_options(estimate)
     estimate.add_argument("--keep-height", action="store_true", help="keep the clip's own root height; estimate the path only")
     estimate.add_argument("--origin", action="store_true", help="start the path above the origin instead of where the clip starts")
-    estimate.add_argument("--fps", type=_positive, help="the clips' true frame rate, where a header lies (the files keep their own)")
-    estimate.add_argument("--units", metavar=UNITS_METAVAR,
+    estimate.add_argument("--fps", type=_FPS, help="the clips' true frame rate, where a header lies (the files keep their own)")
+    estimate.add_argument("--units", type=_units, metavar=UNITS_METAVAR,
                           help="the files' length unit (default: told from the skeleton's leg length; results are written in it)")
-    estimate.add_argument("--jobs", type=_positive_int, metavar="N",
-                          help="files estimated at once, in worker processes (default: the cores; 1: in this process)")
-    estimate.add_argument("--root-bone", metavar="NAME", help="put the travel on a root bone on the ground for game engines (the hips' "
+    estimate.add_argument("--jobs", type=_Ranged(int, 1, 1024), metavar="N",
+                          help="files estimated at once, in worker processes (default: the cores; 1: in this process); "
+                          "never more than the cores or the files")
+    estimate.add_argument("--root-bone", type=_bone_name, metavar="NAME", help="put the travel on a root bone on the ground for game engines (the hips' "
                           "parent if it is so named, else a new top joint), the hips relative to it")
     estimate.add_argument("--overwrite", action="store_true", help="allow an output to replace its input (the original root is lost)")
     estimate.add_argument("--npz", action="store_true", help="also write the root positions (.root.npz beside each output)")
@@ -512,8 +578,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_data_argument(train)
     for flag, (field, kind, text) in _TRAIN_FLAGS.items():
         choices = ["train", "val", "test"] if flag.endswith("-split") else None
-        train.add_argument(flag, dest=field, type=kind, help=text, choices=choices)
-    train.add_argument("--data-shares", nargs="+", type=float, metavar="SHARE",
+        train.add_argument(flag, dest=field, type=_TRAIN_RANGES.get(flag, kind), help=text, choices=choices)
+    train.add_argument("--data-shares", nargs="+", type=_Ranged(float, 0, 1e6, above=True), metavar="SHARE",
                        help="each --data set's share of an epoch's windows, in their order (e.g. 2 1 1: half the first; "
                             "smaller sets are drawn again): the studios balanced (not in the paper)")
     train.add_argument("--model-option", action="append", metavar="KEY=VALUE", help="a model constructor option, e.g. heads=4")
@@ -529,10 +595,10 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a run folder, a checkpoint.pt, or a baseline: static, kinematic")
     _add_data_argument(evaluate)
     evaluate.add_argument("--split", default="test", choices=["train", "val", "test"], help="split to evaluate on (default test)")
-    evaluate.add_argument("--stride", type=int, default=16, help="frames between windows (default 16)")
-    evaluate.add_argument("--window", type=int, default=256, help="window length for the baselines (default 256)")
-    evaluate.add_argument("--fps", type=float, default=60.0, help="frame rate for the baselines (default 60)")
-    evaluate.add_argument("--batch-size", type=int, default=64)
+    evaluate.add_argument("--stride", type=_Ranged(int, 1, 100_000), default=16, help="frames between windows (default 16)")
+    evaluate.add_argument("--window", type=_Ranged(int, 2, 100_000), default=256, help="window length for the baselines (default 256)")
+    evaluate.add_argument("--fps", type=_FPS, default=60.0, help="frame rate for the baselines (default 60)")
+    evaluate.add_argument("--batch-size", type=_Ranged(int, 1, 65536), default=64, help="windows per network call (default 64)")
     evaluate.add_argument("--device", default="cpu")
     evaluate.add_argument("--whole-clips", action="store_true",
                           help="estimate each clip whole as `estimate` does (stitched, feet planted, smoothed), then score its windows")
@@ -543,22 +609,22 @@ def build_parser() -> argparse.ArgumentParser:
 
     reproduce = commands.add_parser("reproduce", help="train the paper's three models, evaluate with baselines, write Table 1")
     budget = reproduce.add_mutually_exclusive_group()
-    budget.add_argument("--epochs", type=float, help="epochs per model (default 300, the paper's)")
-    budget.add_argument("--minutes", type=float, help="training minutes per model")
+    budget.add_argument("--epochs", type=_Ranged(float, 0, 1e6, above=True), help="epochs per model (default 300, the paper's)")
+    budget.add_argument("--minutes", type=_Ranged(float, 0, 1e7, above=True), help="training minutes per model")
     reproduce.add_argument("--out", default="reports", help="report folder (default reports/)")
     _add_data_argument(reproduce)
     reproduce.add_argument("--models", nargs="+", default=["attention", "gru", "cnn"], help="models to train")
-    reproduce.add_argument("--threads", type=int, help="CPU threads for torch")
+    reproduce.add_argument("--threads", type=_THREADS, help="CPU threads for torch")
     reproduce.add_argument("--quiet", action="store_true", help="no progress bars")
     reproduce.set_defaults(run=_reproduce)
 
     blend = commands.add_parser("fit-blend", help="fit a trained model's learned fusion of the stance foot's steps with its network's (ours)")
     blend.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a model with contact outputs (train --contact-weight)")
     blend.add_argument("--data", nargs="+", metavar="SPEC", help="its training data (default bandai-namco); each set counts alike")
-    blend.add_argument("--clips-per-set", type=_positive_int, default=500, metavar="N", help="clips of each set's train split, evenly spread (default 500)")
-    blend.add_argument("--kernel", type=_odd_int, default=15, metavar="STEPS",
+    blend.add_argument("--clips-per-set", type=_Ranged(int, 1, 1_000_000), default=500, metavar="N", help="clips of each set's train split, evenly spread (default 500)")
+    blend.add_argument("--kernel", type=_Ranged(int, 1, 1001, odd=True), default=15, metavar="STEPS",
                        help="steps each step's share is read from, odd (default 15, a quarter second at 60 fps; 1: each step alone)")
-    blend.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    blend.add_argument("--seed", type=_SEED, default=1, help="random seed (default 1)")
     blend.add_argument("--out", metavar="CHECKPOINT", help="where to write the model with its fusion (default: over the input)")
     blend.set_defaults(run=_fit_blend)
     report = commands.add_parser("generalisation", help="a model on every validation set (Bandai-Namco, HDM05, CMU) against the stance-foot solver")
@@ -580,7 +646,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--compare", nargs="+", metavar="OTHER", help="clips to draw against it, e.g. estimates")
     plot.add_argument("-o", "--out", required=True, help="image file: .png, .pdf, .svg, ...")
     plot.add_argument("--title", help="title above the panels")
-    plot.add_argument("--units", metavar=UNITS_METAVAR, help="the files' length unit (default: told from each skeleton); drawn in cm")
+    plot.add_argument("--units", type=_units, metavar=UNITS_METAVAR, help="the files' length unit (default: told from each skeleton); drawn in cm")
     plot.set_defaults(run=_plot)
 
     render = commands.add_parser("render", help="skeleton video of a clip and others on a floor, in a following camera")
@@ -588,15 +654,16 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--compare", nargs="+", metavar="OTHER", help="clips on the same skeleton to draw with it, e.g. estimates")
     render.add_argument("-o", "--out", required=True, help="video file: .mp4 or .gif")
     render.add_argument("--layout", choices=["overlay", "side"], default="overlay", help="one scene (default) or side by side")
-    render.add_argument("--fps", type=float, help="video frame rate (default: the clip's, at most 30)")
+    render.add_argument("--fps", type=_Ranged(float, 1, 120, "frames per second"), help="video frame rate (default: the clip's, at most 30)")
     render.add_argument("--quiet", action="store_true", help="no progress bar")
-    render.add_argument("--units", metavar=UNITS_METAVAR, help="the files' length unit (default: told from each skeleton); drawn in cm")
+    render.add_argument("--units", type=_units, metavar=UNITS_METAVAR, help="the files' length unit (default: told from each skeleton); drawn in cm")
     render.set_defaults(run=_render)
+    _show_ranges(parser)
     return parser
 
 
 def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> None:
-    parser.add_argument("--hop", type=_positive_int, help=prefix + "frames between window starts (default: half the window; 192 is 1.5 times faster, a little less accurate)")
+    parser.add_argument("--hop", type=_Ranged(int, 1, 100_000), help=prefix + "frames between window starts (default: half the window; 192 is 1.5 times faster, a little less accurate)")
     parser.add_argument("--smoothing", type=_smoothing, metavar="FRAMES|auto",
                         help=prefix + "sigma of the Gaussian over the trajectory, frames at the model's rate (default auto for a trained model: "
                         "the steps smoothed as much as the body's own jitter asks; 0: none)")
@@ -610,7 +677,7 @@ def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> 
                         "or network (at the level the network puts them: stairs and slopes, but also its errors of level)")
     parser.add_argument("--precision", default="auto", metavar="auto|float32|bfloat16",
                         help=prefix + "the network's arithmetic (default auto: bfloat16 where the CPU has it natively, else float32)")
-    parser.add_argument("--floor", type=float, metavar="CM",
+    parser.add_argument("--floor", type=_Ranged(float, -100, 100, "cm"), metavar="CM",
                         help=prefix + "the height at which the rig's lowest foot joint stands, e.g. 0 if its toes touch the ground "
                         "(default: the model's own rig's, ankles about 12 cm and toes 4 cm up)")
 
@@ -635,9 +702,17 @@ def _show_warning(message, category, filename, lineno, file=None, line=None, _de
         _default(message, category, filename, lineno, file, line)
 
 
+def _silence_stdout() -> None:
+    import os
+
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     import functools
-    import signal
     import warnings
 
     args = build_parser().parse_args(argv)
@@ -652,8 +727,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(error, file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
+        if threading_is_main():  # a second Ctrl-C while saying so would be a traceback
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of stdout went away (| head): say so, and nothing more at exit
+        _silence_stdout()
+        print("<stdout>: broken pipe (the program reading the output stopped)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as error:  # a folder that cannot be made, a file that cannot be listed: one line too
+        from .errors import os_problem
+
+        print(os_problem(error), file=sys.stderr)
+        return EXIT_BAD_INPUT
     except ModuleNotFoundError as error:
         extra = _EXTRAS.get((error.name or "").split(".")[0])
         if extra is None:

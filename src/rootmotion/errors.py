@@ -38,6 +38,25 @@ class InputError(RootmotionError, ValueError):
         return self.at(path) if self.path in (None, strip_motion_suffix(os.path.basename(path))) else self
 
 
+class OutputError(RootmotionError):
+    """An output that could not be written (no permission, a read-only or full disk):
+    ``path: cannot write (problem)``; nothing of it is left behind."""
+
+    def __init__(self, problem: str, path: str | os.PathLike | None = None):
+        self.problem, self.path = problem, None if path is None else os.fspath(path)
+        super().__init__(_where(problem, self.path, None))
+
+    @classmethod
+    def of(cls, error: OSError, path: str | os.PathLike) -> "OutputError":
+        return cls(f"cannot write ({error.strerror or error})", path)
+
+
+def os_problem(error: OSError, path: str | os.PathLike | None = None) -> str:
+    """An OS error as one line, ``path: problem``: the file it names, else ``path``."""
+    where = error.filename if error.filename is not None else path
+    return _where(error.strerror or str(error) or type(error).__name__, None if where is None else os.fspath(where), None)
+
+
 class InputWarning(UserWarning):
     """Input read with a repair the user should know of (a Frames count that disagrees with
     the frame lines): one line, ``path: line N: problem``, like an error."""

@@ -10,8 +10,10 @@ how many run at once, byte for byte: with more than one file, each file's networ
 one thread in every mode (its float32 sums differ in the last digit between one thread and
 two; one process on two threads was about 15 % faster than on one, two on one each nearly
 twice as fast).
-A bad file comes back as its one-line error and the rest go on. Interrupted (Ctrl-C, or a
-SIGTERM to the parent), every worker stops inside its write, which removes its part file.
+A bad file, or an output that cannot be written (no permission, a full disk), comes back as
+its one-line error and the rest go on. Interrupted (Ctrl-C, or a SIGTERM to the parent),
+every worker stops inside its write, which removes its part file, and exits without a word:
+the parent alone says ``interrupted``. ``jobs`` is never more than the cores or the files.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import os
 import signal
 from typing import Any, Iterator, NamedTuple
 
-from ..errors import RootmotionError
+from ..errors import RootmotionError, os_problem
 from .options import EstimateOptions
 from .streaming import Estimated, estimate_file
 
@@ -42,7 +44,7 @@ def default_jobs() -> int:
 def estimate_files(pairs: list[tuple[str, str]], model: Any, options: EstimateOptions, jobs: int = 1) -> Iterator[Done]:
     """:class:`Done` for each (source, target) of ``pairs``, in order, estimated by ``jobs``
     processes (1: this one). ``model``: a loaded estimator, or a name or path."""
-    jobs = max(1, min(jobs, len(pairs)))
+    jobs = max(1, min(jobs, len(pairs), default_jobs()))
     threads = None if len(pairs) == 1 else 1  # see the module's docstring
     if jobs == 1:
         import torch
@@ -77,20 +79,33 @@ def _start_worker(model: Any, options: EstimateOptions, threads: int | None, wor
 
     if threads is not None:
         torch.set_num_threads(threads)
-    if worker:  # the parent decides when to stop; a SIGTERM unwinds like Ctrl-C
+    if worker:  # the parent decides when to stop; a SIGTERM unwinds a file's write like Ctrl-C
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, _interrupt)
+        _worker["busy"] = False
+    _worker["in_worker"] = worker
     _worker.update(estimator=resolve_estimator(model), options=options)
 
 
 def _interrupt(signum, frame) -> None:
+    if not _worker.get("busy"):
+        os._exit(130)  # between files: nothing to unwind, and no traceback from the pool's loop
     raise KeyboardInterrupt
 
 
 def _estimate_one(pair: tuple[str, str]) -> Done:
     source, target = pair
+    _worker["busy"] = True
     try:
         os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
         return Done(source, target, estimate_file(source, target, _worker["estimator"], _worker["options"]), None)
     except RootmotionError as error:
         return Done(source, target, None, str(error))
+    except OSError as error:
+        return Done(source, target, None, os_problem(error, target))
+    except KeyboardInterrupt:
+        if _worker.get("in_worker"):  # the write has unwound (its part file removed): stop without a traceback
+            os._exit(130)
+        raise
+    finally:
+        _worker["busy"] = False

@@ -98,6 +98,8 @@ def facing(motion: Motion) -> np.ndarray:
 
 def _with_bone_above(motion: Motion, top: int, name: str) -> Motion:
     """The clip with a new joint ``name`` at index 0, the parent of ``top`` (the hierarchy's top)."""
+    if not name or any(c.isspace() or c in "{}" for c in name):  # a file others would read with another name, or not at all
+        raise InputError(f"a root bone must be named without spaces or braces, got {name!r}", motion.name or None)
     parents = np.concatenate([[-1], np.where(motion.parents < 0, 0, motion.parents + 1)])
     offsets = motion.offsets
     zero = np.zeros((*offsets.shape[:-2], 1, 3))

@@ -24,7 +24,7 @@ import tempfile
 import zlib
 from typing import BinaryIO, Iterator
 
-from ..errors import InputError
+from ..errors import InputError, OutputError
 from ..motion import Motion
 
 BLENDER_SUFFIXES = (".fbx", ".glb", ".gltf")  # read and written through Blender (:mod:`.blender`)
@@ -292,14 +292,20 @@ def atomic_files(path: str | os.PathLike) -> Iterator[str]:
     """A path to hand a tool that writes ``path`` by name, and maybe files beside it that the
     first names (glTF's ``.bin``): in a temporary folder beside ``path``. When the block ends
     without an error everything written there moves beside ``path``, ``path`` itself last;
-    the folder goes either way (Ctrl-C too)."""
+    the folder goes either way (Ctrl-C too). An OS error (no permission, a full or read-only
+    disk) becomes an :class:`~rootmotion.errors.OutputError` naming ``path``."""
     path = os.fspath(path)
     folder, name = os.path.dirname(os.path.abspath(path)), os.path.basename(path)
-    staging = tempfile.mkdtemp(prefix=".rootmotion-", dir=folder)
+    try:
+        staging = tempfile.mkdtemp(prefix=".rootmotion-", dir=folder)
+    except OSError as error:
+        raise OutputError.of(error, path) from None
     try:
         yield os.path.join(staging, name)
         for written in sorted(os.listdir(staging), key=lambda other: other == name):
             os.replace(os.path.join(staging, written), os.path.join(folder, written))
+    except OSError as error:
+        raise OutputError.of(error, path) from None
     finally:
         shutil.rmtree(staging, ignore_errors=True)
 
@@ -308,10 +314,14 @@ def atomic_files(path: str | os.PathLike) -> Iterator[str]:
 def atomic_file(path: str | os.PathLike, compress: bool = False) -> Iterator[BinaryIO]:
     """A binary file to write ``path`` through: a temporary file in the same folder, renamed
     over ``path`` when the block ends without an error, removed otherwise (Ctrl-C too).
-    ``compress``: gzip what is written."""
+    ``compress``: gzip what is written. An OS error (no permission, a full or read-only
+    disk) becomes an :class:`~rootmotion.errors.OutputError` naming ``path``."""
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
-    descriptor, temporary = tempfile.mkstemp(prefix=".rootmotion-", suffix=".part", dir=folder)
+    try:
+        descriptor, temporary = tempfile.mkstemp(prefix=".rootmotion-", suffix=".part", dir=folder)
+    except OSError as error:
+        raise OutputError.of(error, path) from None
     try:
         os.chmod(temporary, 0o666 & ~_umask())  # mkstemp's 0600 would hide the output from everyone else
         with os.fdopen(descriptor, "wb") as file:
@@ -321,7 +331,9 @@ def atomic_file(path: str | os.PathLike, compress: bool = False) -> Iterator[Bin
             else:
                 yield file
         os.replace(temporary, path)
-    except BaseException:  # KeyboardInterrupt included: never leave the part file behind
-        if os.path.exists(temporary):
+    except BaseException as error:  # KeyboardInterrupt included: never leave the part file behind
+        with contextlib.suppress(OSError):
             os.unlink(temporary)
+        if isinstance(error, OSError):
+            raise OutputError.of(error, path) from None
         raise
