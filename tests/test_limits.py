@@ -25,6 +25,16 @@ PEAK_MB, SECONDS = 1024, 30  # the issue's bounds, for every hostile input
 HEADER = SAMPLE_BVH.split("MOTION")[0].encode()
 FRAME = b"1 90 2 10 20 30 5 0 0 0 0 20 15 0 0\n"
 
+
+def walk_parts() -> tuple[bytes, bytes]:
+    """The HIERARCHY text and one frame line of a procedural walk: a rig the model matches,
+    so that estimate gets as far as the frames."""
+    from rootmotion.formats.bvh import bvh_bytes
+
+    text = bvh_bytes(procedural.walk(seconds=0.1))
+    header, motion = text.split(b"MOTION\n")
+    return header, motion.split(b"\n")[2] + b"\n"
+
 # Runs a command in a fresh Python and prints its exit code, stderr, peak memory (MB, its
 # largest process) and seconds as JSON: RUSAGE_CHILDREN of the test process would include
 # every earlier test's children.
@@ -45,13 +55,14 @@ def measured(*args: str) -> dict:
 
 
 def gzip_bomb(path: pathlib.Path, gibibytes: float = 2.0) -> pathlib.Path:
-    """A .bvh.gz of a valid header and the same frame line over and over: about 2 MB that
+    """A .bvh.gz of a walk's header and the same frame line over and over: a few MB that
     inflate to ``gibibytes`` GiB (gzip members, one compressed 16 MiB chunk repeated)."""
-    chunk = FRAME * ((1 << 24) // len(FRAME))
+    header, frame = walk_parts()
+    chunk = frame * ((1 << 24) // len(frame))
     member = zlib.compressobj(9, zlib.DEFLATED, 31)
     member = member.compress(chunk) + member.flush()
     with open(path, "wb") as file:
-        file.write(gzip.compress(HEADER + b"MOTION\nFrames: 3\nFrame Time: 0.0333333\n"))
+        file.write(gzip.compress(header + b"MOTION\nFrames: 3\nFrame Time: 0.0333333\n"))
         for _ in range(int(gibibytes * (1 << 30)) // len(chunk)):
             file.write(member)
     return path
@@ -60,6 +71,8 @@ def gzip_bomb(path: pathlib.Path, gibibytes: float = 2.0) -> pathlib.Path:
 def hostile_files(folder: pathlib.Path, heavy: bool) -> dict[str, tuple[pathlib.Path, str]]:
     """{case: (path, what its one line says)}."""
     folder.mkdir(exist_ok=True)
+    header, frame = walk_parts()
+    first = header.count(b"\n") + 4  # the first frame line's number
     files = {}
     files["gzip bomb"] = (gzip_bomb(folder / "bomb.bvh.gz"), "more than 256 MiB")
     zeros = folder / "zeros.bvh.gz"
@@ -71,20 +84,20 @@ def hostile_files(folder: pathlib.Path, heavy: bool) -> dict[str, tuple[pathlib.
     files["FIFO"] = (folder / "fifo.bvh", "a FIFO, not a regular file")
     no_frame_time = folder / "no-frame-time.bvh"
     with open(no_frame_time, "wb") as file:
-        file.write(HEADER + b"MOTION\nFrames: 1000000\n")
-        file.write(FRAME * ((20 << 20) // len(FRAME)))
-    files["20 MB without Frame Time"] = (no_frame_time, "line 26: expected 'Frame Time:' after MOTION")
+        file.write(header + b"MOTION\nFrames: 1000000\n")
+        file.write(frame * ((20 << 20) // len(frame)))
+    files["20 MB without Frame Time"] = (no_frame_time, f"line {first - 1}: expected 'Frame Time:' after MOTION")
     if heavy:
         line = folder / "line.bvh"
         with open(line, "wb") as file:
-            file.write(HEADER + b"MOTION\nFrames: 1\nFrame Time: 0.0333333\n")
+            file.write(header + b"MOTION\nFrames: 1\nFrame Time: 0.0333333\n")
             file.write(b"1 " * (100 << 20))  # one line of 200 MB
-        files["200 MB line"] = (line, "line 27: a line longer than 1 MiB")
+        files["200 MB line"] = (line, f"line {first}: a line longer than 1 MiB")
         garbage = folder / "garbage.bvh"
         with open(garbage, "wb") as file:
-            file.write(HEADER + b"MOTION\nFrames: 3\nFrame Time: 0.0333333\n")
+            file.write(header + b"MOTION\nFrames: 3\nFrame Time: 0.0333333\n")
             file.write(b"garbage and more garbage\n" * ((200 << 20) // 25))
-        files["200 MB garbage after MOTION"] = (garbage, "line 27: not a number: 'garbage'")
+        files["200 MB garbage after MOTION"] = (garbage, f"line {first}: not a number: 'garbage'")
     return files
 
 
@@ -346,6 +359,7 @@ def _mount_tmpfs(folder: pathlib.Path, options: str) -> bool:
     return done.returncode == 0
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(sys.platform != "linux", reason="tmpfs is Linux's")
 def test_a_real_full_disk_and_read_only_folder_are_one_line_each(tmp_path):
     """On a 64 kB tmpfs (full after the first few frames) and a read-only one; needs the
@@ -399,3 +413,85 @@ def test_a_closed_stdout_is_one_line(sample_bvh):
     process.stdout.close()  # as `| head -1` does
     assert process.wait(timeout=60) == 2
     assert process.stderr.read() == "<stdout>: broken pipe (the program reading the output stopped)\n"
+
+
+# ---------------------------------------------------------------------------------------
+# fuzz: headers and counts mutated as well as values
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_BAD_NUMBERS = st.sampled_from(["1e308", "-1e308", "10000001", "nan", "inf", "1e999", "x", "0x10", "--1", "1e-320", "9" * 400])
+_NUMBERS = st.integers(0, 15).flatmap(lambda i: _BAD_NUMBERS if i == 0 else st.floats(-1e3, 1e3).map(lambda v: f"{v:.6g}"))
+_COUNTS = ["-5", "0", "1e3", "x", "", "9" * 40, "99999999999"]
+
+
+@st.composite
+def bvh_files(draw) -> bytes:
+    """A BVH file from drawn parts (a random hierarchy, channel layouts, Frames and Frame
+    Time lines that may lie or be absurd, frame lines with the wrong count or giant values,
+    any line ends, a BOM), then maybe truncated, concatenated with itself or gzipped."""
+    joints = draw(st.integers(1, 4))
+    parents = [-1] + [draw(st.integers(0, j - 1)) for j in range(1, joints)]
+    layouts = [draw(st.sampled_from([["Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation"],
+                                     ["Zrotation", "Xrotation", "Yrotation"], [], ["Yrotation"], ["Xposition", "Xrotation"]]))
+               for _ in range(joints)]
+
+    offsets = _NUMBERS if draw(st.integers(0, 3)) == 0 else st.floats(-100, 100).map(lambda v: f"{v:.6g}")
+
+    def joint(index: int, depth: int) -> list[str]:
+        pad = "\t" * depth
+        lines = [f"{pad}{'ROOT' if index == 0 else 'JOINT'} j{index}", pad + "{",
+                 f"{pad}\tOFFSET {' '.join(draw(offsets) for _ in range(3))}"]
+        if layouts[index]:
+            lines.append(f"{pad}\tCHANNELS {len(layouts[index])} {' '.join(layouts[index])}")
+        for child in (c for c, p in enumerate(parents) if p == index):
+            lines += joint(child, depth + 1)
+        if index not in parents:
+            lines += [f"{pad}\tEnd Site", pad + "\t{", f"{pad}\t\tOFFSET 0 1 0", pad + "\t}"]
+        return lines + [pad + "}"]
+
+    channels = sum(map(len, layouts))
+    frames = draw(st.integers(0, 6))
+    count = draw(st.sampled_from([str(frames)] * 6 + [str(frames + 1), str(max(frames - 1, 0)), *_COUNTS]))
+    frame_time = draw(st.sampled_from(["0.0333333"] * 8 + ["0", "-1", "1e-300", "1e300", "nan", "x", "0.001", "100"]))
+    values = _NUMBERS if draw(st.integers(0, 2)) == 0 else st.floats(-360, 360).map(lambda v: f"{v:.6g}")
+    sizes = [channels] * frames
+    if frames and draw(st.integers(0, 3)) == 0:  # one line with a value too many or too few
+        sizes[draw(st.integers(0, frames - 1))] += draw(st.sampled_from([-1, 1])) if channels else 1
+    rows = [" ".join(draw(st.lists(values, min_size=size, max_size=size))) for size in sizes]
+    lines = ["HIERARCHY", *joint(0, 0), "MOTION", f"Frames: {count}", f"Frame Time: {frame_time}", *rows]
+    if draw(st.integers(0, 5)) == 0:
+        del lines[draw(st.integers(0, len(lines) - 1))]  # a line lost
+    end = draw(st.sampled_from(["\n", "\r\n", "\r"]))
+    data = (end.join(lines) + end).encode()
+    data = (b"\xef\xbb\xbf" if draw(st.booleans()) else b"") + data
+    tail = draw(st.sampled_from(["whole"] * 4 + ["truncated", "twice"]))
+    if tail == "truncated":
+        data = data[: draw(st.integers(0, len(data)))]
+    elif tail == "twice":
+        data = data + data
+    return gzip.compress(data) if draw(st.booleans()) else data
+
+
+@settings(max_examples=300, deadline=5000, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(bvh_files())
+def test_fuzz_every_file_reads_as_a_motion_or_one_input_error(data):
+    import tempfile
+    import warnings
+
+    from rootmotion.formats.bvh import BVHFrames
+    from rootmotion.motion import Motion
+
+    with tempfile.TemporaryDirectory() as folder, warnings.catch_warnings():
+        warnings.simplefilter("ignore", rootmotion.InputWarning)
+        path = pathlib.Path(folder) / "fuzz.bvh"
+        path.write_bytes(data)
+        for read in (rootmotion.load, lambda p: list(BVHFrames(p).motions())):
+            try:
+                result = read(path)
+            except InputError as error:
+                assert str(error).startswith(str(path)) and "\n" not in str(error), str(error)
+                continue
+            for motion in result if isinstance(result, list) else [result]:
+                assert isinstance(motion, Motion) and motion.num_frames >= 1
