@@ -97,7 +97,7 @@ def hostile_files(folder: pathlib.Path, heavy: bool) -> dict[str, tuple[pathlib.
         with open(garbage, "wb") as file:
             file.write(header + b"MOTION\nFrames: 3\nFrame Time: 0.0333333\n")
             file.write(b"garbage and more garbage\n" * ((200 << 20) // 25))
-        files["200 MB garbage after MOTION"] = (garbage, f"line {first}: not a number: 'garbage'")
+        files["200 MB garbage after MOTION"] = (garbage, f"line {first}: frame has 4 values")
     return files
 
 

@@ -2,10 +2,13 @@
 
 What the reader accepts: any hierarchy; any number and order of channels per joint,
 position channels on any joint, every Euler order (per joint: orders may differ inside one
-file), End Sites, tabs, CRLF, odd spacing, joint names with spaces or colons, and what
-Blender's importer also reads: blank lines around the Frames and Frame Time lines, a
-top-level ``JOINT`` for ``ROOT``, and a Frames count that disagrees with the complete frame
-lines (the lines are read, with an :class:`~rootmotion.errors.InputWarning`). Refused, with
+file), End Sites, tabs, CRLF, CR alone (old Mac), a UTF-8 byte-order mark, odd spacing,
+joint names with spaces or colons, and what Blender's importer also reads: blank lines
+around the Frames and Frame Time lines, a top-level ``JOINT`` for ``ROOT``, and a Frames
+count that disagrees with the complete frame lines, negative or zero included (the lines
+are read, with an :class:`~rootmotion.errors.InputWarning`). Files are read within the
+limits of :func:`~rootmotion.formats.read_text_file` (size, line length), the streamed
+reader's too. Refused, with
 the line named: anything that is not a number, NaN or infinity, and values beyond
 :data:`MAX_VALUE` (no motion holds them; near float64's limit kinematics overflows). Rotation
 channels are intrinsic, applied in channel order, in degrees. A joint's position channels
