@@ -53,8 +53,10 @@ def collect_files(paths: Iterable[str | os.PathLike]) -> list[pathlib.Path]:
 
 
 def _read_list(path: pathlib.Path, base: pathlib.Path | None = None) -> list[pathlib.Path]:
+    from ..formats import read_small_file
+
     try:
-        lines = path.read_text().splitlines()
+        lines = read_small_file(path, "a file list", 64 << 20).decode().splitlines()
     except (OSError, UnicodeDecodeError) as error:
         raise InputError(f"cannot read file list ({error})", path) from None
     base = path.parent if base is None else base

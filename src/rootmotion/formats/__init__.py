@@ -181,6 +181,20 @@ def read_text_file(path: str | os.PathLike, kind: str) -> bytes:
     return b"".join(chunks)
 
 
+def read_small_file(path: str | os.PathLike, what: str, limit: int = 1 << 20) -> bytes:
+    """The bytes of a small side file (a joint map, a list of clips), refused in one line
+    past ``limit`` bytes or when it is not a regular file."""
+    path = os.fspath(path)
+    with open_regular(path) as file:
+        try:
+            data = file.read(limit + 1)
+        except OSError as error:
+            raise InputError(f"cannot read {what} ({error.strerror or error})", path) from None
+    if len(data) > limit:
+        raise InputError(f"{what} is larger than {_mebibytes(limit)}, more than any {what} holds", path)
+    return data
+
+
 def text_bytes(data: bytes | str, kind: str) -> bytes:
     """``data`` as bytes, refused in one line when it cannot be a ``kind`` text file (empty,
     or binary); a UTF-8 byte-order mark dropped and old Mac line ends (CR alone) read as
