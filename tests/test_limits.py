@@ -495,3 +495,18 @@ def test_fuzz_every_file_reads_as_a_motion_or_one_input_error(data):
                 continue
             for motion in result if isinstance(result, list) else [result]:
                 assert isinstance(motion, Motion) and motion.num_frames >= 1
+
+
+def test_asf_and_amc_with_a_byte_order_mark_and_old_mac_line_ends_read_as_they_are(tmp_path):
+    from test_asf import TINY_AMC, TINY_ASF
+
+    expected = None
+    for name, change in (("plain", lambda t: t.encode()), ("bom-cr", lambda t: b"\xef\xbb\xbf" + t.replace("\n", "\r").encode())):
+        folder = tmp_path / name
+        folder.mkdir()
+        (folder / "tiny.asf").write_bytes(change(TINY_ASF))
+        (folder / "tiny.amc").write_bytes(change(TINY_AMC))
+        motion = rootmotion.load(folder / "tiny.amc")
+        if expected is None:
+            expected = motion
+        assert motion.num_frames == expected.num_frames and (motion.global_positions() == expected.global_positions()).all()
