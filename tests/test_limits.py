@@ -250,8 +250,8 @@ REFUSED = {
     ("estimate", "--smoothing", "1e9"): "argument --smoothing: must be auto or a number from 0 to 1000 frames, got 1e9",
     ("estimate", "--smoothing", "nan"): "from 0 to 1000 frames",
     ("estimate", "--floor", "1e9"): "argument --floor: must be a number from -100 to 100 cm, got 1e9",
-    ("estimate", "--units", "1e-300"): "argument --units: must be one of cm, m, mm, inch, cgspeed or 0.01 to 1000 centimetres per unit",
-    ("estimate", "--units", "furlong"): "argument --units: must be one of",
+    ("estimate", "--units", "1e-300"): "argument --units: units must be one of cm, m, mm, inch, cgspeed or 0.01 to 1000 centimetres per unit",
+    ("estimate", "--units", "furlong"): "argument --units: units must be one of",
     ("estimate", "--hop", "0"): "argument --hop: must be a whole number from 1 to 100000, got 0",
     ("estimate", "--jobs", "0"): "argument --jobs: must be a whole number from 1 to 1024",
     ("estimate", "--root-bone", ""): "argument --root-bone: must be a joint name without spaces or braces",
@@ -270,10 +270,9 @@ REFUSED = {
 def test_an_option_out_of_its_range_is_one_line_exit_2(command, flag, value, sample_bvh, tmp_path, capsys):
     args = {"estimate": [str(sample_bvh), "-o", str(tmp_path / "o.bvh")], "generate": ["walk", "-o", str(tmp_path / "o.bvh")],
             "render": [str(sample_bvh), "-o", str(tmp_path / "o.gif")], "train": [], "evaluate": ["static"], "fit-blend": ["run"]}[command]
-    with pytest.raises(SystemExit) as stopped:
-        main([command, *args, f"{flag}={value}"])
+    code = main([command, *args, f"{flag}={value}"])
     err = capsys.readouterr().err
-    assert stopped.value.code == 2 and len(err.splitlines()) == 1 and REFUSED[command, flag, value] in err, err
+    assert code == 2 and len(err.splitlines()) == 1 and REFUSED[command, flag, value] in err, err
     assert not list(tmp_path.glob("o.*"))
 
 

@@ -348,5 +348,4 @@ def test_learned_fusion_is_fitted_kept_in_the_checkpoint_and_used(tiny_dataset, 
     assert "blend" in written["estimator"] and "val_loss" in written
     plain = train(tiny_config(tiny_dataset, tmp_path / "plain", epochs=1), progress=False)
     assert main(["fit-blend", str(plain)]) == 2
-    with pytest.raises(SystemExit):  # a kernel without a middle step
-        main(["fit-blend", str(run / "best.pt"), "--kernel", "4"])
+    assert main(["fit-blend", str(run / "best.pt"), "--kernel", "4"]) == 2  # a kernel without a middle step: one line

@@ -405,10 +405,10 @@ def _units(text: str) -> str:
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"must be one of {', '.join(UNITS)} or centimetres per unit, got {text}") from None
+            value = float("nan")
         low, high = UNITS_RANGE
         if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"must be one of {', '.join(UNITS)} or {low:g} to {high:g} centimetres per unit, got {text}")
+            raise argparse.ArgumentTypeError(f"units must be one of {', '.join(UNITS)} or {low:g} to {high:g} centimetres per unit, got {text}")
     return text
 
 
@@ -715,7 +715,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     import functools
     import warnings
 
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as stop:  # --help, or an option refused in one line (exit code 2): returned like every other outcome
+        return stop.code if isinstance(stop.code, int) else EXIT_BAD_INPUT
     if threading_is_main():
         signal.signal(signal.SIGTERM, _terminate)
     if not isinstance(warnings.showwarning, functools.partial):
