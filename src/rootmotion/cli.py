@@ -423,7 +423,8 @@ UNITS_RANGE = (0.01, 1000.0)  # centimetres per unit: a tenth of a millimetre to
 _FPS = _Ranged(float, 1, 1000, "frames per second")
 _SEED = _Ranged(int, 0, 2**32 - 1)
 _THREADS = _Ranged(int, 1, 1024)
-_positive_int = _Ranged(int, 1, 1_000_000)
+_positive_int = _Ranged(int, 1, 1_000_000)  # generic ranges, for a count or a quantity with no tighter bound
+_positive = _Ranged(float, 0, 1e9, above=True)
 _smoothing = _Ranged(float, 0, 1000, "frames", words=("auto",))
 
 
