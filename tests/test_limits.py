@@ -509,3 +509,18 @@ def test_asf_and_amc_with_a_byte_order_mark_and_old_mac_line_ends_read_as_they_a
         if expected is None:
             expected = motion
         assert motion.num_frames == expected.num_frames and (motion.global_positions() == expected.global_positions()).all()
+
+
+def test_side_files_are_bounded_too(tmp_path):
+    """A joint map or a clip list that is a device or far too large is one line."""
+    from rootmotion.datasets.sources import collect_files
+    from rootmotion.features.skeletons import load_joint_map
+
+    with pytest.raises(InputError, match="/dev/zero: a device, not a regular file"):
+        load_joint_map("/dev/zero")
+    (tmp_path / "map.json").write_bytes(b" " * (2 << 20))
+    with pytest.raises(InputError, match="map.json: a joint map is larger than 1 MiB"):
+        load_joint_map(tmp_path / "map.json")
+    (tmp_path / "clips.txt").symlink_to("/dev/zero")
+    with pytest.raises(InputError, match="clips.txt: a device, not a regular file"):
+        collect_files([str(tmp_path / "clips.txt")])
