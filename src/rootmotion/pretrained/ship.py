@@ -29,7 +29,7 @@ from ..evaluation import evaluate, format_content_table, format_table
 from ..formats import atomic_write, atomic_write_text
 from ..models.baselines import KinematicBaseline, floor_in_legs
 from ..models.estimator import load_estimator
-from . import HERE, SHIPPED
+from . import SHIPPED
 
 # what each training set's terms are, as its README in shared/data states them
 DATA_LICENCES = {
@@ -76,7 +76,8 @@ def licence_line(data: list[str]) -> str:
 
 
 def licence_text(data: list[str]) -> str:
-    trained = [f"- {DATA_LICENCES.get(name, f'{name} (under its own terms)')}" for name in data]
+    trained = [f"- {DATA_LICENCES.get(pathlib.Path(spec).name, f'{spec} (under its own terms)')}" for spec in data]
+    data = [pathlib.Path(spec).name for spec in data]
     if "bandai-namco" in data:
         condition = ("They inherit the strictest of these conditions: **the default model is for non-commercial use only** "
                      "(Bandai-Namco's CC BY-NC 4.0), with attribution to every dataset.")
@@ -169,14 +170,16 @@ def relative_files(files: list[pathlib.Path], data: list[str]) -> list[str]:
     return named
 
 
-def ship(run: str | pathlib.Path, data: list[str] | None = None, name: str = "default",
+def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Path | None = None, name: str = "default",
          generalisation: str | pathlib.Path | None = None, test_data: list[str] | None = None,
          weights: str | pathlib.Path | None = None) -> pathlib.Path:
-    """``weights``: a checkpoint to ship instead of the run's own (the shipped one, to remake
-    its card and record its data; ``run`` then gives only the settings and the log)."""
+    """The run shipped as model ``name`` (:data:`SHIPPED`), at ``out`` (default: in the
+    package), its card beside it. ``weights``: a checkpoint to ship instead of the run's own
+    (the shipped one, to remake its card and record its data; ``run`` then gives only the
+    settings and the log)."""
     run = pathlib.Path(run)
     data = data or ["bandai-namco"]
-    out = SHIPPED[name].path()
+    out = pathlib.Path(out) if out is not None else SHIPPED[name].path()
     best = pathlib.Path(weights) if weights else run / "best.pt"
     chosen = "the last step of the run"
     saved = torch.load(best, map_location="cpu", weights_only=True) if best.exists() else {}
@@ -206,7 +209,7 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, name: str = "de
     buffer = io.BytesIO()
     torch.save({**estimator.checkpoint(), "chosen": chosen}, buffer)
     atomic_write(out, buffer.getvalue())
-    atomic_write_text(HERE / SHIPPED[name].card, model_card(run, estimator, chosen, results, whole, demo, names, report, name, test_data))
+    atomic_write_text(out.with_name(SHIPPED[name].card), model_card(run, estimator, chosen, results, whole, demo, data, report, name, test_data))
     return out
 
 
@@ -219,7 +222,7 @@ def main() -> None:
     parser.add_argument("--generalisation", help="the report of rootmotion generalisation on this run, for the card")
     parser.add_argument("--weights", help="ship this checkpoint instead of the run's (to remake a shipped model's card)")
     args = parser.parse_args()
-    print(ship(args.run, args.data, args.name, args.generalisation, args.test_data, args.weights))
+    print(ship(args.run, args.data, None, args.name, args.generalisation, args.test_data, args.weights))
 
 
 if __name__ == "__main__":
