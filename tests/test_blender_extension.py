@@ -272,8 +272,9 @@ PEER_FBX = pathlib.Path(__file__).resolve().parents[2] / "shared" / "data" / "pe
 
 @pytest.mark.skipif(not PEER_FBX.is_dir(), reason=f"peer FBX files not found at {PEER_FBX}")
 def test_naming_the_hips_estimates_a_maya_rig_whose_ik_control_bone_is_read_as_its_root(extension, tmp_path):
-    """The Maya kenney character: its first moving bone is an IK control beside the legs, so
-    the clip is refused in one line; named in the sidebar, the hips carry the estimate."""
+    """The Maya kenney character: its top moving bones are IK controls beside the body's; the
+    reader takes the body's (the one with the most bones below it), and named in the
+    sidebar, the hips themselves carry the estimate."""
     import gzip
 
     clip = tmp_path / "kenney.fbx"
@@ -282,17 +283,18 @@ def test_naming_the_hips_estimates_a_maya_rig_whose_ik_control_bone_is_read_as_i
     bpy.ops.import_scene.fbx(filepath=str(clip))
     armature = max((o for o in bpy.context.scene.objects if o.type == "ARMATURE"), key=lambda o: len(o.data.bones))
     bpy.context.view_layer.objects.active = armature
-    with pytest.raises(RuntimeError, match="cannot be matched") as refused:
-        bpy.ops.rootmotion.estimate_root()
-    assert len(str(refused.value).strip().splitlines()) == 1
-    def hips_locations():
+    def hips_locations():  # the hips in the world, metres
         scene = bpy.context.scene
-        return np.array([scene.frame_set(frame) or tuple(armature.pose.bones["Hips"].location) for frame in range(1, 18)])
+        return np.array([scene.frame_set(frame) or tuple(armature.matrix_world @ armature.pose.bones["Hips"].head)
+                         for frame in range(1, 18)])
 
     before = hips_locations()
+    assert bpy.ops.rootmotion.estimate_root() == {"FINISHED"}  # on the body's own root, not an IK control
+    unnamed = hips_locations()
+    assert np.abs(unnamed - before).max() > 1e-3  # the hips moved with the estimate
     bpy.context.scene.rootmotion.hips = "Hips"
     try:
         assert bpy.ops.rootmotion.estimate_root() == {"FINISHED"}
     finally:
         bpy.context.scene.rootmotion.hips = ""
-    assert np.abs(hips_locations() - before).max() > 1e-3  # the hips' keys are the estimate's now
+    assert np.abs(hips_locations() - before).max() > 1e-3  # named, they carry the estimate too

@@ -227,7 +227,7 @@ def test_a_peer_file_is_written_with_only_its_root_changed_or_refused_in_one_lin
         assert len(error) == 1 and source.name in error[0] and "Traceback" not in error[0], error
         assert not written.exists()
         return
-    assert code == 0 and not error, error
+    assert code == 0 and not [line for line in error if not line.startswith("warning: ")], error  # a plausibility warning may say what it saw
     before = rootmotion.load(source)
     hips = before.joint_names[before.root]
     if command != "root-bone":
