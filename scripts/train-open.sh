@@ -8,6 +8,8 @@ set -euo pipefail
 rootmotion generate set -o runs/procedural --clips 240 --seed 0
 rootmotion train --config configs/open.toml --out runs/open
 rootmotion fit-blend runs/open/best.pt --data runs/procedural hdm05 cmu-train
-rootmotion generalisation default --compare open=runs/open/best.pt --out reports/generalisation.md
-python -m rootmotion.pretrained.ship runs/open --name open --data runs/procedural hdm05 cmu-train cmu --test-data bandai-namco \
-    --generalisation reports/generalisation.md
+ship() { python -m rootmotion.pretrained.ship runs/open --name open --data runs/procedural hdm05 cmu-train cmu \
+    --test-data bandai-namco --floor-from hdm05 cmu-train "$@"; }
+ship  # the floor of the captured sets (procedural toes stand on the floor itself)
+rootmotion generalisation default --compare open=open --out reports/generalisation.md
+ship --weights src/rootmotion/pretrained/open.pt --generalisation reports/generalisation.md

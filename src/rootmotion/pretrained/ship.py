@@ -172,11 +172,13 @@ def relative_files(files: list[pathlib.Path], data: list[str]) -> list[str]:
 
 def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Path | None = None, name: str = "default",
          generalisation: str | pathlib.Path | None = None, test_data: list[str] | None = None,
-         weights: str | pathlib.Path | None = None) -> pathlib.Path:
+         weights: str | pathlib.Path | None = None, floor_from: list[str] | None = None) -> pathlib.Path:
     """The run shipped as model ``name`` (:data:`SHIPPED`), at ``out`` (default: in the
     package), its card beside it. ``weights``: a checkpoint to ship instead of the run's own
     (the shipped one, to remake its card and record its data; ``run`` then gives only the
-    settings and the log)."""
+    settings and the log). ``floor_from``: the training sets whose floor the model keeps
+    (default: all it was trained on; procedural clips stand their toe joints on the floor,
+    which no captured rig does, so the open model keeps its captured sets' floor)."""
     run = pathlib.Path(run)
     data = data or ["bandai-namco"]
     out = pathlib.Path(out) if out is not None else SHIPPED[name].path()
@@ -196,7 +198,9 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Pa
     test = WindowDataset(preprocess(resolve(test_data or data, "test"), estimator.fps, rig=rig), estimator.window, 16)
     training = preprocess(resolve(data, "train"), estimator.fps, rig=rig)
     kinematic = KinematicBaseline.fit(training, estimator.window)
-    if estimator.floor_in_legs is None:  # a run from before training kept it
+    if floor_from:
+        estimator.floor_in_legs = floor_in_legs(preprocess(resolve(floor_from, "train"), estimator.fps, rig=rig))
+    elif estimator.floor_in_legs is None:  # a run from before training kept it
         estimator.floor_in_legs = floor_in_legs(training)
     results, whole = [], []
     for label, candidate in ((f"{name} model", estimator), ("kinematic baseline", kinematic)):
@@ -221,8 +225,9 @@ def main() -> None:
     parser.add_argument("--test-data", nargs="+", help="where its card's test scores come from (default: --data's test split)")
     parser.add_argument("--generalisation", help="the report of rootmotion generalisation on this run, for the card")
     parser.add_argument("--weights", help="ship this checkpoint instead of the run's (to remake a shipped model's card)")
+    parser.add_argument("--floor-from", nargs="+", help="the training sets whose floor the model keeps (default: all of --data)")
     args = parser.parse_args()
-    print(ship(args.run, args.data, None, args.name, args.generalisation, args.test_data, args.weights))
+    print(ship(args.run, args.data, None, args.name, args.generalisation, args.test_data, args.weights, args.floor_from))
 
 
 if __name__ == "__main__":
