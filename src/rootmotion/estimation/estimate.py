@@ -160,11 +160,13 @@ def checked_joints(estimator) -> dict[str, list[int]] | None:
     return {"feet": feet, **{key: (found if len(found) == 2 and min(found) >= 0 else []) for key, found in sides.items()}}
 
 
-def network_pass(features, estimator, options: EstimateOptions, with_leg: bool = False, stride: int = 1) -> NetworkPass:
+def network_pass(features, estimator, options: EstimateOptions, with_leg: bool = False, stride: int = 1,
+                 checked: dict[str, list[int]] | None = None) -> NetworkPass:
     """The windows of ``features`` through the estimator's network, stitched
     (:func:`.stitch.stitch_windows`), with the parts of the features that ``options`` will
     need (``with_leg``: the leg length in any case; the body's jitter at ``stride``,
-    :func:`.stitch.jitter_stride`)."""
+    :func:`.stitch.jitter_stride`; the joints the plausibility checks read, ``checked``,
+    :func:`checked_joints`)."""
     length = estimator.window
     hop = options.hop or default_hop(length)
     if length > 1 and not 0 < hop < length:
@@ -188,7 +190,6 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
     parts = {}  # what the windows see anyway, kept for the whole clip where something below needs it
     if plant or options.floor is not None:
         parts["feet"] = lambda block: split_features(block, joints)[1][:, feet]
-    checked = checked_joints(estimator) if options.checks else None
     if checked:  # in float32: a few joints of every frame, kept for the whole clip
         watched = _watched(checked)
         parts["lowest"] = lambda block: np.minimum(split_features(block, joints)[1][..., 1].min(axis=-1), 0.0).astype(np.float32)
@@ -264,8 +265,9 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
     blend = getattr(estimator, "blend", None) if options.blend is not False and plant and from_contacts else None
     # the leg scales the floor, the learned fusion's features or the rule's speeds
     stride = jitter_stride(estimator.fps, clip_fps)
+    checked = checked_joints(estimator) if options.checks else None
     passed = network_pass(features, estimator, options, with_leg=plant and (in_legs is not None or blend is not None or not from_contacts),
-                          stride=stride)
+                          stride=stride, checked=checked)
     roots, foot_points = passed.roots, passed.feet
     planted = None  # how surely each step holds a planted foot, for the smoothing
     plant = plant and len(roots) > 1  # a single frame has no step to hold
@@ -282,20 +284,20 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
         roots = smooth_trajectory(roots, smoothing)
     if options.floor is not None:
         roots = stand_on_floor(roots, foot_points, estimator.fps, options.floor)
-    return roots, _implausible(roots, passed, estimator, options)
+    return roots, _implausible(roots, passed, checked, estimator.fps, options)
 
 
-def _implausible(roots: np.ndarray, passed: NetworkPass, estimator, options: EstimateOptions) -> list:
+def _implausible(roots: np.ndarray, passed: NetworkPass, checked: dict[str, list[int]] | None, fps: float,
+                 options: EstimateOptions) -> list:
     from .plausibility import implausible
 
-    checked = checked_joints(estimator) if options.checks else None
     if not checked or passed.checked is None:
         return []
     watched = _watched(checked)
     at = {key: passed.checked[:, [watched.index(j) for j in checked[key]]].astype(np.float64) for key in ("feet", "thighs", "ankles", "toes")}
     sides = all(len(checked[key]) == 2 for key in ("thighs", "ankles", "toes"))
     ground = None if options.keep_height else (options.floor or 0.0)  # the clip's own heights are not the estimate's
-    return implausible(roots, passed.lowest.astype(np.float64), at["feet"], estimator.fps, ground,
+    return implausible(roots, passed.lowest.astype(np.float64), at["feet"], fps, ground,
                        *((at["thighs"], at["ankles"], at["toes"]) if sides else ()))
 
 
