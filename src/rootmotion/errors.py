@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 
+from .suffixes import strip_motion_suffix
+
 
 class RootmotionError(Exception):
     """Base class for every error rootmotion raises on purpose."""
@@ -33,8 +35,6 @@ class InputError(RootmotionError, ValueError):
         """The same error naming the file ``path`` where it named the clip read from it (by
         its name, the file's without folder and suffix) or nothing: the library speaks of
         clips, the command line of files."""
-        from .formats import strip_motion_suffix
-
         return self.at(path) if self.path in (None, strip_motion_suffix(os.path.basename(path))) else self
 
 

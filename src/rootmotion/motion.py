@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -177,6 +177,20 @@ class Motion:
 
     def save(self, path: str | os.PathLike, **options) -> None:
         """Write to ``path``; the format follows the extension (see :func:`rootmotion.save`)."""
-        from .formats import save
+        _writer(self, path, **options)
 
-        save(self, path, **options)
+
+def _no_writer(motion: Motion, path: str | os.PathLike, **options) -> None:
+    raise RuntimeError("no motion writer: rootmotion.formats was not imported")
+
+
+_writer: Callable[..., None] = _no_writer
+
+
+def use_writer(writer: Callable[..., None]) -> None:
+    """Make ``writer(motion, path, **options)`` the one :meth:`Motion.save` calls:
+    :mod:`rootmotion.formats` hands in its ``save`` when it loads (the package loads it
+    first), so that the core type knows no file format and the formats, which make Motions,
+    import it without a cycle."""
+    global _writer
+    _writer = writer

@@ -26,7 +26,7 @@ import pathlib
 from typing import Iterable, Sequence
 
 from ..errors import InputError
-from ..formats import MOTION_SUFFIXES
+from ..suffixes import MOTION_SUFFIXES
 
 BANDAI = "bandai-namco"
 NAMED = (BANDAI, "hdm05", "cmu", "cmu-train")
@@ -53,7 +53,7 @@ def collect_files(paths: Iterable[str | os.PathLike]) -> list[pathlib.Path]:
 
 
 def _read_list(path: pathlib.Path, base: pathlib.Path | None = None) -> list[pathlib.Path]:
-    from ..formats import read_small_file
+    from ..files import read_small_file
 
     try:
         lines = read_small_file(path, "a file list", 64 << 20).decode().splitlines()

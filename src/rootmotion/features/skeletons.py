@@ -443,7 +443,7 @@ def _looked_for(missing: list[str]) -> str:
 def load_joint_map(path: str | os.PathLike) -> dict[str, str]:
     """A joint map (part key -> clip joint name, keys in the module docstring) from a JSON or
     TOML file (``.toml``; anything else is read as JSON)."""
-    from ..formats import read_small_file
+    from ..files import read_small_file
 
     data = read_small_file(path, "a joint map")
     try:

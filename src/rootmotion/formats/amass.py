@@ -42,7 +42,8 @@ import numpy as np
 from ..errors import InputError
 from ..kinematics import quaternions as quat
 from ..motion import Motion
-from . import atomic_write, check_finite, smpl
+from ..files import atomic_write, check_finite, check_regular_file, max_file_bytes, too_large
+from . import smpl
 
 # Joints per model: SMPL, SMPL+H, SMPL-X.
 _MODEL_JOINTS = {24: "SMPL", 52: "SMPL+H", 55: "SMPL-X"}
@@ -98,8 +99,6 @@ def _check_unpacked_size(path: str) -> None:
     """Refuse an archive whose arrays we read unpack to more than the size limit (a zip bomb),
     before any is unpacked: the zip's directory says each one's size, and reading stops there."""
     import zipfile
-
-    from . import check_regular_file, max_file_bytes, too_large
 
     check_regular_file(path)
     try:

@@ -58,7 +58,6 @@ is not supported (save it as BVH). The write is atomic; ``.gz`` names are gzip-c
 from __future__ import annotations
 
 import dataclasses
-import gzip
 import math
 import operator
 import os
@@ -69,7 +68,8 @@ import numpy as np
 from ..errors import InputError
 from ..kinematics import quaternions as quat
 from ..motion import Motion
-from . import read_text_file, strip_motion_suffix, text_bytes
+from ..files import atomic_write, read_text_file, text_bytes
+from ..suffixes import names_gzip, strip_motion_suffix
 from .bvh import MAX_VALUE, _WHITESPACE, _decode
 
 DEFAULT_FPS = 120.0
@@ -944,16 +944,12 @@ def write_amc(motion: Motion, path: str | os.PathLike, compresslevel: int = 6) -
     The motion's ASF is never rewritten; where the AMC would not find it (written to another
     folder), a copy goes beside it under its own name, since an AMC holds no skeleton and a
     folder of them without one opens nowhere. Atomic, as every writer here."""
-    from . import atomic_write
-
     try:
         data = amc_bytes(motion)
         skeleton = _skeleton_to_place(motion, os.fspath(path))
     except InputError as error:
         raise error.at(path) from None
-    if os.fspath(path).lower().endswith(".gz"):
-        data = gzip.compress(data, compresslevel=compresslevel, mtime=0)
-    atomic_write(path, data)
+    atomic_write(path, data, names_gzip(os.fspath(path)), compresslevel)
     if skeleton is not None:
         atomic_write(*skeleton)
 

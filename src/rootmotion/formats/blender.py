@@ -367,7 +367,7 @@ def write_blender(motion: Motion | list[Motion], path: str | os.PathLike) -> Non
     input_kind, output_kind = _kind(source.path), _kind(path)
     if input_kind != output_kind:
         raise InputError(f"a motion read from {input_kind} is written as {input_kind} (its file edited), not {output_kind}", path)
-    from ..formats import atomic_files, check_finite
+    from ..files import atomic_files, check_finite
 
     for m in motions:
         check_finite(m.root_positions, "the root positions", path)
@@ -402,7 +402,7 @@ def write_root_bone(motion: Motion, path: str | os.PathLike, name: str = "root",
     parent is and keyed in this take only, so other takes play as they did; the hips' keys in
     this take become relative to it; nothing else changes."""
     from ..estimation.rootbone import root_bone_path
-    from ..formats import atomic_files, check_finite
+    from ..files import atomic_files, check_finite
     from . import gltfdoc
 
     path = os.fspath(path)
@@ -483,7 +483,7 @@ def _fbx_root_bone(motion: Motion, path: str, name: str, keep_sway: bool) -> Non
     from scipy.spatial.transform import Rotation
 
     from ..estimation.rootbone import root_bone_path
-    from ..formats import atomic_files
+    from ..files import atomic_files
     from . import fbxbin
 
     source = motion.source

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import gzip
 import io
 import math
 import os
@@ -46,7 +45,8 @@ import numpy as np
 from ..errors import InputError, InputWarning
 from ..kinematics import quaternions as quat
 from ..motion import Motion
-from . import BOM, MAX_LINE_BYTES, DecodedReader, longest_line, read_text_file, strip_motion_suffix, text_bytes, too_long_line
+from ..files import BOM, MAX_LINE_BYTES, DecodedReader, atomic_file, atomic_write, check_finite, longest_line, read_text_file, text_bytes, too_long_line
+from ..suffixes import names_gzip, strip_motion_suffix
 
 _POSITION = {"xposition": 0, "yposition": 1, "zposition": 2}
 _ROTATION = {"xrotation": "X", "yrotation": "Y", "zrotation": "Z"}
@@ -262,16 +262,13 @@ class BVHFrames:
         to ``target`` with only the root's position channels rewritten from
         ``root_positions`` (T, 3), the root's translation in its parent's frame; written
         atomically, gzip-compressed if ``target`` ends in ``.gz``."""
-        from . import atomic_file, check_finite
-
         check_finite(root_positions, "the root positions", target)
         names = self.skeleton["channels"][self.root]
         first = sum(len(c) for c in self.skeleton["channels"][: self.root])
         channels = _position_channels(names)
         columns = np.array([first + i for i, _ in channels])
         values = np.round(root_positions[:, [axis for _, axis in channels]], 6)
-        compress = os.fspath(target).lower().endswith(".gz")
-        with BVHFrames(self.path, self.block_bytes) as copy, atomic_file(target, compress=compress) as out:
+        with BVHFrames(self.path, self.block_bytes) as copy, atomic_file(target, compress=names_gzip(os.fspath(target))) as out:
             out.write(copy.header)
             done = 0
             for (_, block, _), count in zip(copy.blocks(), self.block_frames):
@@ -858,11 +855,6 @@ def write_bvh(motion: Motion, path: str | os.PathLike, compresslevel: int = 6) -
 
     The file appears complete or not at all: it is written beside the target and renamed.
     """
-    from . import atomic_write, check_finite
-
     for what, values in (("the rotations", motion.rotations), ("the root positions", motion.root_positions), ("the offsets", motion.offsets)):
         check_finite(values, what, path)
-    text = bvh_bytes(motion)
-    if os.fspath(path).lower().endswith(".gz"):
-        text = gzip.compress(text, compresslevel=compresslevel, mtime=0)
-    atomic_write(path, text)
+    atomic_write(path, bvh_bytes(motion), names_gzip(os.fspath(path)), compresslevel)

@@ -28,7 +28,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from rootmotion.models import register
+from .registry import register
 
 
 def sinusoid(length: int, width: int, device: torch.device | None = None) -> Tensor:

@@ -26,7 +26,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from rootmotion.models import register
+from .registry import register
 
 
 def _norm(h: Tensor) -> Tensor:
