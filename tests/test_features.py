@@ -239,3 +239,26 @@ def test_mirroring_matches_the_mirror_image_of_a_clip():
     np.testing.assert_allclose(twice[0][0].numpy(), features, atol=1e-12)
     unflipped = mirror_left_right(features[None], roots[None], mirror, np.array([False]))
     np.testing.assert_array_equal(unflipped[0][0], features)
+
+
+def test_the_feature_layout_reads_the_feet_and_the_leg_length_out_of_the_features_alike_in_numpy_and_torch():
+    """One layout per rig: its feet are the named feet's root-relative positions and its leg
+    length the hip-to-ankle length measured on the clip's own joint positions."""
+    import torch
+
+    from rootmotion import procedural
+    from rootmotion.features import FeatureLayout, foot_joints
+
+    clip = procedural.walk_clip(seconds=2.0, fps=30.0).motion
+    below, names, parents = clip.skeleton_below_root()
+    layout = FeatureLayout.of(names, parents)
+    features, _ = motion_features(clip)
+    positions = clip.global_positions()[:, below]
+    feet = foot_joints(names)
+    np.testing.assert_allclose(layout.foot_positions(features), positions[:, feet] - positions[:, :1], atol=1e-4)
+    along = [np.linalg.norm(np.diff(positions[:, chain[1:]], axis=1), axis=-1).sum(axis=1) for chain in layout.legs.values()]
+    leg = layout.leg_length(features[None])
+    assert leg.shape == (1,) and 40 < leg[0] < 120
+    np.testing.assert_allclose(leg[0], np.mean(along), rtol=1e-4)
+    np.testing.assert_allclose(layout.leg_length(torch.from_numpy(features[None])).numpy(), leg, rtol=1e-5)
+    assert FeatureLayout.of(names, feet=[feet[0]]).feet == (feet[0] - 1,) and FeatureLayout.of(names).legs is None

@@ -18,8 +18,7 @@ import numpy as np
 from . import procedural
 from .estimation import estimate, resolve_estimator
 from .evaluation.metrics import window_metrics
-from .features import foot_joints, motion_features, split_features, window_targets
-from .features.contacts import leg_chains, leg_length
+from .features import FeatureLayout, foot_joints, motion_features, window_targets
 from .formats import atomic_write_text, load
 from .models.baselines import KinematicBaseline
 from .motion import Motion
@@ -50,11 +49,10 @@ def clip_metrics(truth, estimated) -> dict[str, float]:
     features, true_roots = motion_features(truth)
     _, estimated_roots = motion_features(estimated)
     _, names, parents = truth.skeleton_below_root()
-    _, relative = split_features(features, len(names))
-    feet = [j - 1 for j in foot_joints(names)]
+    layout = FeatureLayout.of(names, parents)
     mask = np.ones((1, len(features)), dtype=bool)
-    leg = leg_length(relative[None], leg_chains(names, parents), mask)
-    metrics = window_metrics(window_targets(estimated_roots[None]), window_targets(true_roots[None]), mask, relative[None][:, :, feet], truth.fps, leg)
+    metrics = window_metrics(window_targets(estimated_roots[None]), window_targets(true_roots[None]), mask,
+                             layout.foot_positions(features[None]), truth.fps, layout.leg_length(features[None], mask))
     return {name: float(values[0]) for name, values in metrics.items()}
 
 

@@ -16,8 +16,7 @@ import numpy as np
 import torch
 
 from ..errors import InputError
-from ..features import HORIZONTAL, foot_joints, motion_features, split_features
-from ..features.contacts import leg_chains, leg_length
+from ..features import HORIZONTAL, FeatureLayout, motion_features
 from ..features.rigs import match_to_rig, matched_features, reads_positions_only
 from ..kinematics import quaternions as quat
 from ..kinematics import resample, resample_path
@@ -154,7 +153,7 @@ def checked_joints(estimator) -> dict[str, list[int]] | None:
         parts = read_body(list(names), [int(p) for p in parents]).parts
     except ValueError:
         return None
-    feet = [j - 1 for j in foot_joints(list(names)) if j > 0]
+    feet = list(FeatureLayout.of(names).feet)
     sides = {key: [parts[f"{side}_{part}"] - 1 for side in ("left", "right") if f"{side}_{part}" in parts]
              for key, part in (("thighs", "thigh"), ("ankles", "foot"), ("toes", "toe"))}
     return {"feet": feet, **{key: (found if len(found) == 2 and min(found) >= 0 else []) for key, found in sides.items()}}
@@ -183,22 +182,21 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
         return torch.cat([roots, torch.sigmoid(logits)], dim=-1).double().numpy()  # contact probabilities after the root
 
     plant, smoothing, _ = _resolved(estimator, options)
-    points = getattr(estimator, "contact_points", None) or foot_joints(estimator.joint_names)  # the contacts' joints, if any
-    joints, feet = len(estimator.joint_names), [j - 1 for j in points]
+    points = getattr(estimator, "contact_points", None) or None  # the contacts' joints, if any; else the feet
+    layout = FeatureLayout.of(estimator.joint_names, estimator.parents if with_leg else None, feet=points)
     if (plant or options.floor is not None) and getattr(estimator, "parents", None) is None:
         raise InputError("foot planting and --floor need the model's skeleton (its parents); this model keeps none")
     parts = {}  # what the windows see anyway, kept for the whole clip where something below needs it
     if plant or options.floor is not None:
-        parts["feet"] = lambda block: split_features(block, joints)[1][:, feet]
+        parts["feet"] = layout.foot_positions
     if checked:  # in float32: a few joints of every frame, kept for the whole clip
         watched = _watched(checked)
-        parts["lowest"] = lambda block: np.minimum(split_features(block, joints)[1][..., 1].min(axis=-1), 0.0).astype(np.float32)
-        parts["checked"] = lambda block: split_features(block, joints)[1][:, watched].astype(np.float32)
+        parts["lowest"] = lambda block: np.minimum(layout.relative(block)[..., 1].min(axis=-1), 0.0).astype(np.float32)
+        parts["checked"] = lambda block: layout.relative(block)[:, watched].astype(np.float32)
     if smoothing == "auto":
-        parts["body_jitter"] = lambda block: body_jitter(split_features(block, joints)[1], stride)
+        parts["body_jitter"] = lambda block: body_jitter(layout.relative(block), stride)
     if with_leg:
-        legs = leg_chains(estimator.joint_names, estimator.parents)
-        parts["leg"] = lambda block: leg_length(split_features(block, joints)[1][:, None], legs)  # per frame
+        parts["leg"] = lambda block: layout.leg_length(block[:, None])  # per frame
     features = _Recorded(features, parts)
     stitched = stitch_windows(predict, features, length, hop, options.batch_size)
     recorded = features.recorded

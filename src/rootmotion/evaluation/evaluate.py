@@ -17,9 +17,9 @@ import numpy as np
 import torch
 
 from ..datasets import WindowDataset, preprocess, resolve
-from ..features import foot_joints, split_features
+from ..features import FeatureLayout
 from ..kinematics import path_at
-from ..features.contacts import contact_labels, leg_chains, leg_length
+from ..features.contacts import contact_labels
 from ..models import count_parameters
 from ..models.baselines import BASELINES
 from ..models.estimator import check_skeleton, load_estimator
@@ -59,9 +59,7 @@ def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: st
     or keyword ``changes`` to its defaults: hop, smoothing, precision, plant, floor).
     """
     check_skeleton(estimator.joint_names, dataset.clips.joint_names, "evaluation data")
-    joints = len(dataset.clips.joint_names)
-    feet = [j - 1 for j in foot_joints(dataset.clips.joint_names)]
-    legs = leg_chains(dataset.clips.joint_names, dataset.clips.parents)
+    layout = FeatureLayout.of(dataset.clips.joint_names, dataset.clips.parents)
     estimator = estimator.to(device).eval()
     per_window: dict[str, list[np.ndarray]] = defaultdict(list)
     model_seconds, frames = 0.0, 0
@@ -90,9 +88,9 @@ def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: st
             estimate = estimator(features.to(device), mask.to(device)).cpu()
             model_seconds += time.perf_counter() - started
             frames += int(mask.sum())
-        _, relative = split_features(features.numpy().astype(np.float64), joints)
-        metrics = window_metrics(estimate.numpy().astype(np.float64), target.numpy().astype(np.float64), mask.numpy(), relative[:, :, feet],
-                                 dataset.clips.fps, leg_length(relative, legs, mask.numpy()))
+        window_features = features.numpy().astype(np.float64)
+        metrics = window_metrics(estimate.numpy().astype(np.float64), target.numpy().astype(np.float64), mask.numpy(),
+                                 layout.foot_positions(window_features), dataset.clips.fps, layout.leg_length(window_features, mask.numpy()))
         items = range(window, window + len(mask))
         metrics["jitter_m_s3"], metrics["jitter_true_m_s3"] = _native_jitters(
             dataset, items, mask.numpy(), native_paths if whole_clips else estimate.numpy().astype(np.float64))
@@ -148,14 +146,12 @@ def contact_scores(estimator, dataset: WindowDataset, batch_size: int = 64) -> d
     points = getattr(estimator, "contact_points", None)
     if not points:
         return None
-    joints = len(dataset.clips.joint_names)
-    legs = leg_chains(dataset.clips.joint_names, dataset.clips.parents)
+    layout = FeatureLayout.of(dataset.clips.joint_names, dataset.clips.parents, feet=points)
     counts = np.zeros(3)  # true positives, predicted, actual
     for features, target, mask in torch.utils.data.DataLoader(dataset, batch_size=batch_size):
         _, logits = estimator(features, mask, with_contacts=True)
-        relative = split_features(features, joints)[1]
-        labels = contact_labels(target[:, :, None] + relative[:, :, [j - 1 for j in points]], dataset.clips.fps,
-                                leg_length(relative, legs, mask), mask) > 0.5
+        labels = contact_labels(target[:, :, None] + layout.foot_positions(features), dataset.clips.fps,
+                                layout.leg_length(features, mask), mask) > 0.5
         predicted = (logits > 0) & mask[..., None]
         counts += [float((predicted & labels).sum()), float(predicted.sum()), float(labels.sum())]
     return {"contact_precision": counts[0] / max(counts[1], 1.0), "contact_recall": counts[0] / max(counts[2], 1.0)}

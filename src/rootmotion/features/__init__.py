@@ -13,9 +13,11 @@ from .paper import (
     warp_time,
     window_targets,
 )
+from .layout import FeatureLayout
 from .windows import cut_windows, window_starts
 
 __all__ = [
+    "FeatureLayout",
     "HORIZONTAL",
     "bone_lengths",
     "features_from_kinematics",

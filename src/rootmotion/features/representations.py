@@ -24,7 +24,7 @@ import torch
 from torch import Tensor
 
 from .bodyparts import heading_of, side_of  # noqa: F401  (where they were first defined)
-from .contacts import leg_chains, leg_length
+from .layout import FeatureLayout
 from .paper import num_features, split_features
 
 
@@ -59,8 +59,8 @@ class HeadingRepresentation(PaperRepresentation):
         super().__init__(joint_names)
         if parents is None:
             raise ValueError("the heading representation needs the skeleton's parents")
-        legs = leg_chains(joint_names, parents)
-        self.legs = legs  # root, hip, ..., foot, in subtree indices
+        self.layout = FeatureLayout.of(joint_names, parents)
+        self.legs = self.layout.legs  # root, hip, ..., foot, in subtree indices
 
     def width(self) -> int:
         return 6 * (self.joints - 1) + 1
@@ -70,7 +70,7 @@ class HeadingRepresentation(PaperRepresentation):
         positions = torch.cat([torch.zeros_like(relative[..., :1, :]), relative], dim=-2)  # root first
         heading = heading_of(positions[..., self.legs["left"][1], :], positions[..., self.legs["right"][1], :])  # (B, N)
         cos, sin = torch.cos(heading)[..., None], torch.sin(heading)[..., None]
-        scale = leg_length(relative, self.legs, mask)[:, None, None]  # (B, 1, 1)
+        scale = self.layout.leg_length(features, mask)[:, None, None]  # (B, 1, 1)
         local = _turn(relative, cos[..., None], -sin[..., None]) / scale[..., None]
         step = torch.diff(relative, dim=1, prepend=relative[:, :1])
         velocity = _turn(step, cos[..., None], -sin[..., None]) / scale[..., None]

@@ -17,8 +17,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from ..features import foot_joints, split_features
-from ..features.contacts import leg_chains, leg_length
+from ..features import FeatureLayout
 
 
 class StaticBaseline(nn.Module):
@@ -41,16 +40,15 @@ class StaticBaseline(nn.Module):
 def floor_height(clips) -> float:
     """cm: the median over the clips' frames of their lowest foot point's height, where a
     rig's feet stand on its floor (the stance-foot solver's one number)."""
-    _, relative = split_features(clips.features, len(clips.joint_names))
-    feet = [j - 1 for j in foot_joints(clips.joint_names)]
-    return float(np.median((relative[:, feet, 1] + clips.root_positions[:, 1:2]).min(axis=1)))
+    feet = FeatureLayout.of(clips.joint_names).foot_positions(clips.features)
+    return float(np.median((feet[:, :, 1] + clips.root_positions[:, 1:2]).min(axis=1)))
 
 
 def median_leg(clips) -> float:
     """cm: the clips' median leg length (hip to ankle, the unit of the networks' answers,
     :mod:`rootmotion.features.representations`), over their first 100,000 frames."""
-    _, relative = split_features(clips.features[:100_000], len(clips.joint_names))
-    return float(np.median(leg_length(relative[:, None], leg_chains(clips.joint_names, clips.parents))))
+    layout = FeatureLayout.of(clips.joint_names, clips.parents)
+    return float(np.median(layout.leg_length(clips.features[:100_000, None])))  # each frame a window
 
 
 def floor_in_legs(clips) -> float:
@@ -68,7 +66,7 @@ class KinematicBaseline(nn.Module):
         self.joint_names, self.fps, self.window = list(joint_names), fps, window
         self.parents = None if parents is None else [int(p) for p in parents]
         self.contact_height = float(contact_height)
-        self.feet = [j - 1 for j in foot_joints(self.joint_names)]  # into the relative positions
+        self.layout = FeatureLayout.of(self.joint_names)
 
     @classmethod
     def fit(cls, clips, window: int = 256, floor_in_legs: float | None = None) -> "KinematicBaseline":
@@ -79,8 +77,7 @@ class KinematicBaseline(nn.Module):
         return cls(clips.joint_names, clips.fps, window, floor, list(clips.parents))
 
     def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
-        _, relative = split_features(features, len(self.joint_names))
-        feet = relative[..., self.feet, :]  # (B, N, F, 3) foot points relative to the root
+        feet = self.layout.foot_positions(features)  # (B, N, F, 3) foot points relative to the root
         # the stance point of step t -> t+1: the lowest over both frames, so that a foot
         # lifting off (or landing) loses a tie with the one that stays down
         stance = (feet[..., :-1, :, 1] + feet[..., 1:, :, 1]).argmin(dim=-1)[..., None, None].expand(-1, -1, 1, 3)

@@ -38,10 +38,10 @@ import torch.distributed as dist
 from ..datasets import WindowDataset, has_splits, preprocess, resolve
 from ..datasets.clips import first_rig
 from ..errors import InputError
-from ..features import bone_lengths, foot_joints, scale_bones, split_features, turn_about_vertical, warp_time
+from ..features import FeatureLayout, bone_lengths, scale_bones, turn_about_vertical, warp_time
 from ..features.paper import mirror_joints, mirror_left_right
 from ..features.rigs import rig_of
-from ..features.contacts import contact_labels, foot_contacts, leg_chains, leg_length
+from ..features.contacts import contact_labels, foot_contacts
 from ..features.skeletons import body_segments
 from ..features.representations import make_representation
 from ..formats import atomic_write, atomic_write_text
@@ -362,11 +362,10 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
             bone_lengths=bone_lengths(train_set.clips.features[:100_000], parents).tolist(),
             offsets=train_set.clips.offsets.tolist(),
         ).to(device)
-    joints, feet = len(parents), [j - 1 for j in foot_joints(train_set.clips.joint_names)]
-    legs = leg_chains(train_set.clips.joint_names, parents)
+    layout = FeatureLayout.of(train_set.clips.joint_names, parents)
     mirror = mirror_joints(train_set.clips.joint_names)
     if config.contact_weight and not estimator.contact_points:
-        estimator = estimator.with_contacts([j + 1 for j in feet]).to(device)
+        estimator = estimator.with_contacts([j + 1 for j in layout.feet]).to(device)
     estimator.floor_in_legs = floor_in_legs(train_set.clips)  # the floor its answers stand on
     shares = None
     if config.data_shares is not None:
@@ -467,13 +466,12 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
                 loss = masked_mse(prediction, target, mask)  # what is logged and validated: the paper's loss
                 objective = loss
                 if config.foot_sliding_weight or config.contact_weight:
-                    relative = split_features(features, joints)[1]
-                    leg = leg_length(relative, legs, mask)
+                    feet, leg = layout.foot_positions(features), layout.leg_length(features, mask)
                 if config.foot_sliding_weight:
-                    objective = objective + config.foot_sliding_weight * masked_sliding(prediction, target, relative[:, :, feet], mask,
+                    objective = objective + config.foot_sliding_weight * masked_sliding(prediction, target, feet, mask,
                                                                                         config.fps, leg)
                 if config.contact_weight:
-                    labels = contact_labels(target[:, :, None] + relative[:, :, feet], config.fps, leg, mask)
+                    labels = contact_labels(target[:, :, None] + feet, config.fps, leg, mask)
                     objective = objective + config.contact_weight * masked_contact_loss(contact_logits, labels, mask)
                 objective.backward()
                 norm = torch.nn.utils.clip_grad_norm_(estimator.parameters(), config.grad_clip or float("inf"))
