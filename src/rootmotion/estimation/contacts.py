@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..features.contacts import contact_weights, floor_under
+from ..features.contacts import contact_weights, floor_under, stance_points
 
 
 def stand_on_floor(roots: np.ndarray, feet: np.ndarray, fps: float, floor: float) -> np.ndarray:
@@ -60,19 +60,6 @@ def plant_feet(roots: np.ndarray, feet: np.ndarray, fps: float, leg: float) -> n
     planted = roots.copy()
     planted[1:, [0, 2]] = roots[0, [0, 2]] + np.cumsum(np.diff(roots[:, [0, 2]], axis=0) + correction, axis=0)
     return planted
-
-
-TIE_CM = 1e-3  # foot points this close in height stand level: the first of them is the stance point
-
-
-def stance_points(feet: np.ndarray) -> np.ndarray:
-    """(T-1,) the stance point of each step t -> t+1 among the foot points ``feet`` (T, F, 3,
-    relative to the root): the lowest over both frames, so that a foot lifting off or landing
-    loses the tie to the one that stays down (the stance-foot solver's choice). Points level
-    to ``TIE_CM`` go to the first of them, so that a file's last digits do not flip the stance
-    between a heel and a toe that stand exactly level (keyframed or synthetic feet), which
-    the learned fusion's features would see (its share moved by up to 0.6 on such a walk)."""
-    return np.round((feet[:-1, :, 1] + feet[1:, :, 1]) / TIE_CM).argmin(axis=-1)
 
 
 def stance_steps(feet: np.ndarray, stance: np.ndarray) -> np.ndarray:

@@ -116,6 +116,21 @@ def contact_weights(feet, fps: float, leg: Any, mask=None):
     return (ramp.clamp(0.0, 1.0) if _is_torch(ramp) else np.clip(ramp, 0.0, 1.0)) * low
 
 
+TIE_CM = 1e-3  # foot points this close in height stand level: the first of them is the stance point
+
+
+def stance_points(feet):
+    """(..., T-1) the stance point of each step t -> t+1 among the foot points ``feet``
+    (..., T, F, 3; relative to the root or in the world, in cm): the lowest over both frames,
+    so that a foot lifting off or landing loses the tie to the one that stays down (the
+    stance-foot solver's choice, and the kinematic baseline's). Points level to ``TIE_CM``
+    go to the first of them, so that a file's last digits do not flip the stance between a
+    heel and a toe that stand exactly level (keyframed or synthetic feet), which the learned
+    fusion's features would see (its share moved by up to 0.6 on such a walk)."""
+    xp = _xp(feet)
+    return xp.round((feet[..., :-1, :, 1] + feet[..., 1:, :, 1]) / TIE_CM).argmin(-1)
+
+
 def contact_labels(feet, fps: float, leg: Any, mask=None):
     """(W, N, F) 1.0 where foot point f is planted from frame t to t+1 (:func:`foot_contacts`;
     the last frame takes the one before): the targets of a network's contact outputs."""

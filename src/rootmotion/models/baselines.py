@@ -18,6 +18,7 @@ import torch
 from torch import Tensor, nn
 
 from ..features import FeatureLayout
+from ..features.contacts import stance_points
 
 
 class StaticBaseline(nn.Module):
@@ -78,9 +79,7 @@ class KinematicBaseline(nn.Module):
 
     def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
         feet = self.layout.foot_positions(features)  # (B, N, F, 3) foot points relative to the root
-        # the stance point of step t -> t+1: the lowest over both frames, so that a foot
-        # lifting off (or landing) loses a tie with the one that stays down
-        stance = (feet[..., :-1, :, 1] + feet[..., 1:, :, 1]).argmin(dim=-1)[..., None, None].expand(-1, -1, 1, 3)
+        stance = stance_points(feet)[..., None, None].expand(-1, -1, 1, 3)  # the one stance rule
         planted = torch.gather(feet[..., :-1, :, :], -2, stance)
         following = torch.gather(feet[..., 1:, :, :], -2, stance)
         steps = -(following - planted)[..., 0, :]  # root moves opposite to the planted foot
