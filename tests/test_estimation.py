@@ -1,3 +1,5 @@
+import types
+
 import numpy as np
 import pytest
 import torch
@@ -407,3 +409,23 @@ def test_a_body_standing_still_gets_the_stance_foot_whole_whatever_the_learned_f
         moved[:, :, 2] -= np.arange(frames)[:, None] * moving  # 60 cm/s under the root: walking
         stance, share = learned_stance(unsure, NetworkPass(roots, np.full((frames, 4), probability), moved, 80.0, None), 60.0)
         assert len(share) == frames - 1 and np.allclose(share, 1.0 if whole else 0.3)
+
+
+def test_every_estimator_has_the_one_estimator_interface_and_a_baseline_answers_as_a_network_without_contacts(walk_clips, kinematic):
+    """The shipped models and both baselines carry every attribute estimation reads (no
+    getattr with a default of its own), and a baseline called for contacts says it has none."""
+    import torch
+
+    from rootmotion.models.baselines import StaticBaseline
+    from rootmotion.models.estimator import load_estimator
+    from rootmotion.models.interface import Estimator
+    from rootmotion.pretrained import SHIPPED, model_path
+
+    static = StaticBaseline.fit(walk_clips, window=128)
+    for estimator in [static, kinematic, *(load_estimator(model_path(name)) for name in SHIPPED)]:
+        assert isinstance(estimator, Estimator), type(estimator).__name__
+    assert not isinstance(types.SimpleNamespace(joint_names=[], fps=60.0), Estimator)
+    features = torch.from_numpy(walk_clips.features[None, :128]).float()
+    roots, contacts = kinematic(features, None, with_contacts=True)
+    assert contacts is None and torch.equal(roots, kinematic(features))
+    assert static.plants_feet is False and static.smoothing == 0.0 and kinematic.parents == [int(p) for p in walk_clips.parents]

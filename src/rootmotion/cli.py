@@ -338,7 +338,7 @@ def _estimate(args: argparse.Namespace) -> int:
     estimator = resolve_estimator(args.model)
     from .pretrained import terms
 
-    print(f"model: {args.model} ({terms(args.model, getattr(estimator, 'licence', None))})")
+    print(f"model: {args.model} ({terms(args.model, estimator.licence)})")
     jobs = default_jobs() if args.jobs is None else args.jobs
     _default_action_note(pairs, args.action)
     failed = 0

@@ -179,7 +179,7 @@ def estimate_root(context) -> str:
         estimated = rootmotion.estimate(motion, estimator, plant=settings.plant_feet, ground="flat" if settings.flat_ground else "network",
                                         floor=settings.floor if settings.use_floor else None, joint_map=joint_map or None)
         set_root_keys(armature, estimated, motion.source.first_frame)
-    licence = licence or getattr(estimator, "licence", None) or UNKNOWN_TERMS
+    licence = licence or estimator.licence or UNKNOWN_TERMS
     name = settings.model if settings.model != CHECKPOINT else bpy.path.basename(model)
     return (f"{motion.joint_names[motion.root]} of {armature.name} estimated over {motion.num_frames} frames{strip}; "
             f"model {name}: {licence}")

@@ -60,9 +60,9 @@ def feature_function(motion: Motion, estimator, joint_map: JointMap = None) -> t
     subtree, joints, _ = motion.skeleton_below_root()
     positions_only = reads_positions_only(estimator)
     if joints == estimator.joint_names and not (joint_map and positions_only):
-        representation = getattr(estimator, "representation", None)
+        representation = estimator.representation
         if representation is not None and representation.uses_rotations:
-            check_rest_pose(getattr(estimator, "offsets", None), motion.rest_offsets()[subtree], joints, motion.name or "clip")
+            check_rest_pose(estimator.offsets, motion.rest_offsets()[subtree], joints, motion.name or "clip")
         return (lambda frames: motion_features(frames)[0]), motion.root
     if not positions_only:
         check_skeleton(estimator.joint_names, joints, motion.name or "clip")
@@ -146,7 +146,7 @@ def checked_joints(estimator) -> dict[str, list[int]] | None:
     without a skeleton (the baselines)."""
     from ..features.skeletons import read_body
 
-    names, parents = getattr(estimator, "joint_names", None), getattr(estimator, "parents", None)
+    names, parents = estimator.joint_names, estimator.parents
     if not names or parents is None:
         return None
     try:
@@ -171,7 +171,7 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
     if length > 1 and not 0 < hop < length:
         raise InputError(f"the hop between windows must be between 1 and {length - 1} frames, got {hop}")
     network = network_for(estimator, options.precision)
-    contacts = bool(getattr(estimator, "contact_points", None))  # the network predicts them: stitched with the root
+    contacts = bool(estimator.contact_points)  # the network predicts them: stitched with the root
 
     @torch.inference_mode()
     def predict(windows: np.ndarray, masks: np.ndarray) -> np.ndarray:
@@ -182,9 +182,9 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
         return torch.cat([roots, torch.sigmoid(logits)], dim=-1).double().numpy()  # contact probabilities after the root
 
     plant, smoothing, _ = _resolved(estimator, options)
-    points = getattr(estimator, "contact_points", None) or None  # the contacts' joints, if any; else the feet
+    points = estimator.contact_points or None  # the contacts' joints, if any; else the feet
     layout = FeatureLayout.of(estimator.joint_names, estimator.parents if with_leg else None, feet=points)
-    if (plant or options.floor is not None) and getattr(estimator, "parents", None) is None:
+    if (plant or options.floor is not None) and estimator.parents is None:
         raise InputError("foot planting and --floor need the model's skeleton (its parents); this model keeps none")
     parts = {}  # what the windows see anyway, kept for the whole clip where something below needs it
     if plant or options.floor is not None:
@@ -207,10 +207,10 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
 
 def _resolved(estimator, options: EstimateOptions) -> tuple[bool, float | str, bool]:
     """``plant``, ``smoothing`` and ``contacts`` of the options, where None the estimator's own."""
-    smoothing = getattr(estimator, "smoothing", 0.0) if options.smoothing is None else options.smoothing
-    plant = getattr(estimator, "plants_feet", False) if options.plant is None else options.plant
-    contacts = bool(getattr(estimator, "contact_points", None))
-    from_contacts = contacts and (getattr(estimator, "plants_from_contacts", False) if options.contacts is None else options.contacts)
+    smoothing = estimator.smoothing if options.smoothing is None else options.smoothing
+    plant = estimator.plants_feet if options.plant is None else options.plant
+    contacts = bool(estimator.contact_points)
+    from_contacts = contacts and (estimator.plants_from_contacts if options.contacts is None else options.contacts)
     return plant, smoothing, from_contacts
 
 
@@ -259,8 +259,8 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
     (:func:`.plausibility.implausible`, frames at the estimator's rate; none where
     ``options.checks`` is off or the estimator has no skeleton)."""
     plant, smoothing, from_contacts = _resolved(estimator, options)
-    in_legs = getattr(estimator, "floor_in_legs", None) if options.ground == "flat" else None  # the model's floor
-    blend = getattr(estimator, "blend", None) if options.blend is not False and plant and from_contacts else None
+    in_legs = estimator.floor_in_legs if options.ground == "flat" else None  # the model's floor
+    blend = estimator.blend if options.blend is not False and plant and from_contacts else None
     # the leg scales the floor, the learned fusion's features or the rule's speeds
     stride = jitter_stride(estimator.fps, clip_fps)
     checked = checked_joints(estimator) if options.checks else None

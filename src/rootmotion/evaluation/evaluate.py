@@ -23,6 +23,7 @@ from ..features.contacts import contact_labels
 from ..models import count_parameters
 from ..models.baselines import BASELINES
 from ..models.estimator import check_skeleton, load_estimator
+from ..models.interface import Estimator
 from .metrics import native_jitter, native_span, window_metrics
 
 METRICS = [
@@ -50,7 +51,7 @@ def load_any(spec: str, data: list[str] | None = None, window: int = 256, fps: f
 
 
 @torch.no_grad()
-def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: str | torch.device = "cpu",
+def evaluate(estimator: Estimator, dataset: WindowDataset, batch_size: int = 64, device: str | torch.device = "cpu",
              whole_clips: bool = False, options=None, **changes) -> dict[str, Any]:
     """Metrics per window, averaged overall and per content (walk, run, ...).
 
@@ -106,7 +107,7 @@ def evaluate(estimator, dataset: WindowDataset, batch_size: int = 64, device: st
         return summary
 
     return {
-        "model": getattr(estimator, "model_name", type(estimator).__name__),
+        "model": estimator.model_name,
         "parameters": count_parameters(estimator),
         "windows": len(dataset),
         "frames": frames,
@@ -139,11 +140,11 @@ def _native_jitters(dataset: WindowDataset, items: range, mask: np.ndarray, esti
 
 
 @torch.no_grad()
-def contact_scores(estimator, dataset: WindowDataset, batch_size: int = 64) -> dict[str, float] | None:
+def contact_scores(estimator: Estimator, dataset: WindowDataset, batch_size: int = 64) -> dict[str, float] | None:
     """Precision and recall of a model's contact outputs (probability over 0.5) against the
     one contact rule on the ground truth, over every valid frame and foot point of the
     windows; None for a model without contact outputs."""
-    points = getattr(estimator, "contact_points", None)
+    points = estimator.contact_points
     if not points:
         return None
     layout = FeatureLayout.of(dataset.clips.joint_names, dataset.clips.parents, feet=points)

@@ -75,7 +75,7 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
             "stance-foot solver": evaluate(solver, windows, whole_clips=True),
             **({"stance-foot solver at the model's floor": evaluate(
                 KinematicBaseline.fit(clips, estimator.window, estimator.floor_in_legs), windows, whole_clips=True)}
-               if getattr(estimator, "floor_in_legs", None) is not None else {}),
+               if estimator.floor_in_legs is not None else {}),
             **{label: evaluate(other, windows, whole_clips=True) for label, other in compared.items()},
         }
         results[name] = {"clips": len(clips), "windows": len(windows), "rows": rows, "contacts": contact_scores(estimator, windows),

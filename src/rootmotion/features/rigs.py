@@ -44,8 +44,8 @@ class Rig:
 def reads_positions_only(estimator: Any) -> bool:
     """Whether the estimator reads joint positions only (and knows its rig's bone lengths),
     so that a clip on another rig can be put onto its skeleton."""
-    representation = getattr(estimator, "representation", None)
-    return representation is not None and not representation.uses_rotations and bool(getattr(estimator, "bone_lengths", None))
+    representation = estimator.representation
+    return representation is not None and not representation.uses_rotations and bool(estimator.bone_lengths)
 
 
 def rig_of(estimator: Any) -> Rig | None:

@@ -21,7 +21,27 @@ from ..features import FeatureLayout
 from ..features.contacts import stance_points
 
 
-class StaticBaseline(nn.Module):
+class Baseline(nn.Module):
+    """What a baseline has of the estimator interface (:class:`.interface.Estimator`): a
+    skeleton's names and no network's extras; estimate() neither smooths nor plants its path."""
+
+    parents: list[int] | None = None
+    representation = None
+    bone_lengths = offsets = contact_points = None
+    smoothing: float | str = 0.0
+    plants_feet = plants_from_contacts = False
+    floor_in_legs = blend = licence = None
+
+    def forward(self, features: Tensor, mask: Tensor | None = None, with_contacts: bool = False):
+        """Root positions (B, N, 3) in cm; ``with_contacts``: and None, a baseline's contacts."""
+        roots = self.root_positions(features, mask)
+        return (roots, None) if with_contacts else roots
+
+    def root_positions(self, features: Tensor, mask: Tensor | None) -> Tensor:
+        raise NotImplementedError
+
+
+class StaticBaseline(Baseline):
     model_name = "static"
 
     def __init__(self, joint_names: list[str], fps: float, window: int, height: float):
@@ -32,7 +52,7 @@ class StaticBaseline(nn.Module):
     def fit(cls, clips, window: int = 256) -> "StaticBaseline":
         return cls(clips.joint_names, clips.fps, window, float(clips.root_positions[:, 1].mean()))
 
-    def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
+    def root_positions(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
         roots = torch.zeros(*features.shape[:-1], 3, dtype=features.dtype, device=features.device)
         roots[..., 1] = self.height
         return roots
@@ -59,7 +79,7 @@ def floor_in_legs(clips) -> float:
     return floor_height(clips) / median_leg(clips)
 
 
-class KinematicBaseline(nn.Module):
+class KinematicBaseline(Baseline):
     model_name = "kinematic"
 
     def __init__(self, joint_names: list[str], fps: float, window: int, contact_height: float, parents: list[int] | None = None):
@@ -77,7 +97,7 @@ class KinematicBaseline(nn.Module):
         floor = floor_height(clips) if floor_in_legs is None else floor_in_legs * median_leg(clips)
         return cls(clips.joint_names, clips.fps, window, floor, list(clips.parents))
 
-    def forward(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
+    def root_positions(self, features: Tensor, mask: Tensor | None = None) -> Tensor:
         feet = self.layout.foot_positions(features)  # (B, N, F, 3) foot points relative to the root
         stance = stance_points(feet)[..., None, None].expand(-1, -1, 1, 3)  # the one stance rule
         planted = torch.gather(feet[..., :-1, :, :], -2, stance)

@@ -123,7 +123,7 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
            f"each reading {estimator.blend.config().get('kernel', 1)} steps around the step, "
            "`rootmotion/models/blend.py`), fitted after the network "
            "by `rootmotion fit-blend` on the training sets' train splits, each set alike."]
-          if getattr(estimator, "blend", None) is not None else []),
+          if estimator.blend is not None else []),
         "",
         "## How it was trained",
         "",
