@@ -278,46 +278,74 @@ class _Log:
         self.handle.close()
 
 
-def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> pathlib.Path:
-    """Train ``config.model``; returns the run folder."""
-    device = pick_device(config.device)
-    ranks = _Ranks(device)
-    if config.threads:
-        torch.set_num_threads(config.threads)
-    out = pathlib.Path(config.out or os.path.join("runs", config.model))
-    checkpoint_path = out / "checkpoint.pt"
-    saved = None
-    if resume:
-        if not checkpoint_path.exists():
-            raise InputError("no checkpoint to resume from", checkpoint_path)
-        saved = torch.load(checkpoint_path, map_location="cpu", weights_only=True)
-        defaults = TrainConfig().to_dict()  # settings added since the run began had their defaults
-        changed = [k for k in _FIXED_ON_RESUME if saved["config"].get(k, defaults[k]) != config.to_dict()[k]]
-        if changed:
-            raise InputError(f"cannot resume with other settings for: {', '.join(changed)} (only the budget may change)", out)
-    elif checkpoint_path.exists():
-        raise InputError("this run folder already holds a run: pass --resume, or another --out", out)
-    initial = None
-    if config.init_from:
-        initial = load_estimator(model_path(config.init_from) if config.init_from in SHIPPED else config.init_from)
-        # the run is the checkpoint's network: its settings are the run's (and its config.json's)
-        options = {k: v for k, v in initial.model.config().items() if k not in ("in_features", "window")}
-        config = dataclasses.replace(config, model=initial.model_name, model_options=options, window=initial.window,
-                                     fps=initial.fps, representation=initial.representation.name)
-    if ranks.main:
-        out.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(out / "config.json", json.dumps(config.to_dict(), indent=2) + "\n")
-    torch.manual_seed(config.seed)
-    np.random.seed(config.seed)
-    random.seed(config.seed)
+@dataclasses.dataclass
+class RunState:
+    """Where a run is, besides its weights and its optimiser: what a checkpoint keeps of it."""
 
-    # clips on other rigs are put onto the model's skeleton when it reads positions only: the
-    # fine-tuned model's own, or for a new one the first clip's
+    step: int = 0
+    elapsed: float = 0.0  # seconds of training (loading and steps), over every part of the run
+    epoch_loss: list = dataclasses.field(default_factory=lambda: [0.0, 0])  # the epoch's summed loss and its windows
+    windows_seen: int = 0
+    best_val_loss: float = math.inf
+    status: str = "running"
+
+    @classmethod
+    def of(cls, saved: dict[str, Any], out: pathlib.Path, windows_per_step: int) -> "RunState":
+        """The state a checkpoint ``saved`` holds; the best validation loss is ``best.pt``'s
+        where that is lower (saved after the last checkpoint, if the run was killed between)."""
+        best = saved.get("best_val_loss", math.inf)
+        if (out / "best.pt").exists():
+            best = min(best, torch.load(out / "best.pt", map_location="cpu", weights_only=True)["val_loss"])
+        return cls(saved["step"], saved["elapsed_s"], saved["epoch_loss"], saved.get("windows_seen", saved["step"] * windows_per_step), best)
+
+    def add_step(self, loss: float, windows: int, all_windows: int, seconds: float) -> None:
+        """One step of ``windows`` on this rank (``all_windows`` on every rank) done in ``seconds``."""
+        self.step += 1
+        self.elapsed += seconds
+        self.windows_seen += all_windows
+        self.epoch_loss[0] += loss * windows
+        self.epoch_loss[1] += windows
+
+
+def checkpoint_to_resume(config: TrainConfig, out: pathlib.Path, resume: bool) -> dict[str, Any] | None:
+    """The run folder's checkpoint when resuming, checked against ``config`` (None for a new
+    run, which refuses a folder that already holds one)."""
+    path = out / "checkpoint.pt"
+    if not resume:
+        if path.exists():
+            raise InputError("this run folder already holds a run: pass --resume, or another --out", out)
+        return None
+    if not path.exists():
+        raise InputError("no checkpoint to resume from", path)
+    saved = torch.load(path, map_location="cpu", weights_only=True)
+    defaults = TrainConfig().to_dict()  # settings added since the run began had their defaults
+    changed = [k for k in _FIXED_ON_RESUME if saved["config"].get(k, defaults[k]) != config.to_dict()[k]]
+    if changed:
+        raise InputError(f"cannot resume with other settings for: {', '.join(changed)} (only the budget may change)", out)
+    return saved
+
+
+def model_to_fine_tune(config: TrainConfig) -> tuple[RootEstimator | None, TrainConfig]:
+    """The estimator ``config.init_from`` names (None without one) and the config with its
+    network's settings, which become the run's (and its config.json's)."""
+    if not config.init_from:
+        return None, config
+    initial = load_estimator(model_path(config.init_from) if config.init_from in SHIPPED else config.init_from)
+    options = {k: v for k, v in initial.model.config().items() if k not in ("in_features", "window")}
+    return initial, dataclasses.replace(config, model=initial.model_name, model_options=options, window=initial.window,
+                                        fps=initial.fps, representation=initial.representation.name)
+
+
+def training_data(config: TrainConfig, initial: RootEstimator | None, ranks: _Ranks,
+                  progress: bool) -> tuple[WindowDataset, WindowDataset | None]:
+    """The train and validation windows (None: no validation set). Clips on other rigs are
+    put onto the model's skeleton when it reads positions only: the fine-tuned model's own,
+    or for a new one the first clip's."""
     rig = rig_of(initial) if initial is not None else None
     if initial is None and config.representation != "paper":
         rig = first_rig(resolve(config.data, config.train_split), config.fps)
 
-    def load_split(split: str | None, required: bool):
+    def load_split(split: str | None, required: bool) -> WindowDataset | None:
         try:
             files = resolve(config.data, split)
         except (InputError, OSError):
@@ -328,8 +356,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
             if required:
                 raise InputError(f"no motion files in the {split or 'whole'} split", " ".join(config.data))
             return None
-        # the main rank fills the cache first; the others then read it
-        if not ranks.main:
+        if not ranks.main:  # the main rank fills the cache first; the others then read it
             ranks.barrier()
         clips = preprocess(files, config.fps, progress=progress and ranks.main, rig=rig)
         if ranks.main:
@@ -340,196 +367,246 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
     validate = bool(config.val_split) and has_splits(config.data)
     if config.val_split and not validate and ranks.main:
         print("note: the data has no splits/ folder, so there is no validation set: validation is skipped", file=sys.stderr)
-    val_set = load_split(config.val_split, required=False) if validate else None
+    return train_set, load_split(config.val_split, required=False) if validate else None
+
+
+def new_estimator(config: TrainConfig, train_set: WindowDataset, segments: np.ndarray | None) -> RootEstimator:
+    """An untrained estimator for the training data's skeleton, normalised on its windows."""
+    parents = train_set.clips.parents.tolist()
+    try:
+        representation = make_representation({"name": config.representation}, train_set.clips.joint_names, parents)
+    except ValueError as error:
+        raise InputError(str(error), " ".join(config.data)) from None
+    return RootEstimator(
+        config.model,
+        {"in_features": representation.width(), "window": config.window, **config.model_options},
+        train_set.clips.joint_names,
+        config.fps,
+        **normalisation(train_set, representation, config, segments),
+        representation=representation.config(),
+        parents=parents,
+        bone_lengths=bone_lengths(train_set.clips.features[:100_000], parents).tolist(),
+        offsets=train_set.clips.offsets.tolist(),
+    )
+
+
+class Objective:
+    """What a step minimises: the paper's MSE (the loss logged and validated), plus, where
+    ``config`` weighs them, foot sliding and the contact outputs' cross-entropy, both on the
+    one contact rule applied to the ground truth."""
+
+    def __init__(self, config: TrainConfig, layout: FeatureLayout):
+        self.config, self.layout = config, layout
+
+    def __call__(self, model: torch.nn.Module, features: torch.Tensor, target: torch.Tensor,
+                 mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The loss and the objective of a batch."""
+        config = self.config
+        prediction, contact_logits = model(features, mask, with_contacts=True)
+        loss = masked_mse(prediction, target, mask)
+        objective = loss
+        if config.foot_sliding_weight or config.contact_weight:
+            feet, leg = self.layout.foot_positions(features), self.layout.leg_length(features, mask)
+        if config.foot_sliding_weight:
+            objective = objective + config.foot_sliding_weight * masked_sliding(prediction, target, feet, mask, config.fps, leg)
+        if config.contact_weight:
+            labels = contact_labels(target[:, :, None] + feet, config.fps, leg, mask)
+            objective = objective + config.contact_weight * masked_contact_loss(contact_logits, labels, mask)
+        return loss, objective
+
+
+class _RunLogs:
+    """The main rank's record of a run: steps.csv, metrics.csv, TensorBoard where installed,
+    and the progress bar; on the other ranks, nothing."""
+
+    def __init__(self, out: pathlib.Path, ranks: _Ranks, resumed_at: int | None, total_steps: int, label: str, progress: bool):
+        from tqdm import tqdm
+
+        self.steps = self.epochs = self.board = None
+        step = resumed_at or 0
+        if ranks.main:
+            self.steps = _Log(out / "steps.csv", STEP_FIELDS, resumed_at)
+            self.epochs = _Log(out / "metrics.csv", EPOCH_FIELDS, resumed_at)
+            try:
+                from torch.utils.tensorboard import SummaryWriter
+
+                self.board = SummaryWriter(str(out / "tensorboard"), purge_step=step + 1 if resumed_at is not None else None)
+            except ImportError:
+                self.board = None
+        self.bar = tqdm(total=total_steps, initial=min(step, total_steps), desc=label, unit="step",
+                        disable=not (progress and ranks.main), file=sys.stderr)
+
+    def step(self, state: RunState, steps_per_epoch: int, loss: float, lr: float, rate: float) -> None:
+        self.steps.write({"step": state.step, "epoch": round(state.step / steps_per_epoch, 4), "loss": loss, "lr": lr,
+                          "windows_per_s": round(rate, 2), "elapsed_s": round(state.elapsed, 2)})
+        if self.board:
+            self.board.add_scalar("train/loss_cm2", loss, state.step)
+            self.board.add_scalar("train/lr", lr, state.step)
+        self.bar.update(1)
+        self.bar.set_postfix(loss=f"{loss:.1f}", windows_s=f"{rate:.0f}")
+
+    def epoch(self, state: RunState, epoch: float, train_loss: float, val_loss: float) -> None:
+        self.epochs.write({"epoch": round(epoch, 4), "step": state.step, "train_loss": train_loss, "val_loss": val_loss,
+                           "elapsed_s": round(state.elapsed, 2)})
+        if self.board:
+            self.board.add_scalar("epoch/train_loss_cm2", train_loss, state.step)
+            if not math.isnan(val_loss):
+                self.board.add_scalar("epoch/val_loss_cm2", val_loss, state.step)
+
+    def close(self) -> None:
+        self.bar.close()
+        for log in (self.steps, self.epochs):
+            if log:
+                log.close()
+        if self.board:
+            self.board.close()
+
+
+def save_checkpoint(path: pathlib.Path, estimator: RootEstimator, optimizer: torch.optim.Optimizer, state: RunState,
+                    config: TrainConfig, steps_per_epoch: int, status: str) -> None:
+    """Everything a resumed run continues from (the format the shipped runs were saved in)."""
+    _save(path, {**estimator.checkpoint(), "optimizer": optimizer.state_dict(), "step": state.step, "elapsed_s": state.elapsed,
+                 "epoch_loss": state.epoch_loss, "windows_seen": state.windows_seen, "config": config.to_dict(), "rng": _rng_states(),
+                 "status": status, "steps_per_epoch": steps_per_epoch, "best_val_loss": state.best_val_loss})
+
+
+def end_epoch(epoch: float, state: RunState, estimator: RootEstimator, val_set: WindowDataset | None, config: TrainConfig,
+              device: torch.device, ranks: _Ranks, out: pathlib.Path, logs: _RunLogs) -> None:
+    """The epoch's row (train and validation loss), and ``best.pt`` where the validation
+    loss is the run's lowest so far: the weights chosen on the validation split."""
+    val_loss = evaluate_loss(estimator, val_set, config.batch_size, device) if (val_set and ranks.main) else float("nan")
+    if ranks.main:
+        if val_loss < state.best_val_loss:
+            state.best_val_loss = val_loss
+            _save(out / "best.pt", {**estimator.checkpoint(), "epoch": round(epoch, 4), "step": state.step, "val_loss": val_loss})
+        logs.epoch(state, epoch, state.epoch_loss[0] / max(state.epoch_loss[1], 1), val_loss)
+    ranks.barrier()
+
+
+def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> pathlib.Path:
+    """Train ``config.model``; returns the run folder."""
+    # the run: where it is written, what it resumes, what it fine-tunes
+    device = pick_device(config.device)
+    ranks = _Ranks(device)
+    if config.threads:
+        torch.set_num_threads(config.threads)
+    out = pathlib.Path(config.out or os.path.join("runs", config.model))
+    saved = checkpoint_to_resume(config, out, resume)
+    initial, config = model_to_fine_tune(config)
+    if ranks.main:
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out / "config.json", json.dumps(config.to_dict(), indent=2) + "\n")
+    torch.manual_seed(config.seed)
+    np.random.seed(config.seed)
+    random.seed(config.seed)
+
+    # the data
+    train_set, val_set = training_data(config, initial, ranks, progress)
     parents = train_set.clips.parents.tolist()
     segments = body_segments(train_set.clips.joint_names, parents) if config.augment_proportions else None
+    layout = FeatureLayout.of(train_set.clips.joint_names, parents)
+    mirror = mirror_joints(train_set.clips.joint_names)
+    shares = None
+    if config.data_shares is not None:
+        shares = SetShares.of(train_set, [resolve([spec], config.train_split) for spec in config.data], config.data_shares)
+
+    # the model and the objective
     if initial is not None:
         check_skeleton(initial.joint_names, train_set.clips.joint_names, " ".join(config.data))
         estimator = initial.to(device)  # its normalisation too: the weights were learnt on it
     else:
-        try:
-            representation = make_representation({"name": config.representation}, train_set.clips.joint_names, parents)
-        except ValueError as error:
-            raise InputError(str(error), " ".join(config.data)) from None
-        estimator = RootEstimator(
-            config.model,
-            {"in_features": representation.width(), "window": config.window, **config.model_options},
-            train_set.clips.joint_names,
-            config.fps,
-            **normalisation(train_set, representation, config, segments),
-            representation=representation.config(),
-            parents=parents,
-            bone_lengths=bone_lengths(train_set.clips.features[:100_000], parents).tolist(),
-            offsets=train_set.clips.offsets.tolist(),
-        ).to(device)
-    layout = FeatureLayout.of(train_set.clips.joint_names, parents)
-    mirror = mirror_joints(train_set.clips.joint_names)
+        estimator = new_estimator(config, train_set, segments).to(device)
     if config.contact_weight and not estimator.contact_points:
         estimator = estimator.with_contacts([j + 1 for j in layout.feet]).to(device)
     estimator.floor_in_legs = floor_in_legs(train_set.clips)  # the floor its answers stand on
-    shares = None
-    if config.data_shares is not None:
-        shares = SetShares.of(train_set, [resolve([spec], config.train_split) for spec in config.data], config.data_shares)
+    objective = Objective(config, layout)
     optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
-    step, elapsed, epoch_loss, windows_seen = 0, 0.0, [0.0, 0], 0
-    best_val_loss = math.inf
+
+    # the run's state, restored from the checkpoint when resuming
+    state = RunState()
     if saved is not None:
-        best_val_loss = saved.get("best_val_loss", math.inf)
-        if (out / "best.pt").exists():  # saved after the last checkpoint, if the run was killed in between
-            best_val_loss = min(best_val_loss, torch.load(out / "best.pt", map_location="cpu", weights_only=True)["val_loss"])
+        state = RunState.of(saved, out, config.batch_size * ranks.world)
         estimator.load_state_dict(saved["estimator_state"])
         optimizer.load_state_dict(saved["optimizer"])
-        step, elapsed, epoch_loss = saved["step"], saved["elapsed_s"], saved["epoch_loss"]
-        windows_seen = saved.get("windows_seen", step * config.batch_size * ranks.world)
         _restore_rng(saved["rng"])
     model = estimator
     if ranks.world > 1:
         model = torch.nn.parallel.DistributedDataParallel(estimator, device_ids=[device.index] if device.type == "cuda" else None)
-
     steps_per_epoch = math.ceil(len(train_set) / (config.batch_size * ranks.world))
     if saved is not None and saved["steps_per_epoch"] != steps_per_epoch:
         raise InputError(f"the run took {saved['steps_per_epoch']} steps per epoch, this one would take {steps_per_epoch} "
                          "(another number of processes, or other data?)", out)
     total_steps = max(1, math.ceil(config.epochs * steps_per_epoch))
     budget_s = None if config.minutes is None else config.minutes * 60.0
-    status = "running"
-    logs = None
-    writer = None
-    if ranks.main:
-        logs = (
-            _Log(out / "steps.csv", STEP_FIELDS, step if saved else None),
-            _Log(out / "metrics.csv", EPOCH_FIELDS, step if saved else None),
-        )
-        try:
-            from torch.utils.tensorboard import SummaryWriter
+    out_of_budget = f"stopped: time budget of {config.minutes:g} minutes" if budget_s is not None else ""
+    logs = _RunLogs(out, ranks, state.step if saved is not None else None, total_steps, f"train {config.model}", progress)
 
-            writer = SummaryWriter(str(out / "tensorboard"), purge_step=step + 1 if saved else None)
-        except ImportError:
-            writer = None
-
-    def checkpoint(current_status: str) -> None:
+    def checkpoint(status: str) -> None:
         if ranks.main:
-            _save(
-                checkpoint_path,
-                {
-                    **estimator.checkpoint(),
-                    "optimizer": optimizer.state_dict(),
-                    "step": step,
-                    "elapsed_s": elapsed,
-                    "epoch_loss": epoch_loss,
-                    "windows_seen": windows_seen,
-                    "config": config.to_dict(),
-                    "rng": _rng_states(),
-                    "status": current_status,
-                    "steps_per_epoch": steps_per_epoch,
-                    "best_val_loss": best_val_loss,
-                },
-            )
+            save_checkpoint(out / "checkpoint.pt", estimator, optimizer, state, config, steps_per_epoch, status)
 
-    def end_epoch(epoch: float) -> None:
-        nonlocal best_val_loss
-        val_loss = evaluate_loss(estimator, val_set, config.batch_size, device) if (val_set and ranks.main) else float("nan")
-        if ranks.main and val_loss < best_val_loss:  # the weights chosen on the validation split
-            best_val_loss = val_loss
-            _save(out / "best.pt", {**estimator.checkpoint(), "epoch": round(epoch, 4), "step": step, "val_loss": val_loss})
-        if ranks.main:
-            train_loss = epoch_loss[0] / max(epoch_loss[1], 1)
-            logs[1].write({"epoch": round(epoch, 4), "step": step, "train_loss": train_loss, "val_loss": val_loss, "elapsed_s": round(elapsed, 2)})
-            if writer:
-                writer.add_scalar("epoch/train_loss_cm2", train_loss, step)
-                if not math.isnan(val_loss):
-                    writer.add_scalar("epoch/val_loss_cm2", val_loss, step)
-        ranks.barrier()
-
-    from tqdm import tqdm
-
-    bar = tqdm(total=total_steps, initial=min(step, total_steps), desc=f"train {config.model}", unit="step",
-               disable=not (progress and ranks.main), file=sys.stderr)
+    # the loop
     last_checkpoint = time.monotonic()
     model.train()
-    if budget_s is not None and elapsed >= budget_s:
-        status = f"stopped: time budget of {config.minutes:g} minutes"
+    if budget_s is not None and state.elapsed >= budget_s:
+        state.status = out_of_budget
     try:
-        while step < total_steps and status == "running":
-            epoch, first = divmod(step, steps_per_epoch)
+        while state.step < total_steps and state.status == "running":
+            epoch, first = divmod(state.step, steps_per_epoch)
             batches = epoch_batches(len(train_set), epoch, config.seed, config.batch_size, ranks, shares)[first:]
             loader = torch.utils.data.DataLoader(train_set, batch_sampler=batches, num_workers=config.workers)
             last = time.monotonic()
             for features, target, mask in loader:
                 features, target, mask = augment(features, target, mask, config, parents, segments, mirror=mirror)
                 features, target, mask = features.to(device), target.to(device), mask.to(device)
-                lr = learning_rate(config, max(step / total_steps, elapsed / budget_s if budget_s else 0.0))
+                lr = learning_rate(config, max(state.step / total_steps, state.elapsed / budget_s if budget_s else 0.0))
                 for group in optimizer.param_groups:
                     group["lr"] = lr
                 optimizer.zero_grad(set_to_none=True)
-                prediction, contact_logits = model(features, mask, with_contacts=True)
-                loss = masked_mse(prediction, target, mask)  # what is logged and validated: the paper's loss
-                objective = loss
-                if config.foot_sliding_weight or config.contact_weight:
-                    feet, leg = layout.foot_positions(features), layout.leg_length(features, mask)
-                if config.foot_sliding_weight:
-                    objective = objective + config.foot_sliding_weight * masked_sliding(prediction, target, feet, mask,
-                                                                                        config.fps, leg)
-                if config.contact_weight:
-                    labels = contact_labels(target[:, :, None] + feet, config.fps, leg, mask)
-                    objective = objective + config.contact_weight * masked_contact_loss(contact_logits, labels, mask)
-                objective.backward()
+                loss, total = objective(model, features, target, mask)
+                total.backward()
                 norm = torch.nn.utils.clip_grad_norm_(estimator.parameters(), config.grad_clip or float("inf"))
-                if ranks.any(not (torch.isfinite(norm) and torch.isfinite(objective))):
-                    status = f"stopped: non-finite gradient at step {step + 1}"
+                if ranks.any(not (torch.isfinite(norm) and torch.isfinite(total))):
+                    state.status = f"stopped: non-finite gradient at step {state.step + 1}"
                     break
                 optimizer.step()
-                step += 1
                 seconds = time.monotonic() - last  # the step and loading its batch
-                elapsed += seconds
-                windows_seen += len(features) * ranks.world
-                epoch_loss[0] += float(loss.detach()) * len(features)
-                epoch_loss[1] += len(features)
+                state.add_step(float(loss.detach()), len(features), len(features) * ranks.world, seconds)
                 if ranks.main:
-                    rate = len(features) * ranks.world / max(seconds, 1e-9)
-                    logs[0].write({"step": step, "epoch": round(step / steps_per_epoch, 4), "loss": float(loss.detach()), "lr": lr, "windows_per_s": round(rate, 2), "elapsed_s": round(elapsed, 2)})
-                    if writer:
-                        writer.add_scalar("train/loss_cm2", float(loss.detach()), step)
-                        writer.add_scalar("train/lr", lr, step)
-                    bar.update(1)
-                    bar.set_postfix(loss=f"{float(loss.detach()):.1f}", windows_s=f"{rate:.0f}")
-                out_of_time = budget_s is not None and elapsed >= budget_s
-                if ranks.any(out_of_time):
-                    status = f"stopped: time budget of {config.minutes:g} minutes"
-                if step % steps_per_epoch == 0:
-                    end_epoch(step / steps_per_epoch)
-                    epoch_loss = [0.0, 0]
+                    logs.step(state, steps_per_epoch, float(loss.detach()), lr, len(features) * ranks.world / max(seconds, 1e-9))
+                if ranks.any(budget_s is not None and state.elapsed >= budget_s):
+                    state.status = out_of_budget
+                if state.step % steps_per_epoch == 0:
+                    end_epoch(state.step / steps_per_epoch, state, estimator, val_set, config, device, ranks, out, logs)
+                    state.epoch_loss = [0.0, 0]
                     checkpoint("running")
                     last_checkpoint = time.monotonic()
                 elif time.monotonic() - last_checkpoint > config.checkpoint_minutes * 60:
                     checkpoint("running")
                     last_checkpoint = time.monotonic()
-                if status != "running" or step >= total_steps:
+                if state.status != "running" or state.step >= total_steps:
                     break
                 last = time.monotonic()  # validation and checkpoints do not count
-        if status == "running":
-            status = "finished"
-        if step % steps_per_epoch and epoch_loss[1]:
-            end_epoch(step / steps_per_epoch)  # the partial last epoch gets its row too
-        checkpoint(status)
+        if state.status == "running":
+            state.status = "finished"
+        if state.step % steps_per_epoch and state.epoch_loss[1]:
+            end_epoch(state.step / steps_per_epoch, state, estimator, val_set, config, device, ranks, out, logs)  # the partial last epoch
+        checkpoint(state.status)
     finally:
-        bar.close()
-        if logs:
-            for log in logs:
-                log.close()
-        if writer:
-            writer.close()
+        logs.close()
+
+    # the run's summary
     if ranks.main:
         summary = {
-            "status": status,
+            "status": state.status,
             "model": config.model,
             "parameters": count_parameters(estimator),
-            "steps": step,
-            "epochs": round(step / steps_per_epoch, 4),
+            "steps": state.step,
+            "epochs": round(state.step / steps_per_epoch, 4),
             "steps_per_epoch": steps_per_epoch,
             "train_windows": len(train_set),
-            "training_s": round(elapsed, 1),
-            "windows_per_s": round(windows_seen / max(elapsed, 1e-9), 2),
+            "training_s": round(state.elapsed, 1),
+            "windows_per_s": round(state.windows_seen / max(state.elapsed, 1e-9), 2),
             "world_size": ranks.world,
             "device": str(device),
         }
