@@ -81,3 +81,25 @@ def test_errors_motion_and_the_shipped_models_import_no_file_format():
     assert not any(name.startswith("rootmotion.formats") for name in graph["rootmotion.motion"])
     assert graph["rootmotion.pretrained"] <= {"rootmotion.errors"}
     assert not [name for name, imported in graph.items() if "rootmotion.pretrained.ship" in imported]
+
+
+def test_each_training_setting_is_defined_once_and_the_train_command_is_built_from_it():
+    """help, type, range, default and whether a resumed run must keep it live on the
+    TrainConfig field; the train command's flags and the resume check read them there."""
+    import argparse
+    import dataclasses
+
+    from rootmotion.cli import build_parser
+    from rootmotion.training import TrainConfig, loop
+    from rootmotion.training.config import FIXED_ON_RESUME
+
+    commands = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    flags = {action.dest: action for action in commands.choices["train"]._actions}
+    for field in dataclasses.fields(TrainConfig):
+        if field.metadata["flag"]:
+            action = flags[field.name]
+            assert action.option_strings == ["--" + field.name.replace("_", "-")] and action.default is None
+            assert action.help.startswith(field.metadata["help"]), field.name
+    assert {"data", "model_option"} <= set(flags) and "betas" not in flags and "checkpoint_minutes" not in flags
+    assert loop._FIXED_ON_RESUME == FIXED_ON_RESUME and {"model", "window", "seed", "contact_weight"} <= set(FIXED_ON_RESUME)
+    assert not {"epochs", "minutes", "device", "out"} & set(FIXED_ON_RESUME)  # the budget and the machine may change

@@ -112,35 +112,13 @@ def _unit_note(units: str) -> str:
     return "" if units == "cm" else f" (the file in {units})" if units in UNITS else f" (the file in units of {units})"
 
 
-_TRAIN_FLAGS = {
-    # flag: (config field, type, help)
-    "--model": ("model", str, "attention, gru or cnn"),
-    "--epochs": ("epochs", float, "epochs to train (paper: 300); fractions stop mid-epoch"),
-    "--minutes": ("minutes", float, "training-time budget in minutes"),
-    "--batch-size": ("batch_size", int, "windows per step (paper: 64)"),
-    "--lr": ("lr", float, "Adam learning rate (paper: 1e-3)"),
-    "--lr-schedule": ("lr_schedule", str, "constant (paper) or cosine: decay to 0 over the epochs or minutes budget"),
-    "--window": ("window", int, "frames per window (paper: 256)"),
-    "--stride": ("stride", int, "frames between windows (paper: 16)"),
-    "--fps": ("fps", float, "frame rate clips are resampled to (paper: 60)"),
-    "--representation": ("representation", str, "paper (default) or heading: what the network sees and predicts"),
-    "--augment-proportions": ("augment_proportions", float,
-                              "scale legs, hip width, spine and arms by up to exp(±A) each (not in the paper; e.g. 0.2)"),
-    "--augment-tempo": ("augment_tempo", float, "play each window up to exp(±A) times as fast (not in the paper; e.g. 0.25)"),
-    "--foot-sliding-weight": ("foot_sliding_weight", float,
-                              "add this times the feet's mean squared step (cm²) in ground-truth contact to the loss (not in the paper; e.g. 10)"),
-    "--contact-weight": ("contact_weight", float,
-                         "predict each foot point's contact too, with this weight on its BCE loss (not in the paper; e.g. 10)"),
-    "--init-from": ("init_from", str, "fine-tune: start from this checkpoint, run folder or 'default' (its network, normalisation, window, fps)"),
-    "--grad-clip": ("grad_clip", float, "gradient norm clip (default 5.0 for gru, none otherwise)"),
-    "--train-split": ("train_split", str, "split to train on: train (default), val or test"),
-    "--val-split": ("val_split", str, "split to validate on: val (default), train or test"),
-    "--seed": ("seed", int, "random seed"),
-    "--device": ("device", str, "auto, cpu, cuda, cuda:1, ..."),
-    "--threads": ("threads", int, "CPU threads for torch"),
-    "--workers": ("workers", int, "data loader worker processes"),
-    "--out": ("out", str, "run folder (default runs/MODEL)"),
-}
+def _train_settings():
+    """The TrainConfig fields with a flag of their own, and each one's flag."""
+    import dataclasses
+
+    from .training.config import TrainConfig
+
+    return [(field, "--" + field.name.replace("_", "-")) for field in dataclasses.fields(TrainConfig) if field.metadata["flag"]]
 
 
 def _train_config(args: argparse.Namespace):
@@ -148,11 +126,8 @@ def _train_config(args: argparse.Namespace):
 
     from .training import TrainConfig
 
-    overrides = {field: getattr(args, field) for field, _, _ in _TRAIN_FLAGS.values()}
+    overrides = {field.name: getattr(args, field.name) for field, _ in _train_settings()}
     overrides["data"] = args.data
-    overrides["augment_yaw"] = args.augment_yaw
-    overrides["augment_mirror"] = args.augment_mirror
-    overrides["data_shares"] = args.data_shares
     if args.model_option:
         overrides["model_options"] = dict(_parse_option(o) for o in args.model_option)
     config_file = args.config
@@ -504,14 +479,21 @@ _positive = _Ranged(float, 0, 1e9, above=True)
 _smoothing = _Ranged(float, 0, 1000, "frames", words=("auto",))
 
 
-_TRAIN_RANGES = {  # the numeric flags of _TRAIN_FLAGS
-    "--epochs": _Ranged(float, 0, 1e6, above=True), "--minutes": _Ranged(float, 0, 1e7, above=True),
-    "--batch-size": _Ranged(int, 1, 65536), "--lr": _Ranged(float, 0, 10, above=True), "--window": _Ranged(int, 2, 100_000),
-    "--stride": _Ranged(int, 1, 100_000), "--fps": _FPS, "--augment-proportions": _Ranged(float, 0, 2),
-    "--augment-tempo": _Ranged(float, 0, 2), "--foot-sliding-weight": _Ranged(float, 0, 1e6),
-    "--contact-weight": _Ranged(float, 0, 1e6), "--grad-clip": _Ranged(float, 0, 1e6, above=True), "--seed": _SEED,
-    "--threads": _THREADS, "--workers": _Ranged(int, 0, 256),
-}
+def _add_train_settings(train: argparse.ArgumentParser) -> None:
+    """A flag for each training setting that has one, as the setting describes itself
+    (:func:`rootmotion.training.config._setting`): its help, type, range and choices."""
+    for field, flag in _train_settings():
+        meta = field.metadata
+        kind = meta["kind"]
+        if meta["low"] is not None:
+            kind = _Ranged(kind, meta["low"], meta["high"], meta["unit"], above=meta["above"])
+        if meta["flag"] == "switch":
+            train.add_argument(flag, dest=field.name, action="store_true", default=None, help=meta["help"])
+        elif meta["flag"] == "values":
+            train.add_argument(flag, dest=field.name, nargs="+", type=kind, metavar=field.name.split("_")[-1].rstrip("s").upper(),
+                               help=meta["help"])
+        else:
+            train.add_argument(flag, dest=field.name, type=kind, help=meta["help"], choices=meta["choices"])
 
 
 def _show_ranges(parser: argparse.ArgumentParser) -> None:
@@ -666,17 +648,8 @@ def build_parser() -> argparse.ArgumentParser:
     train = commands.add_parser("train", help="train a model (paper defaults; resumable; torchrun for DDP)")
     train.add_argument("--config", metavar="FILE", help="settings from a .json or .toml file; flags override it")
     _add_data_argument(train)
-    for flag, (field, kind, text) in _TRAIN_FLAGS.items():
-        choices = ["train", "val", "test"] if flag.endswith("-split") else None
-        train.add_argument(flag, dest=field, type=_TRAIN_RANGES.get(flag, kind), help=text, choices=choices)
-    train.add_argument("--data-shares", nargs="+", type=_Ranged(float, 0, 1e6, above=True), metavar="SHARE",
-                       help="each --data set's share of an epoch's windows, in their order (e.g. 2 1 1: half the first; "
-                            "smaller sets are drawn again): the studios balanced (not in the paper)")
+    _add_train_settings(train)
     train.add_argument("--model-option", action="append", metavar="KEY=VALUE", help="a model constructor option, e.g. heads=4")
-    train.add_argument("--augment-yaw", dest="augment_yaw", action="store_true", default=None,
-                       help="turn each window by a random angle about the vertical (not in the paper)")
-    train.add_argument("--augment-mirror", dest="augment_mirror", action="store_true", default=None,
-                       help="mirror half the windows left for right (not in the paper)")
     train.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.set_defaults(run=_train)

@@ -1,6 +1,16 @@
-"""Training: settings (config) and the resumable, distributable loop."""
+"""Training: settings (config) and the resumable, distributable loop.
+
+The loop, which needs torch, loads on first use: the command line reads the settings to
+build ``rootmotion train``'s flags without it."""
 
 from .config import TrainConfig
-from .loop import masked_mse, train
 
 __all__ = ["TrainConfig", "masked_mse", "train"]
+
+
+def __getattr__(name: str):
+    if name in ("masked_mse", "train"):
+        from . import loop
+
+        return getattr(loop, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

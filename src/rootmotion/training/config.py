@@ -26,38 +26,68 @@ def learning_rate(config: "TrainConfig", used: float) -> float:
     return config.lr
 
 
+def _setting(default: Any = None, help: str = "", *, factory: Any = None, fixed: bool = False, flag: str | None = "value",
+             kind: type | None = None, low: float | None = None, high: float | None = None, above: bool = False, unit: str = "",
+             choices: tuple[str, ...] | None = None) -> Any:
+    """A :class:`TrainConfig` field with all that is said of it anywhere: its ``help``;
+    ``fixed``: whether a resumed run must keep it (it shapes the model, the data or the order
+    of steps); its command-line flag (``flag``: ``"value"`` one ``kind`` value, from ``low``
+    to ``high`` where given, ``above``: ``low`` excluded; ``"values"`` several; ``"switch"``
+    a flag that sets it true; None: no flag of its own), from which ``rootmotion train`` is
+    built (:func:`rootmotion.cli.build_parser`)."""
+    metadata = {"help": help, "fixed": fixed, "flag": flag, "kind": kind, "low": low, "high": high, "above": above, "unit": unit,
+                "choices": choices}
+    if factory is not None:
+        return dataclasses.field(default_factory=factory, metadata=metadata)
+    return dataclasses.field(default=default, metadata=metadata)
+
+
+_SPLITS = ("train", "val", "test")
+
+
 @dataclasses.dataclass
 class TrainConfig:
-    model: str = "attention"
-    model_options: dict[str, Any] = dataclasses.field(default_factory=dict)
-    data: list[str] = dataclasses.field(default_factory=lambda: ["bandai-namco"])
-    train_split: str | None = "train"
-    val_split: str | None = "val"
-    fps: float = 60.0  # the paper: 120 fps capture downsampled to 60
-    window: int = 256
-    stride: int = 16
-    batch_size: int = 64
-    epochs: float = 300  # the paper's budget; a fraction stops mid-epoch
-    minutes: float | None = None  # training-time budget (steps and data loading); whichever comes first
-    lr: float = 1e-3
-    betas: tuple[float, float] = (0.9, 0.999)
-    lr_schedule: str = "constant"  # the paper's; or "cosine" (ours): lr * (1 + cos(pi * budget used)) / 2
-    grad_clip: float | None = None  # the paper clips the GRU at 5.0 (the default for "gru")
-    representation: str = "paper"  # or "heading" (ours): see rootmotion.features.representations
-    augment_yaw: bool = False  # turn each window by a random angle about the vertical (not the paper's)
-    augment_mirror: bool = False  # mirror half the windows left for right (not the paper's)
-    augment_tempo: float = 0.0  # play each window exp(U(-a, a)) times as fast (not the paper's)
-    augment_proportions: float = 0.0  # scale legs, hip width, spine and arms by exp(U(-a, a)) each (not the paper's)
-    foot_sliding_weight: float = 0.0  # adds this times the feet's mean squared step (cm^2) in ground-truth contact (not the paper's)
-    contact_weight: float = 0.0  # ours: weight of a BCE loss on per-foot-point contact outputs (0: no contact outputs)
-    data_shares: list[float] | None = None  # ours: each of `data`'s share of an epoch's windows (None: every window once)
-    init_from: str | None = None  # a checkpoint, run folder or "default" to fine-tune: its network, normalisation, window and fps
-    seed: int = 0
-    device: str = "auto"
-    threads: int | None = None
-    workers: int = 0
-    checkpoint_minutes: float = 5.0  # also checkpoint mid-epoch this often
-    out: str | None = None
+    model: str = _setting("attention", "attention, gru or cnn", fixed=True, kind=str)
+    model_options: dict[str, Any] = _setting(factory=dict, help="model constructor options (the --model-option flags)", fixed=True, flag=None)
+    data: list[str] = _setting(factory=lambda: ["bandai-namco"], help="the data sets (--data)", fixed=True, flag=None)
+    train_split: str | None = _setting("train", "split to train on: train (default), val or test", fixed=True, kind=str, choices=_SPLITS)
+    val_split: str | None = _setting("val", "split to validate on: val (default), train or test", kind=str, choices=_SPLITS)
+    fps: float = _setting(60.0, "frame rate clips are resampled to (paper: 60)", fixed=True, kind=float, low=1, high=1000,
+                          unit="frames per second")  # the paper: 120 fps capture downsampled to 60
+    window: int = _setting(256, "frames per window (paper: 256)", fixed=True, kind=int, low=2, high=100_000)
+    stride: int = _setting(16, "frames between windows (paper: 16)", fixed=True, kind=int, low=1, high=100_000)
+    batch_size: int = _setting(64, "windows per step (paper: 64)", fixed=True, kind=int, low=1, high=65536)
+    epochs: float = _setting(300, "epochs to train (paper: 300); fractions stop mid-epoch", kind=float, low=0, high=1e6, above=True)
+    minutes: float | None = _setting(None, "training-time budget in minutes (steps and data loading; whichever of it and the epochs "
+                                     "comes first)", kind=float, low=0, high=1e7, above=True)
+    lr: float = _setting(1e-3, "Adam learning rate (paper: 1e-3)", kind=float, low=0, high=10, above=True)
+    betas: tuple[float, float] = _setting((0.9, 0.999), "Adam's betas (a config file's)", flag=None)
+    lr_schedule: str = _setting("constant", "constant (paper) or cosine: decay to 0 over the epochs or minutes budget", fixed=True, kind=str)
+    grad_clip: float | None = _setting(None, "gradient norm clip (default 5.0 for gru, none otherwise)", kind=float, low=0, high=1e6,
+                                       above=True)
+    representation: str = _setting("paper", "paper (default) or heading: what the network sees and predicts", fixed=True, kind=str)
+    augment_yaw: bool = _setting(False, "turn each window by a random angle about the vertical (not in the paper)", fixed=True,
+                                 flag="switch")
+    augment_mirror: bool = _setting(False, "mirror half the windows left for right (not in the paper)", fixed=True, flag="switch")
+    augment_tempo: float = _setting(0.0, "play each window up to exp(±A) times as fast (not in the paper; e.g. 0.25)", fixed=True,
+                                    kind=float, low=0, high=2)
+    augment_proportions: float = _setting(0.0, "scale legs, hip width, spine and arms by up to exp(±A) each (not in the paper; e.g. 0.2)",
+                                          fixed=True, kind=float, low=0, high=2)
+    foot_sliding_weight: float = _setting(0.0, "add this times the feet's mean squared step (cm²) in ground-truth contact to the loss "
+                                          "(not in the paper; e.g. 10)", fixed=True, kind=float, low=0, high=1e6)
+    contact_weight: float = _setting(0.0, "predict each foot point's contact too, with this weight on its BCE loss (not in the paper; "
+                                     "e.g. 10)", fixed=True, kind=float, low=0, high=1e6)
+    data_shares: list[float] | None = _setting(None, "each --data set's share of an epoch's windows, in their order (e.g. 2 1 1: half the "
+                                               "first; smaller sets are drawn again): the studios balanced (not in the paper)",
+                                               flag="values", kind=float, low=0, high=1e6, above=True)
+    init_from: str | None = _setting(None, "fine-tune: start from this checkpoint, run folder or 'default' (its network, "
+                                     "normalisation, window, fps)", fixed=True, kind=str)
+    seed: int = _setting(0, "random seed", fixed=True, kind=int, low=0, high=2**32 - 1)
+    device: str = _setting("auto", "auto, cpu, cuda, cuda:1, ...", kind=str)
+    threads: int | None = _setting(None, "CPU threads for torch", kind=int, low=1, high=1024)
+    workers: int = _setting(0, "data loader worker processes", kind=int, low=0, high=256)
+    checkpoint_minutes: float = _setting(5.0, "also checkpoint mid-epoch this often (a config file's)", flag=None)
+    out: str | None = _setting(None, "run folder (default runs/MODEL)", kind=str)
 
     def __post_init__(self) -> None:
         self.betas = tuple(self.betas)  # type: ignore[assignment]
@@ -91,3 +121,7 @@ class TrainConfig:
             values = tomllib.load(file) if path.endswith(".toml") else json.load(file)
         values.update({k: v for k, v in overrides.items() if v is not None})
         return cls.from_dict(values)
+
+
+# the settings a resumed run must keep
+FIXED_ON_RESUME = tuple(field.name for field in dataclasses.fields(TrainConfig) if field.metadata["fixed"])

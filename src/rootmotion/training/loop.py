@@ -49,12 +49,9 @@ from ..models import count_parameters
 from ..models.baselines import floor_in_legs
 from ..models.estimator import RootEstimator, check_skeleton, load_estimator
 from ..pretrained import SHIPPED, model_path
-from .config import TrainConfig, learning_rate
+from .config import FIXED_ON_RESUME, TrainConfig, learning_rate
 
-# settings a resumed run must keep: they shape the model, the data or the order of steps
-_FIXED_ON_RESUME = ("model", "model_options", "representation", "data", "train_split", "fps", "window", "stride",
-                    "batch_size", "seed", "augment_yaw", "augment_mirror", "augment_proportions", "augment_tempo", "lr_schedule",
-                    "foot_sliding_weight", "contact_weight", "init_from")
+_FIXED_ON_RESUME = FIXED_ON_RESUME  # its name before the settings said it themselves
 STEP_FIELDS = ["step", "epoch", "loss", "lr", "windows_per_s", "elapsed_s"]
 EPOCH_FIELDS = ["epoch", "step", "train_loss", "val_loss", "elapsed_s"]
 
