@@ -595,7 +595,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(run=_demo)
 
     inspect = commands.add_parser("inspect", help="summarise motion files (frames, fps, root, height, distance)")
-    inspect.add_argument("files", nargs="+", metavar="FILE", help=".bvh, .bvh.gz, .amc, .amc.gz (its .asf found beside it) or AMASS .npz")
+    inspect.add_argument("files", nargs="+", metavar="FILE", help=".bvh, .bvh.gz, .amc, .amc.gz (its .asf found beside it), AMASS .npz, or .fbx, .glb, .gltf (through Blender)")
     inspect.add_argument("--json", action="store_true", help="print JSON for machines")
     inspect.add_argument("--units", type=_units, metavar=UNITS_METAVAR,
                          help="the files' length unit (default: told from the skeleton's leg length); lengths are shown in cm")
@@ -614,7 +614,7 @@ def build_parser() -> argparse.ArgumentParser:
     generate.set_defaults(run=_generate)
 
     estimate = commands.add_parser("estimate", help="put an estimated root trajectory under motion files")
-    estimate.add_argument("inputs", nargs="+", metavar="INPUT", help=".bvh, .bvh.gz, .amc, .amc.gz, AMASS .npz, or folders of them")
+    estimate.add_argument("inputs", nargs="+", metavar="INPUT", help=".bvh, .bvh.gz, .amc, .amc.gz, AMASS .npz, .fbx, .glb, .gltf (through Blender), or folders of them")
     estimate.add_argument("-o", "--out", help="output file (one input) or folder; default NAME-root.EXT beside each input")
     estimate.add_argument("--model", default="default",
                           help="default (non-commercial use only), open (commercial use allowed: see its card), "
@@ -741,6 +741,8 @@ def _add_action_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> None:
+    from .estimation.options import GROUNDS  # numpy alone: no torch to load
+
     parser.add_argument("--hop", type=_Ranged(int, 1, 100_000), help=prefix + "frames between window starts (default: half the window; 192 is 1.5 times faster, a little less accurate)")
     parser.add_argument("--smoothing", type=_smoothing, metavar="FRAMES|auto",
                         help=prefix + "sigma of the Gaussian over the trajectory, frames at the model's rate (default auto for a trained model: "
@@ -750,7 +752,7 @@ def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> 
     parser.add_argument("--contact-planting", dest="contacts", action=argparse.BooleanOptionalAction,
                         help=prefix + "fuse with the stance foot where the network's contact outputs say it is down (default on for a model with "
                         "contact outputs; --no-contact-planting plants the feet the estimate shows low and slow)")
-    parser.add_argument("--ground", choices=("flat", "network"), default="flat",  # options.GROUNDS, not imported: it loads torch
+    parser.add_argument("--ground", choices=GROUNDS, default="flat",
                         help=prefix + "where the planted feet stand: flat (default: on the floor the model's training data stood on) "
                         "or network (at the level the network puts them: stairs and slopes, but also its errors of level)")
     parser.add_argument("--precision", default="auto", metavar="auto|float32|bfloat16",
