@@ -64,6 +64,15 @@ def test_generate_then_inspect(tmp_path, capsys):
     assert row["frames"] == 31 and row["root"] == "Hips" and row["distance_travelled_cm"] > 100
 
 
+def test_generate_set_draws_the_kinds_asked_for_and_refuses_unknown_ones(tmp_path, capsys):
+    assert main(["generate", "set", "-o", str(tmp_path / "s"), "--clips", "2", "--seconds", "5", "--kinds", "walk-back"]) == 0
+    assert sorted(p.name for p in (tmp_path / "s" / "clips").iterdir())[0].startswith("procedural-walk-back-")
+    assert "walk-back" in (tmp_path / "s" / "labels.csv").read_text()
+    assert main(["generate", "set", "-o", str(tmp_path / "t"), "--kinds", "walk,moonwalk"]) == 2
+    assert "unknown kind 'moonwalk'" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()
+
+
 def test_generate_writes_bvh_and_refuses_what_cannot_hold_its_body(tmp_path, capsys):
     assert main(["generate", "run", "-o", str(tmp_path / "r.npz")]) == 2
     err = capsys.readouterr().err.strip()

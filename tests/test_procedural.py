@@ -16,6 +16,7 @@ CLIPS = {
     "turning run": lambda: procedural.run_clip(turn_deg_per_s=-30.0, seed=5, flight_fraction=0.2),
     "slow walk 30 fps": lambda: procedural.walk_clip(fps=30.0, speed_cm_s=90.0, step_length_cm=55.0, height_cm=180.0),
     "demo": lambda: procedural.demo_clip(),
+    "backward walk": lambda: procedural.variety(1, seed=4, seconds=5.0, kinds=("walk-back",))[0],
 }
 _cache: dict = {}
 
@@ -239,6 +240,23 @@ def test_upper_body(name):
     # the head stays level
     head = c.motion.forward_kinematics()[0][:, names.index("Head")]
     np.testing.assert_allclose(quat.rotate(head, np.array([0.0, 1.0, 0.0])), [[0, 1, 0]] * len(head), atol=1e-9)
+
+
+def test_a_backward_walk_travels_against_the_way_the_body_faces():
+    c = clip("backward walk")
+    facing = quat.rotate(c.motion.forward_kinematics()[0][:, 1], np.array([0.0, 0.0, 1.0]))
+    travel = np.gradient(c.root_positions, axis=0) * c.motion.fps
+    speed = np.linalg.norm(travel[:, [0, 2]], axis=-1)
+    assert 30.0 < np.median(speed) < 150.0
+    assert ((travel * facing).sum(axis=-1) < 0).mean() > 0.95
+    assert c.motion.name.startswith("procedural-walk-back-")
+
+
+def test_a_set_draws_only_the_kinds_asked_for():
+    clips = procedural.variety(6, seed=2, seconds=5.0, kinds=("run", "walk-back"))
+    assert {c.motion.name.rsplit("-", 1)[0] for c in clips} <= {"procedural-run", "procedural-walk-back"}
+    with pytest.raises(ValueError, match="kinds must be"):
+        procedural.variety(1, kinds=("moonwalk",))
 
 
 def test_deterministic_and_seeded():

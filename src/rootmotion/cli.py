@@ -269,7 +269,8 @@ def _generate(args: argparse.Namespace) -> int:
     from . import procedural
 
     if args.kind == "set":
-        print(f"{procedural.write_set(args.out, args.clips, seed=args.seed, fps=args.fps, **_length(args))}: "
+        kinds = tuple(args.kinds.split(",")) if args.kinds else procedural.DEFAULT_KINDS
+        print(f"{procedural.write_set(args.out, args.clips, seed=args.seed, fps=args.fps, kinds=kinds, **_length(args))}: "
               f"{args.clips} procedural clips with a train split and labels.csv")
         return 0
     if not args.out.lower().endswith((".bvh", ".bvh.gz")):
@@ -498,6 +499,15 @@ def _bone_name(text: str) -> str:
 UNITS_RANGE = (0.01, 1000.0)  # centimetres per unit: a tenth of a millimetre to ten metres
 _FPS = _Ranged(float, 1, 1000, "frames per second")
 _SEED = _Ranged(int, 0, 2**32 - 1)
+
+
+def _kinds(text: str) -> str:
+    from . import procedural
+
+    unknown = sorted({kind for kind in text.split(",")} - set(procedural.KINDS))
+    if unknown:
+        raise argparse.ArgumentTypeError(f"unknown kind {', '.join(map(repr, unknown))}: choose from {', '.join(procedural.KINDS)}")
+    return text
 _THREADS = _Ranged(int, 1, 1024)
 _positive_int = _Ranged(int, 1, 1_000_000)  # generic ranges, for a count or a quantity with no tighter bound
 _positive = _Ranged(float, 0, 1e9, above=True)
@@ -629,6 +639,9 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--clips", type=_Ranged(int, 1, 100_000), default=200, help="set: how many clips (default 200)")
     generate.add_argument("--seed", type=_SEED, default=0, help="set: random seed (default 0)")
     generate.add_argument("--fps", type=_FPS, default=60.0, help="frame rate (default 60)")
+    generate.add_argument("--kinds", type=_kinds, metavar="K[,K...]",
+                          help="set: the kinds of clip drawn, repeats weighting them (walk, run, walk-run, walk-back; "
+                               "default walk,walk,walk,run,run,walk-run)")
     generate.set_defaults(run=_generate)
 
     estimate = commands.add_parser("estimate", help="put an estimated root trajectory under motion files")

@@ -65,6 +65,8 @@ __all__ = [
     "walk_clip",
     "run_clip",
     "demo_clip",
+    "KINDS",
+    "DEFAULT_KINDS",
     "variety",
     "write_set",
 ]
@@ -274,16 +276,27 @@ def demo_clip(fps: float = 60.0) -> ProceduralClip:
     return _generate("procedural-walk-run", start + length + 3.0, fps, 165.0, walk_style, run_style, mix, 0.0, None)
 
 
-def variety(count: int, seed: int = 0, seconds: float = 8.0, fps: float = 60.0) -> list[ProceduralClip]:
+KINDS = ("walk", "run", "walk-run", "walk-back")
+DEFAULT_KINDS = ("walk", "walk", "walk", "run", "run", "walk-run")
+
+
+def variety(
+    count: int, seed: int = 0, seconds: float = 8.0, fps: float = 60.0, kinds: tuple[str, ...] = DEFAULT_KINDS
+) -> list[ProceduralClip]:
     """``count`` walks, runs and walks turning into runs of varied speed, cadence, body
     height and curvature: locomotion with a known root that is the project's own, for
     training a model on data whose terms allow any use (the captured sets hold little of it).
 
     Ranges (ours): walks 70-190 cm/s at 1.5-2.2 steps/s, runs 250-520 cm/s at 2.5-3.3
     steps/s with 10-40 % flight (quicker where the hips would sink below 80 % of their
-    standing height), bodies 150-195 cm, paths curving up to 45 degrees/s either
-    way; one clip in six changes gait part-way, like :func:`demo_clip`.
+    standing height), backward walks 40-110 cm/s at 1.5-2.2 steps/s, bodies 150-195 cm,
+    paths curving up to 45 degrees/s either way. Each clip's kind is drawn from ``kinds``
+    (names of :data:`KINDS`; repeats weight them): by default walks, runs and, one clip in
+    six, a walk that turns into a run part-way, like :func:`demo_clip`.
     """
+    unknown = sorted(set(kinds) - set(KINDS))
+    if unknown or not kinds:
+        raise ValueError(f"kinds must be some of {', '.join(KINDS)}, got {', '.join(unknown) or 'none'}")
     rng = np.random.default_rng(seed)
     clips = []
     for index in range(count):
@@ -291,9 +304,12 @@ def variety(count: int, seed: int = 0, seconds: float = 8.0, fps: float = 60.0) 
         scale = height / 165.0
         walk_speed, walk_cadence = rng.uniform(70.0, 190.0) * scale, rng.uniform(1.5, 2.2)
         run_speed, run_cadence, flight = rng.uniform(250.0, 520.0) * scale, rng.uniform(2.5, 3.3), rng.uniform(0.1, 0.4)
-        kind = rng.choice(["walk", "walk", "walk", "run", "run", "walk-run"])
+        kind = str(rng.choice(list(kinds)))
         turn = float(rng.choice([0.0, rng.uniform(-45.0, 45.0)]))
         start, length = rng.uniform(1.0, seconds - 4.0), rng.uniform(1.5, 3.0)
+        facing = 0.0
+        if kind == "walk-back":
+            walk_speed, facing = rng.uniform(40.0, 110.0) * scale, math.pi
         for _ in range(20):  # steps the legs cannot reach are made quicker and shorter
             walk_style = _walk_style(walk_speed / walk_cadence, walk_speed)
             run_style = _run_style(run_speed / run_cadence, run_speed, flight)
@@ -302,10 +318,10 @@ def variety(count: int, seed: int = 0, seconds: float = 8.0, fps: float = 60.0) 
                     clip = _generate(f"procedural-walk-run-{index:04d}", seconds, fps, height, walk_style, run_style,
                                      lambda t: _smoothstep((t - start) / length), 0.0, index)
                 else:
-                    style = walk_style if kind == "walk" else run_style
-                    gait = 0.0 if kind == "walk" else 1.0
+                    style = run_style if kind == "run" else walk_style
+                    gait = 1.0 if kind == "run" else 0.0
                     clip = _generate(f"procedural-{kind}-{index:04d}", seconds, fps, height, style, style,
-                                     lambda t: np.full_like(t, gait), turn, index)
+                                     lambda t: np.full_like(t, gait), turn, index, facing)
                 if clip.root_positions[:, 1].min() > 0.8 * _OFFSETS["Hips"][1] * height:  # no deep crouch
                     break
             except ValueError:
@@ -317,9 +333,9 @@ def variety(count: int, seed: int = 0, seconds: float = 8.0, fps: float = 60.0) 
     return clips
 
 
-def write_set(folder, count: int, seed: int = 0, seconds: float = 8.0, fps: float = 60.0):
+def write_set(folder, count: int, seed: int = 0, seconds: float = 8.0, fps: float = 60.0, kinds: tuple[str, ...] = DEFAULT_KINDS):
     """:func:`variety` as a data folder rootmotion trains on: ``clips/NAME.bvh.gz``, a
-    ``labels.csv`` (content walk, run or walk-run) and ``splits/`` with every clip in train."""
+    ``labels.csv`` (content: the clip's kind) and ``splits/`` with every clip in train."""
     import pathlib
 
     from .formats import atomic_write_text
@@ -328,7 +344,7 @@ def write_set(folder, count: int, seed: int = 0, seconds: float = 8.0, fps: floa
     (folder / "clips").mkdir(parents=True, exist_ok=True)
     (folder / "splits").mkdir(exist_ok=True)
     names = []
-    for clip in variety(count, seed, seconds, fps):
+    for clip in variety(count, seed, seconds, fps, kinds):
         clip.motion.save(folder / "clips" / f"{clip.motion.name}.bvh.gz")
         names.append(f"clips/{clip.motion.name}.bvh.gz")
     contents = [name.split("/")[1].removeprefix("procedural-").rsplit("-", 1)[0] for name in names]
@@ -353,10 +369,12 @@ def _generate(
     mix: Callable[[np.ndarray], np.ndarray],
     turn_deg_per_s: float,
     seed: int | None,
+    facing: float = 0.0,
 ) -> ProceduralClip:
     """Plan footprints, place feet and hips, then solve the joints (see the module docstring).
 
     ``mix(t)`` (0 walk, 1 run) picks the gait over time; a turning clip keeps one gait.
+    ``facing`` (radians) turns the body from the direction of travel: pi walks backwards.
     """
     for label, value in (("seconds", seconds), ("fps", fps), ("height_cm", height)):
         if not (value > 0 and math.isfinite(value)):
@@ -371,14 +389,14 @@ def _generate(
     t = np.arange(frames) / fps
     curvature = math.radians(turn_deg_per_s) / walk_style.speed_cm_s  # radians per cm of path
     rng = np.random.default_rng(seed) if seed is not None else None
-    plan = _plan(t[-1], walk_style, run_style, mix, curvature, height, rng)
+    plan = _plan(t[-1], walk_style, run_style, mix, curvature, height, rng, facing)
 
-    # the hips follow the path, sway towards the stance foot and face along the path
+    # the hips follow the path, sway towards the stance foot and face along the path (turned by facing)
     g = mix(t)
     style = _blend(walk_style, run_style, g)
     phase = _smooth(t, plan["mid"], np.pi * np.arange(len(plan["mid"])))  # k * pi at footprint k's mid-stance
     progress = _smooth(t, plan["mid"], plan["progress"])
-    heading = curvature * progress
+    heading = curvature * progress + facing
     hips_xz = _path(progress, curvature) + (style["sway"] * height * np.cos(phase))[:, None] * _left(heading)
     hips_rotation = quat.multiply(
         quat.about_axis("Y", heading + style["pelvis_yaw"] * np.sin(phase)),
@@ -428,6 +446,7 @@ def _plan(
     curvature: float,
     height: float,
     rng: np.random.Generator | None,
+    facing: float = 0.0,
 ) -> dict[str, np.ndarray]:
     """Footprints from four steps before the clip to four after it.
 
@@ -456,7 +475,7 @@ def _plan(
     if rng is not None:
         width = width + 0.006 * height * rng.standard_normal(len(mid))
         toe_out = toe_out + math.radians(2) * rng.standard_normal(len(mid))
-    heading = curvature * s
+    heading = curvature * s + facing  # the body's, not the path's
     position = _path(s, curvature) + (side * width)[:, None] * _left(heading)
     ankle_height = -(_OFFSETS["Toes"][1]) * height
     return {
