@@ -71,6 +71,23 @@ def test_motion_without_bvh_source_writes(sample_bvh, tmp_path):
     np.testing.assert_allclose(again.global_positions(), motion.global_positions(), atol=1e-4)
 
 
+def test_a_motion_whose_joints_are_not_depth_first_writes_each_joint_with_its_own_channels(tmp_path):
+    # parents first but breadth-first: Hips, both thighs, both shins, both feet
+    names = ["Hips", "UpperLeg_L", "UpperLeg_R", "LowerLeg_L", "LowerLeg_R", "Foot_L", "Foot_R"]
+    parents = np.array([-1, 0, 0, 1, 2, 3, 4])
+    offsets = np.array([[0, 90, 0], [10, 0, 0], [-10, 0, 0], [0, -40, 0], [0, -40, 0], [0, -40, 5], [0, -40, 5]], float)
+    rng = np.random.default_rng(0)
+    rotations = Rotation.from_rotvec(rng.normal(scale=0.5, size=(5 * 7, 3))).as_quat(scalar_first=True).reshape(5, 7, 4)
+    root_positions = rng.normal(scale=10, size=(5, 3)) + [0, 90, 0]
+    motion = rootmotion.Motion(fps=30.0, joint_names=names, parents=parents, offsets=offsets, rotations=rotations,
+                               root_positions=root_positions)
+    motion.save(tmp_path / "breadth.bvh")
+    again = rootmotion.load(tmp_path / "breadth.bvh")
+    assert again.joint_names == ["Hips", "UpperLeg_L", "LowerLeg_L", "Foot_L", "UpperLeg_R", "LowerLeg_R", "Foot_R"]
+    order = [names.index(name) for name in again.joint_names]
+    np.testing.assert_allclose(again.global_positions(), motion.global_positions()[:, order], atol=1e-4)
+
+
 def test_resampled_motion_writes_with_same_layout(sample_bvh, tmp_path):
     from rootmotion.kinematics import resample
 

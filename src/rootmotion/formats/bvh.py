@@ -740,8 +740,35 @@ def format_bvh(motion: Motion) -> str:
     return bvh_bytes(motion).decode("utf-8", errors="surrogateescape")
 
 
+def _in_depth_first_order(motion: Motion) -> Motion:
+    """``motion`` with its joints in the order a BVH hierarchy lists them (each joint followed
+    by its whole subtree), as the frame lines must list their channels; a motion read from BVH
+    already is. A breadth-first one (parents first, but siblings' subtrees interleaved) is
+    reordered, keeping every joint's data with its name."""
+    children: dict[int, list[int]] = {}
+    for joint, parent in enumerate(motion.parents):
+        children.setdefault(int(parent), []).append(joint)
+    order: list[int] = []
+    stack = list(reversed(children.get(-1, [])))
+    while stack:
+        joint = stack.pop()
+        order.append(joint)
+        stack.extend(reversed(children.get(joint, [])))
+    if order == list(range(motion.num_joints)):
+        return motion
+    index = np.array(order)
+    position = np.empty_like(index)
+    position[index] = np.arange(len(index))
+    old_parents = motion.parents[index]
+    parents = np.where(old_parents >= 0, position[np.maximum(old_parents, 0)], -1)
+    return motion.replace(joint_names=[motion.joint_names[j] for j in order], parents=parents,
+                          offsets=motion.offsets[..., index, :], rotations=motion.rotations[:, index],
+                          root=int(position[motion.root]), source=None)
+
+
 def bvh_bytes(motion: Motion) -> bytes:
     """The BVH file for ``motion`` as bytes."""
+    motion = _in_depth_first_order(motion)
     layout = motion.source if isinstance(motion.source, BVHLayout) and len(motion.source.channels) == motion.num_joints else default_layout(motion)
     layout = _with_root_translation(layout, motion)
     offsets = motion.offsets if motion.offsets.ndim == 2 else motion.offsets[0]
