@@ -2,13 +2,15 @@
 # The open model (`--model open`) from nothing, on data whose terms allow commercial use:
 # its procedural clips, the network, its learned fusion, shipping it with its card, and the
 # generalisation report that measures it beside the default. Run from the repository root
-# with ../shared/data (or shared/data) at hand; about two hours on a 2-core CPU.
+# with ../shared/data (or shared/data) at hand; about three hours on a 2-core CPU.
 # Add --resume to the train line to continue an interrupted run.
 set -euo pipefail
 rootmotion generate set -o runs/procedural --clips 240 --seed 0
-rootmotion train --config configs/open.toml --out runs/open
-rootmotion fit-blend runs/open/best.pt --data runs/procedural hdm05 cmu-train
-ship() { python -m rootmotion.pretrained.ship runs/open --name open --data runs/procedural hdm05 cmu-train cmu \
+rootmotion generate set -o runs/procedural-back --clips 80 --seed 1 --kinds walk-back
+rootmotion train --config configs/open.toml --out runs/open                # stage 1, from random initialisation
+rootmotion train --config configs/open-finetune.toml --out runs/open2      # stage 2: continued, backward walks added
+rootmotion fit-blend runs/open2/best.pt --data runs/procedural runs/procedural-back hdm05 cmu-train
+ship() { python -m rootmotion.pretrained.ship runs/open2 --name open --data runs/procedural runs/procedural-back hdm05 cmu-train cmu \
     --test-data bandai-namco --floor-from hdm05 cmu-train "$@"; }
 ship  # the floor of the captured sets (procedural toes stand on the floor itself)
 rootmotion generalisation default --compare open=open --out reports/generalisation.md
