@@ -351,7 +351,7 @@ def test_smoothing_keeps_the_planted_steps_and_takes_the_vibration_from_the_othe
     planted = (np.arange(299) // 50 % 2).astype(float)  # every other 50 steps
     steps = lambda path: np.diff(path, axis=0)
     change = lambda path: np.abs(steps(path) - steps(noisy))[:, [0, 2]]
-    alike, kept = smooth_steps(noisy, 20.0), smooth_steps(noisy, 20.0, 1.0 + 300.0 * planted)
+    alike, kept = smooth_steps(noisy, 2.0), smooth_steps(noisy, 2.0, 1.0 + 300.0 * planted)
     assert change(kept)[planted > 0].mean() < 0.5 * change(alike)[planted > 0].mean()
     np.testing.assert_allclose(kept[:, 1], alike[:, 1])
     third = lambda roots: np.linalg.norm(np.diff(roots, n=3, axis=0), axis=-1).mean()
@@ -372,6 +372,58 @@ def test_smoothing_follows_the_bodys_own_jitter():
         assert 0.98 * ROOT_TO_BODY_JITTER * jitter <= third(smoothed) <= ROOT_TO_BODY_JITTER * jitter
     assert third(calm) < third(jittery)
     np.testing.assert_array_equal(smooth_like_body(truth, 10 * third(truth)), truth)
+
+
+def test_the_smoothers_penalty_is_the_fourth_difference_of_the_path_on_the_clips_frames():
+    """The banded D'D that smooth_steps solves with is that of the path's fourth difference
+    at the stride, the path built from the steps, at every stride."""
+    from rootmotion.estimation.stitch import penalty_bands
+
+    count = 30
+    path_of_steps = np.tril(np.ones((count + 1, count)), -1)  # positions from the steps, the first at 0
+    for stride in (1, 2, 3):
+        fourth = np.zeros((count + 1 - 4 * stride, count + 1))
+        for k, c in enumerate([1.0, -4.0, 6.0, -4.0, 1.0]):
+            fourth[:, k * stride : k * stride + len(fourth)] += c * np.eye(len(fourth))
+        expected = (fourth @ path_of_steps).T @ (fourth @ path_of_steps)
+        bands = penalty_bands(count, stride)
+        width = len(bands)
+        rows, columns = np.triu_indices(count)
+        inside = columns - rows < width
+        rebuilt = np.zeros((count, count))
+        rebuilt[rows[inside], columns[inside]] = bands[width - 1 + rows[inside] - columns[inside], columns[inside]]
+        np.testing.assert_allclose(rebuilt + np.triu(rebuilt, 1).T, expected, atol=1e-9)
+        assert np.abs(np.triu(expected, width)).max() == 0.0  # nothing outside the bands
+
+
+def test_smoothing_a_30_fps_clip_spends_nothing_between_its_frames():
+    """Penalised on the clip's own frames (every second model frame of a 30 fps clip), the
+    smoother leaves a vibration that only the model's in-between frames carry as it is (the
+    clip never shows it), and brings the vibration on the clip's frames to the bound there."""
+    from rootmotion.estimation.stitch import ROOT_TO_BODY_JITTER, smooth_like_body, smooth_steps, third_difference
+
+    _, truth, _, _ = _walk_and_its_feet()
+    noisy = truth + np.random.default_rng(5).normal(scale=0.3, size=truth.shape)
+    between = 0.4 * (-1.0) ** np.arange(len(truth))[:, None] * np.array([1.0, 1.0, 1.0])  # flips every model frame
+    np.testing.assert_allclose(smooth_steps(noisy + between, 5.0, stride=2), smooth_steps(noisy, 5.0, stride=2) + between, atol=1e-6)
+    moved = np.abs(smooth_steps(noisy + between, 5.0) - smooth_steps(noisy, 5.0) - between).max()
+    assert moved > 0.2  # penalised on every model frame instead, the smoother takes it away
+    on_frames = lambda roots: np.linalg.norm(third_difference(roots, 2), axis=-1).mean()
+    smoothed = smooth_like_body(noisy, 0.5, stride=2)
+    assert 0.98 * ROOT_TO_BODY_JITTER * 0.5 <= on_frames(smoothed) <= ROOT_TO_BODY_JITTER * 0.5 < on_frames(noisy)
+
+
+def test_smoothing_takes_the_vibration_from_the_height_first():
+    """The height, where a network's answers vibrate and a captured path moves slowly, is
+    smoothed more strongly than the path on the ground: a path vibrating alike in every
+    direction comes out with its height calmer than its ground path."""
+    from rootmotion.estimation.stitch import VERTICAL_STRENGTH, smooth_steps, third_difference
+
+    assert VERTICAL_STRENGTH > 1.0
+    steady = np.arange(300)[:, None] * np.array([1.5, 0.0, -0.5]) + [3.0, 90.0, 1.0]
+    noisy = steady + np.random.default_rng(6).normal(scale=0.5, size=steady.shape)
+    third = np.abs(third_difference(smooth_steps(noisy, 0.05))).mean(axis=0)
+    assert third[1] < 0.5 * min(third[0], third[2])
 
 
 def test_step_features_mean_the_same_on_any_body_and_follow_the_stance_point():

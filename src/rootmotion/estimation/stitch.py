@@ -89,43 +89,60 @@ def smooth_trajectory(positions: np.ndarray, sigma: float) -> np.ndarray:
     return np.stack([np.convolve(padded[:, axis], kernel, mode="valid") for axis in range(positions.shape[1])], axis=1)
 
 
-def smooth_steps(positions: np.ndarray, strength: float, weights: np.ndarray | None = None) -> np.ndarray:
+def smooth_steps(positions: np.ndarray, strength: float, weights: np.ndarray | None = None, stride: int = 1) -> np.ndarray:
     """``positions`` (T, 3) rebuilt from the steps ``v`` that minimise ``|v - steps|²_W +
-    strength |D v|²``, D the second difference (the path's third: what jitter measures):
-    Whittaker's smoother on the velocities, ``(W + strength D'D) v = W steps``, a banded
-    solve. Its response falls off more sharply than a Gaussian's, so the stance foot's
-    steps keep their shape while the vibration goes; the path's start is kept exactly, and
-    with no ``weights`` its whole displacement too (the constant step is in D's null space).
-    ``weights`` (T-1,): how closely each step's horizontal part is kept (the vertical's: 1),
-    so that a planted foot's steps stay and the vibration is taken from the others."""
+    strength |D v|²``, ``D v`` the fourth difference, at ``stride`` frames, of the path the
+    steps build (:func:`penalty_bands`): Whittaker's smoother on the velocities, ``(W +
+    strength D'D) v = W steps``, a banded solve. Penalised at the clip's own frames
+    (``stride``, :func:`jitter_stride`), it smooths the vibration that the clip will carry and
+    not the model's in-between frames; a fourth difference falls off more sharply than a
+    third, so the travel's slow changes and the stance foot's steps keep their shape while
+    the vibration goes. The path's start is kept exactly, and with no ``weights`` its whole
+    displacement too (the constant step is in D's null space). ``weights`` (T-1,): how
+    closely each step's horizontal part is kept (the vertical's: 1), so that a planted
+    foot's steps stay and the vibration is taken from the others. The height is smoothed
+    ``VERTICAL_STRENGTH`` times as strongly: that is where a network's answers vibrate,
+    while the captured path's height changes slowly (the gait's bob)."""
     steps = np.diff(positions, axis=0)
     count = len(steps)
-    if strength <= 0 or count < 3:
+    if strength <= 0 or count < 4 * stride:
         return positions
     from scipy.linalg import solveh_banded
 
-    second = np.array([1.0, -2.0, 1.0])  # one row of D, on steps r, r+1, r+2
-    bands = np.zeros((3, count))  # D'D in solveh_banded's upper form: bands[2 + i - j, j] = (D'D)[i, j]
-    for offset in range(3):
-        for k in range(3 - offset):
-            bands[2 - offset, k + offset: count - 2 + k + offset] += second[k] * second[k + offset]
-    bands *= strength
+    bands = strength * penalty_bands(count, stride)
+    horizontal, vertical = bands.copy(), VERTICAL_STRENGTH * bands
+    fidelity = np.ones(count) if weights is None else np.asarray(weights, dtype=np.float64)
+    horizontal[-1] += fidelity
+    vertical[-1] += 1.0
     smoothed = positions.copy()
-    if weights is None:
-        bands[2] += 1.0
-        smoothed[1:] = positions[0] + np.cumsum(solveh_banded(bands, steps), axis=0)
-        return smoothed
-    weighted = bands.copy()
-    weighted[2] += weights
-    bands[2] += 1.0
-    smoothed[1:, HORIZONTAL] = positions[0, HORIZONTAL] + np.cumsum(solveh_banded(weighted, weights[:, None] * steps[:, HORIZONTAL]), axis=0)
-    smoothed[1:, 1] = positions[0, 1] + np.cumsum(solveh_banded(bands, steps[:, 1]))
+    smoothed[1:, HORIZONTAL] = positions[0, HORIZONTAL] + np.cumsum(solveh_banded(horizontal, fidelity[:, None] * steps[:, HORIZONTAL]), axis=0)
+    smoothed[1:, 1] = positions[0, 1] + np.cumsum(solveh_banded(vertical, steps[:, 1]))
     return smoothed
 
 
-ROOT_TO_BODY_JITTER = 0.87  # how much a root may vibrate against the joints around it, on the clip's own frames
+def penalty_bands(count: int, stride: int = 1) -> np.ndarray:
+    """``D'D`` of :func:`smooth_steps` in :func:`scipy.linalg.solveh_banded`'s upper form,
+    (4 ``stride``, ``count``): ``D`` takes ``count`` steps to the fourth difference, at
+    ``stride`` frames, of the path they build (the third difference at ``stride`` of the
+    steps summed over ``stride`` frames)."""
+    from scipy.sparse import diags
+
+    third = np.zeros(3 * stride + 1)
+    third[::stride] = [-1.0, 3.0, -3.0, 1.0]
+    kernel = np.convolve(third, np.ones(stride))  # one row of D, on 4 stride consecutive steps
+    width = len(kernel)
+    rows = diags(list(kernel), list(range(width)), shape=(count - width + 1, count))
+    product = (rows.T @ rows).todia()
+    bands = np.zeros((width, count))
+    for offset in range(width):  # upper form: bands[width - 1 + i - j, j] = (D'D)[i, j]
+        bands[width - 1 - offset, offset:] = product.diagonal(offset)
+    return bands
+
+
+ROOT_TO_BODY_JITTER = 0.85  # how much a root may vibrate against the joints around it, on the clip's own frames
 STANCE_FIDELITY = 300.0  # a fully planted step's weight in the smoother, against 1 for a step in the air
-STRENGTH_RANGE = (1e-3, 1e4)  # smooth_steps' strengths searched: from next to nothing to a near-straight line
+VERTICAL_STRENGTH = 100.0  # how much more strongly smooth_steps smooths the height than the path on the ground
+STRENGTH_RANGE = (1e-3, 1e6)  # smooth_steps' strengths searched: from next to nothing to a near-straight line
 
 
 def third_difference(positions: np.ndarray, stride: int = 1) -> np.ndarray:
@@ -161,8 +178,8 @@ def smooth_like_body(positions: np.ndarray, jitter: float, planted: np.ndarray |
     they are where they are calmer already. ``planted`` (T-1,), 0 to 1: how surely each step
     holds a planted foot (:func:`.contacts.stance_confidence`); those steps are kept
     ``STANCE_FIDELITY`` times as closely, so that the smoothing does not slide the feet.
-    ``stride`` (:func:`jitter_stride`): vibration is measured on the clip's own frames, as
-    ``jitter`` was (:func:`body_jitter` at the same stride).
+    ``stride`` (:func:`jitter_stride`): vibration is measured, and smoothed, on the clip's
+    own frames, as ``jitter`` was measured (:func:`body_jitter` at the same stride).
 
     Why: capture vibrates by studio, one fixed amount cannot match them all, and the body
     tells how much (the captured root's third difference is a steady fraction of its joints'
@@ -178,12 +195,12 @@ def smooth_like_body(positions: np.ndarray, jitter: float, planted: np.ndarray |
     if too_rough <= 0:
         return positions
     weights = None if planted is None else 1.0 + STANCE_FIDELITY * planted
-    best = smooth_steps(positions, STRENGTH_RANGE[1], weights)
+    best = smooth_steps(positions, STRENGTH_RANGE[1], weights, stride)
     calm = best_excess = excess(best)
     kept = 0  # which end the last step moved: the other end's value is halved if it moves again (Illinois)
     while best_excess < -tolerance and calm_at - too_rough_at > 1e-3:
         middle = (too_rough_at * calm - calm_at * too_rough) / (calm - too_rough)
-        smoothed = smooth_steps(positions, float(np.exp(middle)), weights)
+        smoothed = smooth_steps(positions, float(np.exp(middle)), weights, stride)
         value = excess(smoothed)
         if value <= 0:
             calm_at, calm, best, best_excess = middle, value, smoothed, value
