@@ -14,6 +14,7 @@ the clip's length.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Callable, Iterator
 
@@ -115,27 +116,27 @@ def smooth_steps(positions: np.ndarray, strength: float, weights: np.ndarray | N
     horizontal[-1] += fidelity
     vertical[-1] += 1.0
     smoothed = positions.copy()
-    smoothed[1:, HORIZONTAL] = positions[0, HORIZONTAL] + np.cumsum(solveh_banded(horizontal, fidelity[:, None] * steps[:, HORIZONTAL]), axis=0)
-    smoothed[1:, 1] = positions[0, 1] + np.cumsum(solveh_banded(vertical, steps[:, 1]))
+    solve = lambda bands, right: solveh_banded(bands, right, overwrite_ab=True, check_finite=False)
+    smoothed[1:, HORIZONTAL] = positions[0, HORIZONTAL] + np.cumsum(solve(horizontal, fidelity[:, None] * steps[:, HORIZONTAL]), axis=0)
+    smoothed[1:, 1] = positions[0, 1] + np.cumsum(solve(vertical, steps[:, 1]))
     return smoothed
 
 
+@functools.lru_cache(maxsize=4)
 def penalty_bands(count: int, stride: int = 1) -> np.ndarray:
     """``D'D`` of :func:`smooth_steps` in :func:`scipy.linalg.solveh_banded`'s upper form,
     (4 ``stride``, ``count``): ``D`` takes ``count`` steps to the fourth difference, at
     ``stride`` frames, of the path they build (the third difference at ``stride`` of the
-    steps summed over ``stride`` frames)."""
-    from scipy.sparse import diags
-
+    steps summed over ``stride`` frames). Read-only: kept for the strengths a search tries."""
     third = np.zeros(3 * stride + 1)
     third[::stride] = [-1.0, 3.0, -3.0, 1.0]
     kernel = np.convolve(third, np.ones(stride))  # one row of D, on 4 stride consecutive steps
-    width = len(kernel)
-    rows = diags(list(kernel), list(range(width)), shape=(count - width + 1, count))
-    product = (rows.T @ rows).todia()
+    width, rows = len(kernel), max(count - len(kernel) + 1, 0)
     bands = np.zeros((width, count))
-    for offset in range(width):  # upper form: bands[width - 1 + i - j, j] = (D'D)[i, j]
-        bands[width - 1 - offset, offset:] = product.diagonal(offset)
+    for offset in range(width):  # (D'D)[j, j + offset]: the rows over both steps, summed
+        if rows:
+            bands[width - 1 - offset, offset:] = np.convolve(np.ones(rows), kernel[: width - offset] * kernel[offset:])
+    bands.flags.writeable = False
     return bands
 
 
