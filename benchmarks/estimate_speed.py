@@ -1,38 +1,59 @@
-"""End-to-end estimate speed on one long clip: BVH in, root estimated, BVH out.
+"""End-to-end estimate speed on long clips, as ratios measured side by side in one run.
 
-Builds a clip of ``--minutes`` of 60 fps motion by concatenating Bandai-Namco clips
-(resampled to 60 fps; untimed, written once to a temporary .bvh), then times, each in a
-fresh process so that peak memory is the run's own:
+Builds a clip of ``--minutes`` of 60 fps motion (and one of a quarter of it) by
+concatenating Bandai-Namco clips (resampled to 60 fps; untimed, written once to a
+temporary .bvh), then times, each in a fresh process so that peak memory is the run's own:
 
 - ``file``: ``rootmotion.estimation.estimate_file``, what ``rootmotion estimate`` runs:
   the BVH streamed a block of frames at a time, the output written in a second pass;
-- ``memory``: the Python API on the whole clip: ``rootmotion.load``, ``rootmotion.estimate``
-  (resampling, features, windows, model, stitching), ``Motion.save``;
-- ``model``: the network alone on the same windows (frames of the clip per second), in
-  the arithmetic ``estimate`` uses on this machine;
+- ``memory``: the Python API on the whole clip, ``rootmotion.load``, ``rootmotion.estimate``,
+  ``Motion.save``, with each stage's own time (read, resample, features, network, fusion,
+  smoothing, checks, placement, write): the estimate's own functions wrapped by a clock;
 - ``numpy``: the same file read and written with numpy alone, the I/O floor: the MOTION
-  block parsed by ``np.fromstring`` and written back by ``np.savetxt`` after the header.
+  block parsed by ``np.fromstring`` and written back by ``np.savetxt`` after the header;
+- ``network`` (the shorter clip): the network path, windows to stitched roots
+  (:func:`rootmotion.estimation.estimate.network_pass` on the clip's features), as issue 30
+  found it (:data:`BEFORE`: half-window hop, 64 windows a call, float32) against the
+  estimate's defaults on this machine, alternately, best of ``--repeat``;
+- start-up: ``rootmotion --help``, ``inspect``, ``in-place`` and ``estimate`` of one
+  Bandai-Namco clip, each a whole command in a subprocess (Python's and the imports'
+  start-up included), median of ``--repeat``.
 
-Run for two lengths (``--minutes`` and a quarter of it) to show how time and peak memory
-grow with the clip's length. Several ``--model`` values run one after the other on the same
-clips, so that their ratio, not their absolute numbers, is what this noisy machine tells.
+It ends with the ratios that issue 30 asks for. ``--threads`` sets torch's threads in
+every child (default: torch's own).
 
-    PYTHONPATH=src python3 benchmarks/estimate_speed.py --model default [OTHER...] [--minutes 60] [--hop 192]
+    PYTHONPATH=src python3 benchmarks/estimate_speed.py [--model default] [--minutes 60] [--threads N]
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
+import importlib
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
 import warnings
+from collections import defaultdict
 
 import numpy as np
+
+BEFORE = {"hop": 128, "batch_size": 64, "precision": "float32"}  # the network path as issue 30 found it (window 256)
+# stage: the functions of rootmotion.estimation.estimate whose own time (less the stages they call) is the stage's
+STAGES = {
+    "resample": ["resample"],
+    "network": ["network_pass"],
+    "fusion": ["learned_stance", "stance_confidence", "plant_on_contacts", "plant_feet"],
+    "smoothing": ["smooth_like_body", "smooth_trajectory"],
+    "checks": ["_implausible", "stand_on_floor"],
+    "placement": ["on_clip_frames", "root_track", "place_root"],
+}
+SHOWN = ("read", "resample", "features", "network", "fusion", "smoothing", "checks", "placement", "write", "other")
 
 
 def build_clip(minutes: float, out: str) -> int:
@@ -73,87 +94,211 @@ def peak_memory_mb() -> float:
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def timed_run(mode: str, path: str, model: str, out: str, hop: int | None = None) -> dict:
-    import torch
+class StageClock:
+    """Seconds spent in each stage, each call's own (the time of the stages it calls goes to
+    those), from the functions :meth:`wrap` put a timer around."""
 
+    def __init__(self):
+        self.spent: dict[str, float] = defaultdict(float)
+        self.running: list[list] = []  # [stage, since] of the calls under way, innermost last
+
+    def wrap(self, stage: str, function):
+        @functools.wraps(function)
+        def timed(*args, **kwargs):
+            now = time.perf_counter()
+            if self.running:
+                self.spent[self.running[-1][0]] += now - self.running[-1][1]
+            self.running.append([stage, now])
+            try:
+                return function(*args, **kwargs)
+            finally:
+                end = time.perf_counter()
+                self.spent[stage] += end - self.running.pop()[1]
+                if self.running:
+                    self.running[-1][1] = end
+        return timed
+
+    def install(self) -> list[str]:
+        """The clock around the estimate's stages (:data:`STAGES`; the features through
+        :func:`feature_function`'s computation and the parts the network pass records);
+        the names it did not find."""
+        module = importlib.import_module("rootmotion.estimation.estimate")  # the package's `estimate` is the function
+
+        missing = []
+        for stage, names in STAGES.items():
+            for name in names:
+                if hasattr(module, name):
+                    setattr(module, name, self.wrap(stage, getattr(module, name)))
+                else:
+                    missing.append(name)
+        features = module.feature_function
+
+        def timed_features(*args, **kwargs):
+            compute, joint = features(*args, **kwargs)
+            return self.wrap("features", compute), joint
+
+        module.feature_function = timed_features
+        if hasattr(module, "_Recorded"):
+            module._Recorded.__getitem__ = self.wrap("features", module._Recorded.__getitem__)
+        return missing
+
+
+def numpy_copy(path: str, out: str) -> dict:
+    started = time.perf_counter()
+    with open(path, "rb") as file:
+        data = file.read()
+    head = data.index(b"\n", data.index(b"Frame Time")) + 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # np.fromstring's text mode: the yardstick
+        values = np.fromstring(data[head:], dtype=np.float64, sep=" ")
+    values = values.reshape(-1, len(data[head : data.index(b"\n", head)].split()))
+    read = time.perf_counter() - started
+    with open(out, "wb") as file:
+        file.write(data[:head])
+        np.savetxt(file, values, fmt="%.6f")
+    total = time.perf_counter() - started
+    return {"read_s": read, "write_s": total - read, "total_s": total}
+
+
+def network_paths(path: str, estimator, repeat: int) -> dict:
+    """The network path (windows to stitched roots) of :data:`BEFORE` and of the defaults,
+    alternately on the same features, best of ``repeat``; and how far apart their roots are."""
+    import rootmotion
+    from rootmotion.estimation.estimate import ClipFeatures, network_for, network_pass
+    from rootmotion.estimation.options import EstimateOptions
+    from rootmotion.estimation.stitch import default_hop
+
+    features = ClipFeatures(rootmotion.load(path), estimator)
+    features = np.asarray(features[0 : len(features)])
+    chosen = EstimateOptions()
+    paths = {"before": EstimateOptions(**BEFORE), "chosen": chosen}
+    seconds: dict[str, list[float]] = defaultdict(list)
+    roots = {}
+    for _ in range(repeat):
+        for name, options in paths.items():
+            started = time.perf_counter()
+            roots[name] = network_pass(features, estimator, options).roots
+            seconds[name].append(time.perf_counter() - started)
+    network = network_for(estimator, chosen.precision)
+    precision = str(next(network.model.parameters()).dtype).replace("torch.", "") if hasattr(network, "model") else "-"
+    return {"before_s": min(seconds["before"]), "chosen_s": min(seconds["chosen"]), "frames": len(features),
+            "chosen": {"hop": chosen.hop or default_hop(estimator.window), "batch_size": chosen.batch_size, "precision": precision},
+            "largest_root_difference_cm": float(np.abs(roots["before"] - roots["chosen"]).max())}
+
+
+def timed_run(mode: str, path: str, model: str, out: str, repeat: int) -> dict:
     import rootmotion
     from rootmotion.estimation import estimate_file, resolve_estimator
-    from rootmotion.estimation.estimate import native_bfloat16, network_for
-    from rootmotion.estimation.stitch import batches_of_windows, default_hop
-    from rootmotion.features import motion_features
-    from rootmotion.kinematics import resample
 
+    if mode == "numpy":
+        return {**numpy_copy(path, out), "peak_rss_mb": peak_memory_mb()}
     estimator = resolve_estimator(model)
+    if mode == "network":
+        return network_paths(path, estimator, repeat)
     times: dict = {}
     started = time.perf_counter()
     if mode == "file":
-        estimate_file(path, out, estimator, hop=hop)
+        estimate_file(path, out, estimator)
         times["total_s"] = time.perf_counter() - started
     elif mode == "memory":
-        motion = rootmotion.load(path)
-        times["read_s"] = time.perf_counter() - started
-        estimated = rootmotion.estimate(motion, estimator, hop=hop)
-        times["estimate_s"] = time.perf_counter() - started - times["read_s"]
-        estimated.save(out)
-        times["total_s"] = time.perf_counter() - started
-        times["write_s"] = times["total_s"] - times["read_s"] - times["estimate_s"]
-    elif mode == "numpy":
-        with open(path, "rb") as file:
-            data = file.read()
-        head = data.index(b"\n", data.index(b"Frame Time")) + 1
+        clock = StageClock()
+        times["not_timed"] = clock.install()
+        read = clock.wrap("read", rootmotion.load)
+        motion = read(path)
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", DeprecationWarning)  # np.fromstring's text mode: the yardstick
-            values = np.fromstring(data[head:], dtype=np.float64, sep=" ")
-        values = values.reshape(-1, len(data[head : data.index(b"\n", head)].split()))
-        times["read_s"] = time.perf_counter() - started
-        with open(out, "wb") as file:
-            file.write(data[:head])
-            np.savetxt(file, values, fmt="%.6f")
+            warnings.simplefilter("ignore")  # the plausibility checks' warnings about the joined clips
+            estimated = clock.wrap("estimate", rootmotion.estimate)(motion, estimator)
+        clock.wrap("write", estimated.save)(out)
         times["total_s"] = time.perf_counter() - started
-        times["write_s"] = times["total_s"] - times["read_s"]
+        times["stages_s"] = dict(clock.spent)
+        times["stages_s"]["other"] = times["stages_s"].pop("estimate", 0.0)  # the estimate's own, outside the stages
     times["peak_rss_mb"] = peak_memory_mb()
-    if mode == "model":
-        motion = rootmotion.load(path)
-        features, _ = motion_features(resample(motion, estimator.fps))
-        network = network_for(estimator)  # in the arithmetic estimate uses here
-        started = time.perf_counter()
-        with torch.inference_mode():
-            for _, windows, masks in batches_of_windows(features, estimator.window, hop or default_hop(estimator.window), 64):
-                network(torch.from_numpy(windows.astype(np.float32)), torch.from_numpy(masks))
-        times.update(model_frames_per_s=motion.num_frames / (time.perf_counter() - started),
-                     precision="bfloat16" if native_bfloat16() else "float32")
     return times
+
+
+def command_times(clip: str, folder: str, repeat: int) -> dict:
+    """Wall time of whole ``rootmotion`` commands on ``clip``, median of ``repeat``."""
+    commands = {
+        "--help": ["--help"],
+        "inspect": ["inspect", clip],
+        "in-place": ["in-place", clip, "-o", os.path.join(folder, "inplace.bvh"), "--overwrite", "--quiet"],
+        "estimate": ["estimate", clip, "-o", os.path.join(folder, "estimated.bvh"), "--overwrite", "--quiet"],
+    }
+    seconds = {}
+    for name, arguments in commands.items():
+        runs = []
+        for _ in range(repeat):
+            started = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "rootmotion", *arguments], check=True, capture_output=True)
+            runs.append(time.perf_counter() - started)
+        seconds[name] = statistics.median(runs)
+    started = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import torch"], check=True)
+    seconds["python -c 'import torch'"] = time.perf_counter() - started
+    return seconds
+
+
+def shares(stages: dict[str, float]) -> str:
+    total = sum(stages.values())
+    return ", ".join(f"{name} {stages[name] / total:.0%}" for name in SHOWN if name in stages)
+
+
+def child(mode: str, clip: str, out: str, args) -> dict:
+    threads = ["--threads", str(args.threads)] if args.threads else []
+    result = subprocess.run([sys.executable, __file__, "--model", args.model, "--repeat", str(args.repeat), *threads,
+                             "--child", mode, clip, out], capture_output=True, text=True)
+    if result.returncode:
+        raise SystemExit(f"{mode} on {clip} failed:\n{result.stderr[-2000:]}")
+    return json.loads(result.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", required=True, nargs="+", help="checkpoints or run folders (or default); several are run side by side")
-    parser.add_argument("--minutes", type=float, default=60.0)
-    parser.add_argument("--hop", type=int, help="frames between window starts (default: the estimator's default)")
+    parser.add_argument("--model", default="default", help="checkpoint, run folder or shipped model (default: default)")
+    parser.add_argument("--minutes", type=float, default=60.0, help="the longer clip (the shorter: a quarter of it)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of the network paths and of each command")
+    parser.add_argument("--threads", type=int, help="torch's threads in every child")
     parser.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        print(json.dumps(timed_run(args.child[0], args.child[1], args.model[0], args.child[2], args.hop)))
+        if args.threads:
+            import torch
+
+            torch.set_num_threads(args.threads)
+        print(json.dumps(timed_run(args.child[0], args.child[1], args.model, args.child[2], args.repeat)))
         return
-    rows = []
-    hop = ["--hop", str(args.hop)] if args.hop else []
+    from rootmotion.datasets import find_bandai, resolve
+
+    rows = {}
     with tempfile.TemporaryDirectory() as folder:
         for minutes in (args.minutes / 4, args.minutes):
             clip = os.path.join(folder, f"long-{minutes:g}.bvh")
-            frames = build_clip(minutes, clip)
-            for model in args.model:
-                row = {"minutes": minutes, "frames": frames, "model": model}
-                for mode in ("file", "memory", "model", "numpy"):
-                    result = subprocess.run([sys.executable, __file__, "--model", model, *hop, "--child", mode, clip, clip + ".out.bvh"],
-                                            capture_output=True, text=True, check=True)
-                    row[mode] = json.loads(result.stdout.strip().splitlines()[-1])
-                rows.append(row)
-                file, memory, network = row["file"], row["memory"], row["model"]
-                print(f"{model}, {minutes:g} min ({frames} frames at 60 fps): estimate file to file {file['total_s']:.2f} s, peak memory {file['peak_rss_mb']:,.0f} MB; "
-                      f"in memory {memory['total_s']:.2f} s (read {memory['read_s']:.2f}, estimate {memory['estimate_s']:.2f}, write {memory['write_s']:.2f}), "
-                      f"peak {memory['peak_rss_mb']:,.0f} MB; model alone {network['model_frames_per_s']:,.0f} frames/s ({network['precision']}); "
-                      f"numpy alone read {row['numpy']['read_s']:.2f} + write {row['numpy']['write_s']:.2f} s", flush=True)
+            row = rows[minutes] = {"frames": build_clip(minutes, clip)}
+            for mode in ("file", "memory", "numpy") + (("network",) if minutes != args.minutes else ()):
+                row[mode] = child(mode, clip, clip + f".{mode}.bvh", args)
+            file, memory, numpy = row["file"], row["memory"], row["numpy"]
+            print(f"{minutes:g} min ({row['frames']:,} frames at 60 fps): file to file {file['total_s']:.2f} s, peak {file['peak_rss_mb']:,.0f} MB; "
+                  f"numpy read {numpy['read_s']:.2f} + write {numpy['write_s']:.2f} s; in memory {memory['total_s']:.2f} s, "
+                  f"peak {memory['peak_rss_mb']:,.0f} MB, stages: {shares(memory['stages_s'])}", flush=True)
+            if memory["not_timed"]:
+                print(f"  (not found, so not timed: {', '.join(memory['not_timed'])})")
+        short = (find_bandai() and resolve(None, "val")) or []
+        rows["commands"] = command_times(str(short[0]), folder, args.repeat) if short else {}
+    quarter, whole = rows[args.minutes / 4], rows[args.minutes]
+    network = quarter["network"]
     print(json.dumps(rows, indent=2))
+    print(f"\nratios ({args.model}, one run on this machine):")
+    print(f"- network path, windows to stitched roots, {args.minutes / 4:g} min: before (hop {BEFORE['hop']}, {BEFORE['batch_size']} windows, float32) "
+          f"{network['before_s']:.2f} s / now (hop {network['chosen']['hop']}, {network['chosen']['batch_size']} windows, {network['chosen']['precision']}) "
+          f"{network['chosen_s']:.2f} s = {network['before_s'] / network['chosen_s']:.2f}x (roots at most {network['largest_root_difference_cm']:.2f} cm apart)")
+    for minutes, row in ((args.minutes / 4, quarter), (args.minutes, whole)):
+        floor = row["numpy"]["read_s"] + row["numpy"]["write_s"]
+        print(f"- file to file against numpy's read + write, {minutes:g} min: {row['file']['total_s']:.2f} / {floor:.2f} s = {row['file']['total_s'] / floor:.2f}x")
+    print(f"- {args.minutes:g} min against {args.minutes / 4:g} min, file to file: time {whole['file']['total_s'] / quarter['file']['total_s']:.2f}x, "
+          f"peak memory {whole['file']['peak_rss_mb'] / quarter['file']['peak_rss_mb']:.2f}x "
+          f"(in memory: {whole['memory']['total_s'] / quarter['memory']['total_s']:.2f}x, {whole['memory']['peak_rss_mb'] / quarter['memory']['peak_rss_mb']:.2f}x)")
+    if rows["commands"]:
+        print("- whole commands on one Bandai-Namco clip (median): " + ", ".join(f"{name} {s:.2f} s" for name, s in rows["commands"].items()))
 
 
 if __name__ == "__main__":

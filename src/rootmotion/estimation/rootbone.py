@@ -20,7 +20,6 @@ puts the hips' whole ground position on the bone.
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from ..errors import InputError
 from ..features.contacts import leg_chains
@@ -140,6 +139,8 @@ def facing(motion: Motion) -> np.ndarray:
         raise InputError(f"cannot tell which way the body faces: {error}", motion.name or None) from None
     _, hips = motion.forward_kinematics([subtree[legs["left"][1]], subtree[legs["right"][1]]])
     angle = np.unwrap(heading_of(hips[:, 0], hips[:, 1]))
+    from scipy.ndimage import gaussian_filter1d  # here: scipy's import is half of `in-place`'s start-up
+
     return gaussian_filter1d(angle, FACING_SMOOTHING_S * motion.fps, mode="nearest")
 
 
