@@ -183,7 +183,14 @@ def network_paths(path: str, estimator, repeat: int) -> dict:
     precision = str(next(network.model.parameters()).dtype).replace("torch.", "") if hasattr(network, "model") else "-"
     return {"before_s": min(seconds["before"]), "chosen_s": min(seconds["chosen"]), "frames": len(features),
             "chosen": {"hop": chosen.hop or default_hop(estimator.window), "batch_size": chosen.batch_size, "precision": precision},
-            "largest_root_difference_cm": float(np.abs(roots["before"] - roots["chosen"]).max())}
+            "second_travel_rms_difference_cm": _second_travel_difference(roots["before"], roots["chosen"], estimator.fps)}
+
+
+def _second_travel_difference(before: np.ndarray, after: np.ndarray, fps: float) -> float:
+    """RMS (cm) of the difference between two paths' travel in each second: a path's small
+    differences at the seams add up over a long clip, so where it ends is no measure."""
+    every = max(int(round(fps)), 1)
+    return float(np.sqrt(np.mean(np.sum((np.diff(before[::every], axis=0) - np.diff(after[::every], axis=0)) ** 2, axis=-1))))
 
 
 def timed_run(mode: str, path: str, model: str, out: str, repeat: int) -> dict:
@@ -232,9 +239,10 @@ def command_times(clip: str, folder: str, repeat: int) -> dict:
             subprocess.run([sys.executable, "-m", "rootmotion", *arguments], check=True, capture_output=True)
             runs.append(time.perf_counter() - started)
         seconds[name] = statistics.median(runs)
-    started = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import torch"], check=True)
-    seconds["python -c 'import torch'"] = time.perf_counter() - started
+    for module in ("numpy", "torch"):  # what Python and an import cost here, beside the commands
+        started = time.perf_counter()
+        subprocess.run([sys.executable, "-c", f"import {module}"], check=True)
+        seconds[f"python -c 'import {module}'"] = time.perf_counter() - started
     return seconds
 
 
@@ -290,7 +298,8 @@ def main() -> None:
     print(f"\nratios ({args.model}, one run on this machine):")
     print(f"- network path, windows to stitched roots, {args.minutes / 4:g} min: before (hop {BEFORE['hop']}, {BEFORE['batch_size']} windows, float32) "
           f"{network['before_s']:.2f} s / now (hop {network['chosen']['hop']}, {network['chosen']['batch_size']} windows, {network['chosen']['precision']}) "
-          f"{network['chosen_s']:.2f} s = {network['before_s'] / network['chosen_s']:.2f}x (roots at most {network['largest_root_difference_cm']:.2f} cm apart)")
+          f"{network['chosen_s']:.2f} s = {network['before_s'] / network['chosen_s']:.2f}x "
+          f"(each second's travel {network['second_travel_rms_difference_cm']:.2f} cm apart, RMS)")
     for minutes, row in ((args.minutes / 4, quarter), (args.minutes, whole)):
         floor = row["numpy"]["read_s"] + row["numpy"]["write_s"]
         print(f"- file to file against numpy's read + write, {minutes:g} min: {row['file']['total_s']:.2f} / {floor:.2f} s = {row['file']['total_s'] / floor:.2f}x")
