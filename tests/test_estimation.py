@@ -234,7 +234,7 @@ def test_the_default_hop_leaves_every_window_an_overlap_to_stitch_on():
 def test_the_default_hop_moves_the_default_model_by_little_against_half_a_window():
     from rootmotion.estimation import resolve_estimator, root_trajectory
 
-    clip = procedural.walk_clip(seconds=20.0).motion  # 1,200 frames: 5 windows at the default hop, 8 at half a window
+    clip = procedural.walk_clip(seconds=20.0).motion  # 1,201 frames: 6 windows at the default hop, 9 at half a window
     model = resolve_estimator(None)
     half = root_trajectory(clip, model, precision="float32", hop=model.window // 2)
     default = root_trajectory(clip, model, precision="float32")
