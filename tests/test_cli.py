@@ -290,11 +290,13 @@ def test_a_shipped_model_is_named_and_an_unknown_name_is_one_line(sample_bvh, ca
                                      ["plot", "CLIP", "-o", "OUT.png"]])
 def test_commands_that_run_no_network_do_not_import_torch(command, sample_bvh, tmp_path):
     """Importing torch is most of a command's start-up (seconds on a small machine): a text
-    edit, a summary or a picture of files should not pay for it."""
+    edit, a summary or a picture of files should not pay for it; nor, but for the picture,
+    for scipy (half of what was left of ``in-place``'s start-up)."""
 
     args = [str(sample_bvh) if a == "CLIP" else str(tmp_path / a) if a.startswith("OUT") else a for a in command]
+    unwanted = ["torch"] + (["scipy"] if command[0] != "plot" else [])
     script = ("import sys\nfrom rootmotion.cli import main\ntry:\n    code = main(%r)\nexcept SystemExit as exit:\n    code = exit.code\n"
-              "assert 'torch' not in sys.modules, 'torch was imported'\nsys.exit(code)" % args)
+              "imported = [m for m in %r if m in sys.modules]\nassert not imported, f'{imported} imported'\nsys.exit(code)" % (args, unwanted))
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-500:]
 
