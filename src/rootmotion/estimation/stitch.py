@@ -25,7 +25,7 @@ from ..features import HORIZONTAL, cut_windows, window_starts
 def default_hop(length: int) -> int:
     """Frames between window starts: 27/32 of a window (216 of 256, overlapping by 40), the
     largest hop measured whose estimates stay within 1 % of half a window's on every
-    validation set, for 1.7 times fewer windows (``docs/measurements.md``, "Speed")."""
+    validation set, for 1.7 times fewer windows (``docs/measurements.md``, "Speed as ratios")."""
     return max(length * 27 // 32, 1)
 
 
