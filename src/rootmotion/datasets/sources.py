@@ -4,7 +4,9 @@ A data spec is one of:
 
 - a named set: ``bandai-namco`` (the default), ``hdm05``, ``cmu`` or ``cmu-train``, found as
   a ``shared/data/NAME`` or ``data/NAME`` folder at or above the working directory
-  (``$ROOTMOTION_BANDAI`` points at the Bandai-Namco one), read with its split;
+  (``$ROOTMOTION_BANDAI`` points at the Bandai-Namco one), read with its split; or a set
+  picked by subject from one of them (:data:`BY_SUBJECT`: ``cmu-dance-fight``), every clip
+  in its ``val`` split;
 - a folder with a ``splits/`` subfolder (``splits/{train,val,test}.txt``, paths relative
   to the folder): the split applies;
 - motion files, folders (searched recursively) or ``.txt`` lists of paths (one a line,
@@ -29,7 +31,12 @@ from ..errors import InputError
 from ..formats import MOTION_SUFFIXES
 
 BANDAI = "bandai-namco"
-NAMED = (BANDAI, "hdm05", "cmu", "cmu-train")
+# sets picked from a named set's clips by their labels.csv ``subject``, all for validation:
+# CMU's Indian dance (94) and karate (135), non-locomotion from another studio than
+# Bandai-Namco. They are clips of cmu-train, whose train split lists every clip: a model
+# trained on cmu-train has seen them (both shipped models have, docs/measurements.md).
+BY_SUBJECT = {"cmu-dance-fight": ("cmu-train", ("94", "135"))}
+NAMED = (BANDAI, "hdm05", "cmu", "cmu-train", *BY_SUBJECT)
 SPLITS = ("train", "val", "test")
 
 
@@ -64,7 +71,9 @@ def _read_list(path: pathlib.Path, base: pathlib.Path | None = None) -> list[pat
 
 
 def find_named(name: str) -> pathlib.Path | None:
-    """The folder of a named data set (:data:`NAMED`), or None when this machine has none."""
+    """The folder of a named data set (:data:`NAMED`; for a set picked by subject, the
+    folder of the set it is picked from), or None when this machine has none."""
+    name = BY_SUBJECT[name][0] if name in BY_SUBJECT else name
     override = os.environ.get("ROOTMOTION_BANDAI") if name == BANDAI else None
     if override:
         return pathlib.Path(override) if pathlib.Path(override).is_dir() else None
@@ -85,7 +94,10 @@ def _specs(spec: Sequence[str] | str | None) -> list[str]:
     specs = [spec] if isinstance(spec, (str, os.PathLike)) else list(spec or [BANDAI])
     found = []
     for item in map(str, specs):
-        if item in NAMED:
+        if item in BY_SUBJECT:
+            if find_named(item) is None:
+                raise InputError(f"the {BY_SUBJECT[item][0]} data that {item} is picked from was not found: pass --data FOLDER", item)
+        elif item in NAMED:
             root = find_named(item)
             if root is None:
                 hint = "set ROOTMOTION_BANDAI or " if item == BANDAI else ""
@@ -97,7 +109,20 @@ def _specs(spec: Sequence[str] | str | None) -> list[str]:
 
 def has_splits(spec: Sequence[str] | str | None = None) -> bool:
     """Whether every folder the data spec names has a standard split (else every split is all of it)."""
-    return all((pathlib.Path(s) / "splits").is_dir() for s in _specs(spec))
+    return all(s in BY_SUBJECT or (pathlib.Path(s) / "splits").is_dir() for s in _specs(spec))
+
+
+def _by_subject(name: str, split: str | None) -> list[pathlib.Path]:
+    """The clips of a set picked by subject (:data:`BY_SUBJECT`) in ``split``: all of them in
+    ``val`` (and in every split, None), none in ``train`` and ``test``."""
+    if split not in (None, "val"):
+        return []
+    source, subjects = BY_SUBJECT[name]
+    root = find_named(source)
+    if root is None:
+        raise InputError(f"the {source} data that {name} is picked from was not found: pass --data FOLDER", name)
+    files = [f for split_name in SPLITS for f in _read_list(root / "splits" / f"{split_name}.txt", root)]
+    return [f for f, row in zip(files, labels_of(files)) if row.get("subject") in subjects]
 
 
 def resolve(spec: Sequence[str] | str | None = None, split: str | None = None) -> list[pathlib.Path]:
@@ -108,7 +133,8 @@ def resolve(spec: Sequence[str] | str | None = None, split: str | None = None) -
     if not has_splits(specs):
         return collect_files(specs)
     splits = [split] if split else list(SPLITS)
-    return [f for root in map(pathlib.Path, specs) for name in splits for f in _read_list(root / "splits" / f"{name}.txt", root)]
+    return [f for root in specs for f in (_by_subject(root, split) if root in BY_SUBJECT else
+                                          [f for name in splits for f in _read_list(pathlib.Path(root) / "splits" / f"{name}.txt", pathlib.Path(root))])]
 
 
 def labels_of(files: Sequence[pathlib.Path]) -> list[dict[str, str]]:

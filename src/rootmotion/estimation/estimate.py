@@ -224,13 +224,19 @@ def fusion_inputs(passed: NetworkPass, fps: float) -> tuple[np.ndarray, np.ndarr
     return stance, step_features(passed.roots, passed.feet, fps, passed.contacts, passed.leg, stance)
 
 
-def learned_stance(blend, passed: NetworkPass, fps: float) -> tuple[np.ndarray, np.ndarray]:
+def learned_stance(blend, passed: NetworkPass, fps: float, fallback: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """The stance point of each step (:func:`fusion_inputs`) and the stance foot's share of
     it as the learned fusion gives it (:class:`~rootmotion.models.blend.StepBlend`; all of it
-    where the body stands still, :func:`.contacts.standing_still`), each (T-1,)."""
+    where the body stands still, :func:`.contacts.standing_still`; with ``fallback``, more of
+    it where the fusion is unsure, :func:`.fallback.unsure_share`), each (T-1,)."""
     stance, steps = fusion_inputs(passed, fps)
-    with torch.inference_mode():
-        share = blend(torch.from_numpy(steps).float()).double().numpy()
+    if fallback:
+        from .fallback import unsure_share
+
+        share = unsure_share(blend, steps, passed.contacts)
+    else:
+        with torch.inference_mode():
+            share = blend(torch.from_numpy(steps).float()).double().numpy()
     return stance, np.where(standing_still(steps), 1.0, share)
 
 
@@ -272,9 +278,14 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
     planted = None  # how surely each step holds a planted foot, for the smoothing
     plant = plant and len(roots) > 1  # a single frame has no step to hold
     if plant and from_contacts:
-        stance = stance_confidence(foot_points, passed.contacts) if blend is None else learned_stance(blend, passed, estimator.fps)
+        stance = (stance_confidence(foot_points, passed.contacts) if blend is None
+                  else learned_stance(blend, passed, estimator.fps, options.fallback))
         roots = plant_on_contacts(roots, foot_points, estimator.fps, passed.contacts, None if in_legs is None else in_legs * passed.leg, stance)
         planted = stance[1]
+        if options.flight:
+            from .flight import ballistic, flights
+
+            roots = ballistic(roots, flights(passed.contacts, estimator.fps, passed.roots[:, 1]), estimator.fps)
     elif plant:
         roots = plant_feet(roots, foot_points, estimator.fps, passed.leg)
     if smoothing == "auto":

@@ -25,6 +25,9 @@ class EstimateOptions:
     low and slow (None: the estimator's own choice, on for a model with contact outputs).
     ``blend``: how surely each step's stance foot is down, by the estimator's learned fusion
     where it has one (None or True) or by the contact rule's ramp (False).
+    ``fallback``: with the learned fusion, take more of the stance foot's step where the
+    fusion is unsure of it (:mod:`.fallback`). ``flight``: where no foot is down, the root
+    on the parabola under g and at constant horizontal speed (:mod:`.flight`).
     ``ground``: where those planted feet stand, "flat" (on the floor the model's training
     data stood on; a model that kept none: as "network") or "network" (at the level the network
     puts them: stairs and slopes).
@@ -51,6 +54,8 @@ class EstimateOptions:
     plant: bool | None = None
     contacts: bool | None = None
     blend: bool | None = None
+    fallback: bool = False
+    flight: bool = False
     ground: str = "flat"
     floor: float | None = None
     joint_map: JointMap = None
