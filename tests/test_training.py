@@ -254,7 +254,9 @@ def test_generalisation_report_has_every_row_per_set(tiny_dataset, tmp_path):
     results = generalisation(str(run), {"again": str(run)}, sets=[("tiny val", str(tiny_dataset), "val"),
                                                                    ("nowhere", str(tmp_path / "none"), "val")], progress=False)
     rows = results["tiny val"]["rows"]
-    assert list(rows) == ["fused, learned (default)", "fused by the contact rule (before the learned fusion)",
+    assert list(rows) == ["fused, learned (default)", "without flight (--no-flight)", "falling back where unsure (--fallback)",
+                          *(f"falling back by {label} alone" for label in ("ensemble spread", "pivots", "contacts near 0.5", "steps that disagree")),
+                          "fused by the contact rule (before the learned fusion)",
                           "fused, told the floor (as the solver)",
                           "fused, at the network's ground level", "feet planted by the rule",
                           "network only", "earlier default (rule, 1-frame Gaussian)", "stance-foot solver",

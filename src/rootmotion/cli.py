@@ -780,6 +780,12 @@ def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> 
     parser.add_argument("--ground", choices=("flat", "network"), default="flat",  # options.GROUNDS, not imported: it loads torch
                         help=prefix + "where the planted feet stand: flat (default: on the floor the model's training data stood on) "
                         "or network (at the level the network puts them: stairs and slopes, but also its errors of level)")
+    parser.add_argument("--fallback", action="store_true",
+                        help=prefix + "take the stance foot's step where the learned fusion is unsure (its members disagree, or the stance "
+                        "point pivots still under the root): off by default, it costs MSE on every validation set")
+    parser.add_argument("--flight", action=argparse.BooleanOptionalAction, default=True,
+                        help=prefix + "where no foot is down and the network's heights fall, the root on the parabola under g at constant "
+                        "horizontal speed (default on; --no-flight: the fused path as it is)")
     parser.add_argument("--precision", default="auto", metavar="auto|float32|bfloat16",
                         help=prefix + "the network's arithmetic (default auto: bfloat16 where the CPU has it natively, else float32)")
     parser.add_argument("--floor", type=_Ranged(float, -100, 100, "cm"), metavar="CM",
@@ -791,7 +797,7 @@ def _estimate_options(args: argparse.Namespace):
     from .estimation.options import EstimateOptions
 
     return EstimateOptions(hop=args.hop, smoothing=args.smoothing, precision=args.precision, plant=args.plant_feet, contacts=args.contacts,
-                           ground=args.ground, floor=args.floor)
+                           ground=args.ground, floor=args.floor, fallback=args.fallback, flight=args.flight)
 
 
 def _terminate(signum, frame) -> None:

@@ -224,16 +224,17 @@ def fusion_inputs(passed: NetworkPass, fps: float) -> tuple[np.ndarray, np.ndarr
     return stance, step_features(passed.roots, passed.feet, fps, passed.contacts, passed.leg, stance)
 
 
-def learned_stance(blend, passed: NetworkPass, fps: float, fallback: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def learned_stance(blend, passed: NetworkPass, fps: float, fallback: bool | tuple[str, ...] = False) -> tuple[np.ndarray, np.ndarray]:
     """The stance point of each step (:func:`fusion_inputs`) and the stance foot's share of
     it as the learned fusion gives it (:class:`~rootmotion.models.blend.StepBlend`; all of it
     where the body stands still, :func:`.contacts.standing_still`; with ``fallback``, more of
-    it where the fusion is unsure, :func:`.fallback.unsure_share`), each (T-1,)."""
+    it where the fusion is unsure, :func:`.fallback.unsure_share`: True by its usual
+    signals, or a tuple of them), each (T-1,)."""
     stance, steps = fusion_inputs(passed, fps)
     if fallback:
         from .fallback import unsure_share
 
-        share = unsure_share(blend, steps, passed.contacts)
+        share = unsure_share(blend, steps, passed.contacts, None if fallback is True else fallback)
     else:
         with torch.inference_mode():
             share = blend(torch.from_numpy(steps).float()).double().numpy()

@@ -4,9 +4,14 @@ On capture no one here trained on (ballet's arabesques, a sideways dribble) the 
 the network's steps a share that a foot lock would not: the network travels while a foot
 stays down. The fusion's own doubt shows it: its members disagree (:func:`member_spread`),
 the stance point's contact probability is near 0.5, or the network's step and the stance
-foot's part by more than a body moves under a planted foot; where no foot point is down
+foot's part by more than a body moves under a planted foot; and where the stance point
+hardly moves under the root (a pivot about a heel or toe, a relevé) the network's travel
+is its own error; where no foot point is down
 (flight, :func:`flying`) the stance foot has nothing to say and the fusion is left alone.
-Each signal's share of doubt rises linearly between the two ends of its ramp below.
+Each signal's share of doubt rises linearly between the two ends of its ramp below (the
+ends that cost the validation sets least, ``docs/measurements.md``). Off by default: on
+every validation set each signal costs MSE, the fusion having been fitted on capture of
+the same studios.
 """
 
 from __future__ import annotations
@@ -14,11 +19,12 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-SPREAD_RAMP = (0.05, 0.2)  # the members' standard deviation of the share: no doubt up to the first, full from the second
-NEAR_HALF_RAMP = (0.3, 0.1)  # |probability - 0.5| of the stance point: no doubt from the first, full from the second down
-DISAGREE_RAMP = (1.0, 3.0)  # legs/s between the network's step and the stance foot's
-SIGNALS = ("spread", "near_half", "disagree")
-USED = SIGNALS  # those the estimate falls back by
+SPREAD_RAMP = (0.25, 0.4)  # the members' standard deviation of the share: no doubt up to the first, full from the second
+NEAR_HALF_RAMP = (0.1, 0.0)  # |probability - 0.5| of the stance point: no doubt from the first, full from the second down
+DISAGREE_RAMP = (6.0, 12.0)  # legs/s between the network's step and the stance foot's
+PIVOT_RAMP = (0.2, 0.05)  # legs/s of the stance point under the root: no doubt from the first, full from the second down
+SIGNALS = ("spread", "near_half", "disagree", "pivot")
+USED = ("spread", "pivot")  # those the estimate falls back by (``--fallback``)
 FLYING_BELOW = 0.5  # every foot point's contact probability under this: no foot down
 
 
@@ -47,10 +53,11 @@ def doubt(steps: np.ndarray, spread: np.ndarray, signals: tuple[str, ...] = SIGN
     """(S,) how unsure the fusion is of each step, 0-1: the most doubtful of ``signals``
     (:data:`SIGNALS`) read from the step features ``steps`` (laid out as
     :func:`~rootmotion.estimation.contacts.step_features` does) and the members' ``spread``."""
-    stance_probability, disagreement = steps[:, 0], steps[:, 7]
+    stance_probability, stance_speed, disagreement = steps[:, 0], steps[:, 4], steps[:, 7]
     found = {"spread": lambda: _ramp(spread, SPREAD_RAMP),
              "near_half": lambda: _ramp(np.abs(stance_probability - 0.5), NEAR_HALF_RAMP),
-             "disagree": lambda: _ramp(disagreement, DISAGREE_RAMP)}
+             "disagree": lambda: _ramp(disagreement, DISAGREE_RAMP),
+             "pivot": lambda: _ramp(stance_speed, PIVOT_RAMP)}
     unknown = set(signals) - set(found)
     if unknown:
         raise ValueError(f"unknown doubt signals {sorted(unknown)}: use {', '.join(SIGNALS)}")

@@ -26,8 +26,9 @@ class EstimateOptions:
     ``blend``: how surely each step's stance foot is down, by the estimator's learned fusion
     where it has one (None or True) or by the contact rule's ramp (False).
     ``fallback``: with the learned fusion, take more of the stance foot's step where the
-    fusion is unsure of it (:mod:`.fallback`). ``flight``: where no foot is down, the root
-    on the parabola under g and at constant horizontal speed (:mod:`.flight`).
+    fusion is unsure of it (:mod:`.fallback`; True: by its usual signals, or a tuple of
+    the signals' names). ``flight``: where no foot is down, the root on the parabola under
+    g and at constant horizontal speed (:mod:`.flight`).
     ``ground``: where those planted feet stand, "flat" (on the floor the model's training
     data stood on; a model that kept none: as "network") or "network" (at the level the network
     puts them: stairs and slopes).
@@ -54,8 +55,8 @@ class EstimateOptions:
     plant: bool | None = None
     contacts: bool | None = None
     blend: bool | None = None
-    fallback: bool = False
-    flight: bool = False
+    fallback: bool | tuple[str, ...] = False
+    flight: bool = True
     ground: str = "flat"
     floor: float | None = None
     joint_map: JointMap = None
@@ -77,6 +78,13 @@ class EstimateOptions:
             raise InputError(f"ground must be one of {', '.join(GROUNDS)}, got {self.ground!r}")
         if isinstance(self.smoothing, str) and self.smoothing != "auto":
             raise InputError(f"smoothing must be a number of frames or auto, got {self.smoothing!r}")
+        if isinstance(self.fallback, (tuple, list)):
+            from .fallback import SIGNALS  # numpy only
+
+            unknown = sorted(set(self.fallback) - set(SIGNALS))
+            if unknown:
+                raise InputError(f"fallback signals must be among {', '.join(SIGNALS)}, got {', '.join(unknown)}")
+            object.__setattr__(self, "fallback", tuple(self.fallback))
         if self.keep_height and self.floor is not None:
             raise InputError("--floor sets the height that --keep-height keeps: give one of them")
 

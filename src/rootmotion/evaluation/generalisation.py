@@ -4,13 +4,17 @@ validation set, against the stance-foot solver, written by one command
 
 Sets: Bandai-Namco's val and test splits (the styles seen in training), HDM05's val split
 (actor mm, another studio and rig, mostly not locomotion) and the CMU walks and runs of
-subjects 35-39 (another studio, rig and frame rate; validation only). Every clip is put
+subjects 35-39 (another studio, rig and frame rate; validation only); and CMU's Indian
+dance and karate (subjects 94 and 135: not locomotion; picked from cmu-train, which both
+shipped models trained on, so seen in training). Every clip is put
 onto the model's skeleton (:mod:`rootmotion.features.rigs`), at its true frame rate and in
 centimetres (its ``labels.csv``), estimated whole as ``rootmotion estimate`` does, and
 scored on the paper's windows (256 frames at 60 fps, every 16).
 
 Rows: the shipped estimate (the network fused with the stance foot, each step's share
-given by its learned fusion, on flat ground, smoothed as the body's jitter asks); the same
+given by its learned fusion, on flat ground, flights on the parabola under g, smoothed as
+the body's jitter asks); the same without flight (``--no-flight``); the same falling back on the
+stance foot where the fusion is unsure (``--fallback``), and by each of its signals alone; the same
 with the share from the contact rule's ramp instead (as shipped before the learned fusion); the same told
 each set's floor, as the solver is; the same with its planted feet at the level the network
 puts them (``--ground network``); the feet the estimate itself shows low and slow planted instead (the rule,
@@ -39,7 +43,11 @@ SETS = (
     ("Bandai-Namco test", "bandai-namco", "test"),
     ("HDM05 val (actor mm)", "hdm05", "val"),
     ("CMU 35-39 walks and runs", "cmu", "val"),
+    ("CMU 94 and 135: Indian dance and karate (in cmu-train)", "cmu-dance-fight", "val"),
 )
+# the learned fusion's fallback where it is unsure (rootmotion.estimation.fallback), by each signal alone
+FALLBACKS = (("ensemble spread", ("spread",)), ("pivots", ("pivot",)), ("contacts near 0.5", ("near_half",)),
+             ("steps that disagree", ("disagree",)))
 COLUMNS = (("mse_cm2", "MSE (cm²)", ",.2f"), ("horizontal_error_cm", "horizontal (cm)", ".2f"),
            ("vertical_error_cm", "vertical (cm)", ".2f"), ("jitter_m_s3", "jitter at the clip's rate (m/s³)", ",.0f"),
            ("jitter_true_m_s3", "ground truth's", ",.0f"), ("foot_sliding_cm", "foot sliding (cm/frame)", ".3f"),
@@ -66,6 +74,10 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
         told = {"floor": solver.contact_height}
         rows = {
             "fused, learned (default)": evaluate(estimator, windows, whole_clips=True),
+            "without flight (--no-flight)": evaluate(estimator, windows, whole_clips=True, flight=False),
+            "falling back where unsure (--fallback)": evaluate(estimator, windows, whole_clips=True, fallback=True),
+            **{f"falling back by {label} alone": evaluate(estimator, windows, whole_clips=True, fallback=signals)
+               for label, signals in FALLBACKS},
             "fused by the contact rule (before the learned fusion)": evaluate(estimator, windows, whole_clips=True, blend=False),
             "fused, told the floor (as the solver)": evaluate(estimator, windows, whole_clips=True, **told),
             "fused, at the network's ground level": evaluate(estimator, windows, whole_clips=True, ground="network"),

@@ -1,0 +1,135 @@
+import pathlib
+
+import numpy as np
+import pytest
+
+from rootmotion import procedural
+from rootmotion.errors import InputError
+from rootmotion.estimation.fallback import doubt, fall_back, flying, member_spread, unsure_share
+from rootmotion.estimation.flight import G_CM_S2, ballistic, falls, flights
+from rootmotion.estimation.options import EstimateOptions
+
+FPS = 60.0
+
+
+def _contacts(frames: int, up: slice, points: int = 4) -> np.ndarray:
+    contacts = np.full((frames, points), 0.9)
+    contacts[up] = 0.1
+    return contacts
+
+
+def _jump_heights(frames: int, takeoff: int, landing: int) -> np.ndarray:
+    t = np.arange(frames, dtype=np.float64)
+    heights = np.full(frames, 95.0)
+    inside = (t >= takeoff) & (t <= landing)
+    heights[inside] += 0.5 * G_CM_S2 / FPS ** 2 * (t[inside] - takeoff) * (landing - t[inside])
+    return heights
+
+
+def test_a_flight_is_a_run_of_frames_with_no_foot_down_whose_heights_fall_under_g():
+    heights = _jump_heights(60, 20, 32)
+    assert flights(_contacts(60, slice(21, 32)), FPS, heights) == [(20, 32)]
+    assert flights(_contacts(60, slice(21, 32)), FPS, np.full(60, 95.0)) == []  # level heights: contacts the network missed
+    assert flights(_contacts(60, slice(21, 60)), FPS) == []  # no landing seen
+    assert flights(_contacts(60, slice(21, 22)), FPS) == []  # a frame is not a flight
+    assert flights(_contacts(120, slice(10, 100)), FPS) == []  # 1.5 s of low contacts: lying, not jumping
+
+
+def test_falling_heights_are_told_from_a_straight_line():
+    assert falls(_jump_heights(30, 0, 29), FPS)
+    assert not falls(np.linspace(90.0, 100.0, 30), FPS)
+    assert not falls(95.0 - (_jump_heights(30, 0, 29) - 95.0), FPS)  # a dip is not a flight
+
+
+def test_a_flight_follows_the_parabola_under_g_at_the_clip_rate_and_keeps_its_ends():
+    rng = np.random.default_rng(0)
+    roots = np.cumsum(rng.normal(size=(60, 3)), axis=0) + [0.0, 95.0, 0.0]
+    for fps in (30.0, 60.0, 120.0):
+        fallen = ballistic(roots, [(20, 34)], fps, "through")
+        np.testing.assert_allclose(np.diff(fallen[20:35, 1], n=2), -G_CM_S2 / fps ** 2)  # cm per frame², whatever the rate
+        np.testing.assert_allclose(np.diff(fallen[20:35, [0, 2]], n=2, axis=0), 0.0, atol=1e-9)  # constant horizontal speed
+        np.testing.assert_allclose(fallen[[20, 34]], roots[[20, 34]])
+        np.testing.assert_array_equal(fallen[:20], roots[:20])
+        np.testing.assert_array_equal(fallen[35:], roots[35:])
+
+
+def test_a_flight_at_the_take_off_velocity_moves_the_path_after_landing_with_it():
+    roots = np.zeros((40, 3))
+    roots[:, 0] = np.arange(40) * 2.0  # 2 cm a frame up to take-off
+    roots[20:, 0] = 40.0 + np.arange(20) * 0.5  # the network slows in the air
+    fallen = ballistic(roots, [(20, 30)], FPS, "take-off")
+    np.testing.assert_allclose(np.diff(fallen[17:31, 0]), 2.0)
+    np.testing.assert_allclose(np.diff(fallen[30:, 0]), 0.5)  # after landing, the path's own steps
+    np.testing.assert_array_equal(ballistic(roots, [(20, 30)], FPS, "network")[:, 0], roots[:, 0])
+    with pytest.raises(ValueError):
+        ballistic(roots, [(20, 30)], FPS, "sideways")
+
+
+class _Members:
+    """A stand-in for the learned fusion: members giving fixed shares per step."""
+
+    def __init__(self, shares):
+        import torch
+
+        self.shares = torch.tensor(shares, dtype=torch.float32)
+        self.members = list(range(len(shares)))
+
+    def member(self, index, features):
+        return self.shares[index]
+
+
+def test_the_fusion_falls_back_on_the_stance_foot_where_its_members_disagree_but_not_in_flight():
+    steps = np.zeros((3, 19))
+    steps[:, 0], steps[:, 4], steps[:, 7] = 0.9, 2.0, 0.0  # a sure contact, moving under the root, steps agreeing
+    blend = _Members([[0.2, 0.9, 0.9], [0.2, 0.2, 0.2]])  # two members: on step 0 they agree, on 1 and 2 they do not
+    share, spread = member_spread(blend, steps)
+    np.testing.assert_allclose(share, [0.2, 0.55, 0.55], atol=1e-6)
+    np.testing.assert_allclose(spread, [0.0, 0.35, 0.35], atol=1e-6)
+    contacts = np.full((4, 4), 0.9)
+    contacts[2:, :] = 0.1  # step 2 -> 3 is in the air
+    fused = unsure_share(blend, steps, contacts, ("spread",))
+    assert fused[0] == pytest.approx(0.2) and fused[2] == pytest.approx(0.55, abs=1e-6)  # sure, and in flight: left alone
+    assert 0.55 < fused[1] <= 1.0
+    np.testing.assert_array_equal(flying(contacts), [False, False, True])
+
+
+def test_a_pivot_still_under_the_root_is_held_by_the_stance_foot():
+    steps = np.zeros((2, 19))
+    steps[:, 0] = 0.9
+    steps[:, 4] = [0.01, 3.0]  # legs/s of the stance point under the root: a heel turning in place, then a foot pushing off
+    unsure = doubt(steps, np.zeros(2), ("pivot",))
+    np.testing.assert_allclose(unsure, [1.0, 0.0])
+    np.testing.assert_allclose(fall_back(np.array([0.3, 0.3]), unsure, np.array([False, False])), [1.0, 0.3])
+    with pytest.raises(ValueError):
+        doubt(steps, np.zeros(2), ("hunch",))
+
+
+def test_unknown_fallback_signals_are_refused_in_one_line():
+    with pytest.raises(InputError, match="fallback signals"):
+        EstimateOptions(fallback=("spread", "hunch"))
+    assert EstimateOptions(fallback=["pivot"]).fallback == ("pivot",)
+
+
+def test_flight_and_fallback_change_the_default_models_estimate_of_a_run_only_where_they_say():
+    from rootmotion import estimate
+
+    clip = procedural.run_clip(seconds=3.0).motion
+    plain = estimate(clip, flight=False).root_positions
+    flown = estimate(clip).root_positions  # flight is on by default
+    unsure = estimate(clip, fallback=True).root_positions
+    assert np.isfinite(flown).all() and np.isfinite(unsure).all()
+    assert 0.1 < np.abs(flown - plain).max() < 30  # its flights found, the root moved by centimetres, not metres
+    assert 0.1 < np.abs(unsure - flown).max() < 100
+
+
+def test_cmu_dance_fight_is_cmu_trains_subjects_94_and_135_all_in_its_val_split():
+    from rootmotion.datasets import has_splits, resolve
+    from rootmotion.datasets.sources import find_named, labels_of
+
+    if find_named("cmu-train") is None:
+        pytest.skip("cmu-train data not on this machine")
+    files = resolve("cmu-dance-fight", "val")
+    assert files and {row["subject"] for row in labels_of(files)} == {"94", "135"}
+    assert resolve("cmu-dance-fight", "train") == [] and resolve("cmu-dance-fight", "test") == []
+    assert has_splits("cmu-dance-fight") and all(pathlib.Path(f).is_file() for f in files)
+    assert set(files) <= set(resolve("cmu-train", "train"))  # seen by a model trained on cmu-train
