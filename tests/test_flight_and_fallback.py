@@ -133,3 +133,19 @@ def test_cmu_dance_fight_is_cmu_trains_subjects_94_and_135_all_in_its_val_split(
     assert resolve("cmu-dance-fight", "train") == [] and resolve("cmu-dance-fight", "test") == []
     assert has_splits("cmu-dance-fight") and all(pathlib.Path(f).is_file() for f in files)
     assert set(files) <= set(resolve("cmu-train", "train"))  # seen by a model trained on cmu-train
+
+
+def test_a_stance_foot_held_in_3d_carries_the_root_up_onto_a_box():
+    from rootmotion.estimation.ground import held_in_3d
+
+    frames = 40
+    feet = np.zeros((frames, 4, 3))
+    feet[:, :, 1] = -90.0
+    feet[:, 0, 1] = -95.0 + np.clip(np.arange(frames) - 10, 0, 10) * -2.0  # the stance point 20 cm further below the root
+    roots = np.tile([0.0, 95.0, 0.0], (frames, 1))  # the network keeps its height
+    stance, weight = np.zeros(frames - 1, dtype=int), np.ones(frames - 1)
+    held = held_in_3d(roots, roots, feet, stance, weight)
+    assert held[-1, 1] - held[0, 1] == pytest.approx(20.0)  # the root rose with the foot that carries it
+    np.testing.assert_array_equal(held[:, [0, 2]], roots[:, [0, 2]])
+    loose = held_in_3d(roots, roots, feet, stance, np.zeros(frames - 1))  # nothing planted: the network's heights
+    np.testing.assert_allclose(loose[:, 1], 95.0)

@@ -258,7 +258,8 @@ def test_generalisation_report_has_every_row_per_set(tiny_dataset, tmp_path):
                           *(f"falling back by {label} alone" for label in ("ensemble spread", "pivots", "contacts near 0.5", "steps that disagree")),
                           "fused by the contact rule (before the learned fusion)",
                           "fused, told the floor (as the solver)",
-                          "fused, at the network's ground level", "feet planted by the rule",
+                          "fused, at the network's ground level", "fused, the stance foot held in 3D (--ground stance)",
+                          "feet planted by the rule",
                           "network only", "earlier default (rule, 1-frame Gaussian)", "stance-foot solver",
                           "stance-foot solver at the model's floor", "again"]
     assert rows["again"]["overall"]["mse_cm2"] == rows["fused, learned (default)"]["overall"]["mse_cm2"]

@@ -777,9 +777,10 @@ def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> 
     parser.add_argument("--contact-planting", dest="contacts", action=argparse.BooleanOptionalAction,
                         help=prefix + "fuse with the stance foot where the network's contact outputs say it is down (default on for a model with "
                         "contact outputs; --no-contact-planting plants the feet the estimate shows low and slow)")
-    parser.add_argument("--ground", choices=("flat", "network"), default="flat",  # options.GROUNDS, not imported: it loads torch
-                        help=prefix + "where the planted feet stand: flat (default: on the floor the model's training data stood on) "
-                        "or network (at the level the network puts them: stairs and slopes, but also its errors of level)")
+    parser.add_argument("--ground", choices=("flat", "network", "stance"), default="flat",  # options.GROUNDS, not imported: it loads torch
+                        help=prefix + "where the planted feet stand: flat (default: on the floor the model's training data stood on), "
+                        "network (at the level the network puts them: stairs and slopes, but also its errors of level) "
+                        "or stance (the stance foot held in 3D: a foot on a step keeps its height)")
     parser.add_argument("--fallback", action="store_true",
                         help=prefix + "take the stance foot's step where the learned fusion is unsure (its members disagree, or the stance "
                         "point pivots still under the root): off by default, it costs MSE on every validation set")

@@ -268,7 +268,7 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
     (:func:`.plausibility.implausible`, frames at the estimator's rate; none where
     ``options.checks`` is off or the estimator has no skeleton)."""
     plant, smoothing, from_contacts = _resolved(estimator, options)
-    in_legs = getattr(estimator, "floor_in_legs", None) if options.ground == "flat" else None  # the model's floor
+    in_legs = getattr(estimator, "floor_in_legs", None) if options.ground in ("flat", "stance") else None  # the model's floor
     blend = getattr(estimator, "blend", None) if options.blend is not False and plant and from_contacts else None
     # the leg scales the floor, the learned fusion's features or the rule's speeds
     stride = jitter_stride(estimator.fps, clip_fps)
@@ -283,6 +283,10 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
                   else learned_stance(blend, passed, estimator.fps, options.fallback))
         roots = plant_on_contacts(roots, foot_points, estimator.fps, passed.contacts, None if in_legs is None else in_legs * passed.leg, stance)
         planted = stance[1]
+        if options.ground == "stance":
+            from .ground import held_in_3d
+
+            roots = held_in_3d(passed.roots, roots, foot_points, *stance)
         if options.flight:
             from .flight import ballistic, flights
 

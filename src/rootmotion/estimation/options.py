@@ -11,7 +11,7 @@ from ..errors import InputError
 
 JointMap = Union[Mapping[str, str], str, os.PathLike, None]  # a joint map, or a file holding one
 PRECISIONS = ("auto", "float32", "bfloat16")
-GROUNDS = ("flat", "network")
+GROUNDS = ("flat", "network", "stance")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -30,8 +30,9 @@ class EstimateOptions:
     the signals' names). ``flight``: where no foot is down, the root on the parabola under
     g and at constant horizontal speed (:mod:`.flight`).
     ``ground``: where those planted feet stand, "flat" (on the floor the model's training
-    data stood on; a model that kept none: as "network") or "network" (at the level the network
-    puts them: stairs and slopes).
+    data stood on; a model that kept none: as "network"), "network" (at the level the network
+    puts them: stairs and slopes) or "stance" (the stance foot held in 3D, its height kept
+    from step to step: :mod:`.ground`).
     ``floor``: the height at which the rig's lowest
     foot joint stands (None: the model's rig's). ``joint_map``: names the clip's joints for
     body parts (:func:`rootmotion.features.skeletons.load_joint_map`). ``keep_start``: start

@@ -17,7 +17,7 @@ the body's jitter asks); the same without flight (``--no-flight``); the same fal
 stance foot where the fusion is unsure (``--fallback``), and by each of its signals alone; the same
 with the share from the contact rule's ramp instead (as shipped before the learned fusion); the same told
 each set's floor, as the solver is; the same with its planted feet at the level the network
-puts them (``--ground network``); the feet the estimate itself shows low and slow planted instead (the rule,
+puts them (``--ground network``); the same with the stance foot held in 3D (``--ground stance``); the feet the estimate itself shows low and slow planted instead (the rule,
 for a model without contact outputs); the network alone (no planting); the earlier default
 (the rule and a fixed one-frame Gaussian, as shipped before the fusion); the stance-foot
 solver (the kinematic baseline, told each set's floor: the median height of its lowest foot
@@ -81,6 +81,7 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
             "fused by the contact rule (before the learned fusion)": evaluate(estimator, windows, whole_clips=True, blend=False),
             "fused, told the floor (as the solver)": evaluate(estimator, windows, whole_clips=True, **told),
             "fused, at the network's ground level": evaluate(estimator, windows, whole_clips=True, ground="network"),
+            "fused, the stance foot held in 3D (--ground stance)": evaluate(estimator, windows, whole_clips=True, ground="stance"),
             "feet planted by the rule": evaluate(estimator, windows, whole_clips=True, contacts=False),
             "network only": evaluate(estimator, windows, whole_clips=True, plant=False),
             "earlier default (rule, 1-frame Gaussian)": evaluate(estimator, windows, whole_clips=True, contacts=False, smoothing=1.0),
