@@ -117,12 +117,13 @@ def _by_subject(name: str, split: str | None) -> list[pathlib.Path]:
     ``val`` (and in every split, None), none in ``train`` and ``test``."""
     if split not in (None, "val"):
         return []
-    source, subjects = BY_SUBJECT[name]
-    root = find_named(source)
-    if root is None:
-        raise InputError(f"the {source} data that {name} is picked from was not found: pass --data FOLDER", name)
-    files = [f for split_name in SPLITS for f in _read_list(root / "splits" / f"{split_name}.txt", root)]
+    files = _split_files(find_named(name), SPLITS)  # found: _specs checked it
+    subjects = BY_SUBJECT[name][1]
     return [f for f, row in zip(files, labels_of(files)) if row.get("subject") in subjects]
+
+
+def _split_files(root: pathlib.Path, splits: Sequence[str]) -> list[pathlib.Path]:
+    return [f for name in splits for f in _read_list(root / "splits" / f"{name}.txt", root)]
 
 
 def resolve(spec: Sequence[str] | str | None = None, split: str | None = None) -> list[pathlib.Path]:
@@ -133,8 +134,7 @@ def resolve(spec: Sequence[str] | str | None = None, split: str | None = None) -
     if not has_splits(specs):
         return collect_files(specs)
     splits = [split] if split else list(SPLITS)
-    return [f for root in specs for f in (_by_subject(root, split) if root in BY_SUBJECT else
-                                          [f for name in splits for f in _read_list(pathlib.Path(root) / "splits" / f"{name}.txt", pathlib.Path(root))])]
+    return [f for root in specs for f in (_by_subject(root, split) if root in BY_SUBJECT else _split_files(pathlib.Path(root), splits))]
 
 
 def labels_of(files: Sequence[pathlib.Path]) -> list[dict[str, str]]:
