@@ -17,7 +17,6 @@ the same studios.
 from __future__ import annotations
 
 import numpy as np
-import torch
 
 SPREAD_RAMP = (0.25, 0.4)  # the members' standard deviation of the share: no doubt up to the first, full from the second
 NEAR_HALF_RAMP = (0.1, 0.0)  # |probability - 0.5| of the stance point: no doubt from the first, full from the second down
@@ -36,6 +35,8 @@ def _ramp(values: np.ndarray, ends: tuple[float, float]) -> np.ndarray:
 def member_spread(blend, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The mean share (S,) of the fusion's members for the step features ``steps`` (S, F)
     and their standard deviation (S,; 0 for a fusion of one member)."""
+    import torch
+
     with torch.inference_mode():
         features = torch.from_numpy(steps).float()
         shares = torch.stack([blend.member(i, features) for i in range(len(blend.members))]).double().numpy()
