@@ -149,3 +149,16 @@ def test_a_stance_foot_held_in_3d_carries_the_root_up_onto_a_box():
     np.testing.assert_array_equal(held[:, [0, 2]], roots[:, [0, 2]])
     loose = held_in_3d(roots, roots, feet, stance, np.zeros(frames - 1))  # nothing planted: the network's heights
     np.testing.assert_allclose(loose[:, 1], 95.0)
+
+
+def test_generalisation_sets_keeps_only_the_sets_of_the_data_named(tmp_path, monkeypatch):
+    from rootmotion.cli import main
+    from rootmotion.evaluation import generalisation as report
+
+    asked = []
+    monkeypatch.setattr(report, "generalisation", lambda model, others, sets, progress: asked.append(sets) or {})
+    assert main(["generalisation", "default", "--sets", "bandai-namco", "cmu-dance-fight", "--out", str(tmp_path / "r.md"), "--quiet"]) == 0
+    assert [data for _, data, _ in asked[0]] == ["bandai-namco", "bandai-namco", "cmu-dance-fight"]
+    assert "--sets bandai-namco cmu-dance-fight" in (tmp_path / "r.md").read_text()
+    assert main(["generalisation", "--out", str(tmp_path / "all.md"), "--quiet"]) == 0
+    assert asked[1] == list(report.SETS)

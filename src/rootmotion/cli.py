@@ -236,8 +236,9 @@ def _generalisation(args: argparse.Namespace) -> int:
         if not label:
             raise InputError("--compare takes LABEL=CHECKPOINT", item)
         others[label] = path
-    command = " ".join(["rootmotion generalisation", args.model, *(["--compare", *args.compare] if args.compare else []), "--out", args.out])
-    print(write_report(args.model, args.out, others, command, progress=not args.quiet))
+    command = " ".join(["rootmotion generalisation", args.model, *(["--compare", *args.compare] if args.compare else []),
+                        *(["--sets", *args.sets] if args.sets else []), "--out", args.out])
+    print(write_report(args.model, args.out, others, command, progress=not args.quiet, sets=args.sets))
     return 0
 
 
@@ -721,6 +722,8 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("model", nargs="?", default="default", metavar="RUN_OR_CHECKPOINT", help="a run, checkpoint or shipped model (default, open)")
     report.add_argument("--compare", nargs="+", metavar="LABEL=CHECKPOINT", help="other models in the same tables")
     report.add_argument("--out", default="reports/generalisation.md", help="the report (default reports/generalisation.md)")
+    report.add_argument("--sets", nargs="+", metavar="DATA", choices=("bandai-namco", "hdm05", "cmu", "cmu-dance-fight"),
+                        help="only the sets of these data (default: every set; bandai-namco is its val and test splits)")
     report.add_argument("--quiet", action="store_true", help="no progress bars")
     report.set_defaults(run=_generalisation)
 

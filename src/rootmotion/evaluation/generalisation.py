@@ -142,7 +142,10 @@ def _cell(mse: float) -> str:
 
 
 def write_report(model: str, out: str | os.PathLike, others: dict[str, str] | None = None, command: str = "",
-                 progress: bool = True) -> pathlib.Path:
+                 progress: bool = True, sets: list[str] | None = None) -> pathlib.Path:
+    """The report of :func:`generalisation` written to ``out``; ``sets``: only the :data:`SETS`
+    of these data (None: all)."""
     out = pathlib.Path(out)
-    atomic_write_text(out, format_report(generalisation(model, others, progress=progress), command) + "\n")
+    chosen = [s for s in SETS if sets is None or s[1] in sets]
+    atomic_write_text(out, format_report(generalisation(model, others, chosen, progress=progress), command) + "\n")
     return out
