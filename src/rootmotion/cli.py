@@ -211,8 +211,9 @@ def _generalisation(args: argparse.Namespace) -> int:
         if not label:
             raise InputError("--compare takes LABEL=CHECKPOINT", item)
         others[label] = path
-    command = " ".join(["rootmotion generalisation", args.model, *(["--compare", *args.compare] if args.compare else []), "--out", args.out])
-    print(write_report(args.model, args.out, others, command, progress=not args.quiet))
+    command = " ".join(["rootmotion generalisation", args.model, *(["--compare", *args.compare] if args.compare else []),
+                        *(["--sets", *args.sets] if args.sets else []), "--out", args.out])
+    print(write_report(args.model, args.out, others, command, progress=not args.quiet, sets=args.sets))
     return 0
 
 
@@ -707,6 +708,8 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("model", nargs="?", default="default", metavar="RUN_OR_CHECKPOINT", help="a run, checkpoint or shipped model (default, open)")
     report.add_argument("--compare", nargs="+", metavar="LABEL=CHECKPOINT", help="other models in the same tables")
     report.add_argument("--out", default="reports/generalisation.md", help="the report (default reports/generalisation.md)")
+    report.add_argument("--sets", nargs="+", metavar="DATA", choices=("bandai-namco", "hdm05", "cmu", "cmu-dance-fight"),
+                        help="only the sets of these data (default: every set; bandai-namco is its val and test splits)")
     report.add_argument("--quiet", action="store_true", help="no progress bars")
     report.set_defaults(run=_generalisation)
 
@@ -766,8 +769,15 @@ def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> 
                         help=prefix + "fuse with the stance foot where the network's contact outputs say it is down (default on for a model with "
                         "contact outputs; --no-contact-planting plants the feet the estimate shows low and slow)")
     parser.add_argument("--ground", choices=GROUNDS, default="flat",
-                        help=prefix + "where the planted feet stand: flat (default: on the floor the model's training data stood on) "
-                        "or network (at the level the network puts them: stairs and slopes, but also its errors of level)")
+                        help=prefix + "where the planted feet stand: flat (default: on the floor the model's training data stood on), "
+                        "network (at the level the network puts them: stairs and slopes, but also its errors of level) "
+                        "or stance (the stance foot held in 3D: a foot on a step keeps its height)")
+    parser.add_argument("--fallback", action="store_true",
+                        help=prefix + "take the stance foot's step where the learned fusion is unsure (its members disagree, or the stance "
+                        "point pivots still under the root): off by default, it costs MSE on every validation set")
+    parser.add_argument("--flight", action=argparse.BooleanOptionalAction, default=True,
+                        help=prefix + "where no foot is down and the network's heights fall, the root on the parabola under g at constant "
+                        "horizontal speed (default on; --no-flight: the fused path as it is)")
     parser.add_argument("--precision", default="auto", metavar="auto|float32|bfloat16",
                         help=prefix + "the network's arithmetic (default auto: bfloat16 where the CPU has it natively, else float32)")
     parser.add_argument("--floor", type=_Ranged(float, -100, 100, "cm"), metavar="CM",
@@ -779,7 +789,7 @@ def _estimate_options(args: argparse.Namespace):
     from .estimation.options import EstimateOptions
 
     return EstimateOptions(hop=args.hop, smoothing=args.smoothing, precision=args.precision, plant=args.plant_feet, contacts=args.contacts,
-                           ground=args.ground, floor=args.floor)
+                           ground=args.ground, floor=args.floor, fallback=args.fallback, flight=args.flight)
 
 
 def _terminate(signum, frame) -> None:

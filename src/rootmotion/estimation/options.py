@@ -11,7 +11,7 @@ from ..errors import InputError
 
 JointMap = Union[Mapping[str, str], str, os.PathLike, None]  # a joint map, or a file holding one
 PRECISIONS = ("auto", "float32", "bfloat16")
-GROUNDS = ("flat", "network")
+GROUNDS = ("flat", "network", "stance")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -25,9 +25,14 @@ class EstimateOptions:
     low and slow (None: the estimator's own choice, on for a model with contact outputs).
     ``blend``: how surely each step's stance foot is down, by the estimator's learned fusion
     where it has one (None or True) or by the contact rule's ramp (False).
+    ``fallback``: with the learned fusion, take more of the stance foot's step where the
+    fusion is unsure of it (:mod:`.fallback`; True: by its usual signals, or a tuple of
+    the signals' names). ``flight``: where no foot is down, the root on the parabola under
+    g and at constant horizontal speed (:mod:`.flight`).
     ``ground``: where those planted feet stand, "flat" (on the floor the model's training
-    data stood on; a model that kept none: as "network") or "network" (at the level the network
-    puts them: stairs and slopes).
+    data stood on; a model that kept none: as "network"), "network" (at the level the network
+    puts them: stairs and slopes) or "stance" (the stance foot held in 3D, its height kept
+    from step to step: :mod:`.ground`).
     ``floor``: the height at which the rig's lowest
     foot joint stands (None: the model's rig's). ``joint_map``: names the clip's joints for
     body parts (:func:`rootmotion.features.skeletons.load_joint_map`). ``keep_start``: start
@@ -51,6 +56,8 @@ class EstimateOptions:
     plant: bool | None = None
     contacts: bool | None = None
     blend: bool | None = None
+    fallback: bool | tuple[str, ...] = False
+    flight: bool = True
     ground: str = "flat"
     floor: float | None = None
     joint_map: JointMap = None
@@ -72,6 +79,13 @@ class EstimateOptions:
             raise InputError(f"ground must be one of {', '.join(GROUNDS)}, got {self.ground!r}")
         if isinstance(self.smoothing, str) and self.smoothing != "auto":
             raise InputError(f"smoothing must be a number of frames or auto, got {self.smoothing!r}")
+        if isinstance(self.fallback, (tuple, list)):
+            from .fallback import SIGNALS  # numpy only
+
+            unknown = sorted(set(self.fallback) - set(SIGNALS))
+            if unknown:
+                raise InputError(f"fallback signals must be among {', '.join(SIGNALS)}, got {', '.join(unknown)}")
+            object.__setattr__(self, "fallback", tuple(self.fallback))
         if self.keep_height and self.floor is not None:
             raise InputError("--floor sets the height that --keep-height keeps: give one of them")
 
