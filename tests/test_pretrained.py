@@ -11,7 +11,7 @@ def test_the_open_model_was_trained_and_chosen_on_no_bandai_namco_file():
     data = saved["estimator"]["training_data"]
     files = data["train"] + data["val"]
     assert data["train"] and data["val"] and "bandai-namco" not in data["data"]
-    assert {name.split("/")[0] for name in files} <= {"procedural", "hdm05", "cmu-train", "cmu"}
+    assert {name.split("/")[0] for name in files} <= {"procedural", "procedural-back", "hdm05", "cmu-train", "cmu"}
     assert not [name for name in files if "bandai" in name.lower() or name.split("/")[-1].startswith("dataset-")]
     assert saved["estimator"]["licence"].startswith("commercial use allowed")
 

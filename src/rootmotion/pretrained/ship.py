@@ -39,6 +39,7 @@ DATA_LICENCES = {
                  "includable in commercial products but not for resale",
     "cmu": "the CMU Graphics Lab Motion Capture Database (validation only)",
     "procedural": "rootmotion's own procedural walks and runs (`rootmotion generate set`), made by the project, MIT",
+    "procedural-back": "rootmotion's own procedural backward walks (`rootmotion generate set --kinds walk-back`), made by the project, MIT",
 }
 ATTRIBUTION = ("HDM05's authors ask that work using it cite Müller et al., *Documentation Mocap Database HDM05*, Technical "
                "Report CG-2007-2, Universität Bonn, 2007; CMU asks for: *The data used in this project was obtained from "
@@ -130,6 +131,7 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
         f"- Data: {', '.join(data)}, `{config['train_split']}` split; model chosen on `{config['val_split']}` "
         f"({len(estimator.training_data['train'])} and {len(estimator.training_data['val'])} files, each recorded in the checkpoint).",
         f"- Settings: {json.dumps({k: config.get(k) for k in SETTINGS})}.",
+        *_continued_from(config),
         f"- Ran {summary['epochs']} epochs ({summary['steps']} steps) in {summary['training_s'] / 60:.1f} minutes on {summary['device']} "
         f"({summary['windows_per_s']} windows/s); status: {summary['status']}.",
         f"- Shipped weights: {chosen}.",
@@ -157,6 +159,26 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
         *demo_rows,
         "",
     ])
+
+
+def _continued_from(config: dict) -> list[str]:
+    """The card's line on the run a fine-tuned run started from, read from that run's folder
+    (where this machine has it), down to the run that started from random initialisation."""
+    lines, start = [], config.get("init_from")
+    while start:
+        folder = pathlib.Path(start) if pathlib.Path(start).is_dir() else pathlib.Path(start).parent
+        try:
+            earlier = json.loads((folder / "config.json").read_text())
+            summary = json.loads((folder / "summary.json").read_text())
+        except (OSError, ValueError):
+            lines.append(f"- Continued from `{start}`.")
+            break
+        origin = "from random initialisation" if not earlier.get("init_from") else f"from `{earlier['init_from']}`"
+        lines.append(f"- Continued from `{start}`, trained {origin} on {', '.join(earlier['data'])} "
+                     f"(shares {earlier.get('data_shares')}) for {summary['epochs']} epochs in {summary['training_s'] / 60:.0f} minutes, "
+                     f"lr {earlier.get('lr')}.")
+        start = earlier.get("init_from")
+    return lines
 
 
 def relative_files(files: list[pathlib.Path], data: list[str]) -> list[str]:
