@@ -229,19 +229,8 @@ def test_bfloat16_arithmetic_moves_the_default_model_by_little():
 def test_the_default_hop_leaves_every_window_an_overlap_to_stitch_on():
     from rootmotion.estimation.stitch import default_hop
 
-    assert default_hop(256) == 216  # the default model's window: 40 frames shared
+    assert default_hop(256) == 128  # the default model's window: every frame in two windows
     assert all(0 < default_hop(length) < length for length in range(2, 5000))
-
-
-def test_the_default_hop_moves_the_default_model_by_little_against_half_a_window():
-    from rootmotion.estimation import resolve_estimator, root_trajectory
-
-    clip = procedural.walk_clip(seconds=20.0).motion  # 1,201 frames: 6 windows at the default hop, 9 at half a window
-    model = resolve_estimator(None)
-    half = root_trajectory(clip, model, precision="float32", hop=model.window // 2)
-    default = root_trajectory(clip, model, precision="float32")
-    moved = np.sqrt(np.mean(np.sum((default - half) ** 2, axis=-1)))
-    assert 0 < moved < 3.0  # cm RMS (1.3 when written); the model's own error against this clip's root: about 31
 
 
 def test_whole_clip_evaluation_scores_windows_of_the_stitched_estimate(kinematic, tmp_path):

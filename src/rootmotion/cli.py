@@ -759,7 +759,7 @@ def _add_action_argument(parser: argparse.ArgumentParser) -> None:
 def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> None:
     from .estimation.options import GROUNDS  # numpy alone: no torch to load
 
-    parser.add_argument("--hop", type=_Ranged(int, 1, 100_000), help=prefix + "frames between window starts (default: 27/32 of the window, 216 of the default model's 256)")
+    parser.add_argument("--hop", type=_Ranged(int, 1, 100_000), help=prefix + "frames between window starts (default: half the window; larger is faster, and less accurate on dance and fights)")
     parser.add_argument("--smoothing", type=_smoothing, metavar="FRAMES|auto",
                         help=prefix + "sigma of the Gaussian over the trajectory, frames at the model's rate (default auto for a trained model: "
                         "the steps smoothed as much as the body's own jitter asks; 0: none)")

@@ -16,8 +16,8 @@ GROUNDS = ("flat", "network", "stance")
 
 @dataclasses.dataclass(frozen=True)
 class EstimateOptions:
-    """``hop``: frames between window starts (default :func:`.stitch.default_hop`, 27/32 of
-    a window). ``batch_size``: windows per network call. ``smoothing``: the Gaussian's sigma in frames at the model's rate, or "auto"
+    """``hop``: frames between window starts (default :func:`.stitch.default_hop`, half a
+    window). ``batch_size``: windows per network call. ``smoothing``: the Gaussian's sigma in frames at the model's rate, or "auto"
     (as much as the body's own jitter asks; None: the estimator's own; 0: none). ``precision``: the network's arithmetic, "auto" (bfloat16
     where the CPU has it natively), "float32" or "bfloat16". ``plant``: hold the feet that are
     down (None: the estimator's own choice). ``contacts``: fuse with the stance foot where the

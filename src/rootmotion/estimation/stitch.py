@@ -24,10 +24,9 @@ from ..features import HORIZONTAL, cut_windows, window_starts
 
 
 def default_hop(length: int) -> int:
-    """Frames between window starts: 27/32 of a window (216 of 256, overlapping by 40), the
-    largest hop measured whose estimates stay within 1 % of half a window's on every
-    validation set, for 1.7 times fewer windows (``docs/measurements.md``, "Speed as ratios")."""
-    return max(length * 27 // 32, 1)
+    """Frames between window starts: half a window, so every frame is seen by two windows.
+    Larger hops cost the dance and karate capture most (``docs/measurements.md``, "Speed as ratios")."""
+    return max(length // 2, 1)
 
 
 def batches_of_windows(features, length: int, hop: int, batch_size: int) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
