@@ -390,7 +390,7 @@ def test_an_interrupt_during_jobs_2_is_one_line_and_leaves_whole_files(stop, tmp
     takes, out = tmp_path / "takes", tmp_path / "out"
     takes.mkdir()
     clip = procedural.walk_clip(seconds=30.0).motion
-    for index in range(12):
+    for index in range(48):  # 12 took 1.7 s from the first output to the last on a quiet machine: too short a window to interrupt
         clip.save(takes / f"walk{index:02d}.bvh")
     process = subprocess.Popen([sys.executable, "-m", "rootmotion", "estimate", str(takes), "-o", str(out), "--jobs", "2"],
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
