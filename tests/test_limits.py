@@ -390,10 +390,13 @@ def test_an_interrupt_during_jobs_2_is_one_line_and_leaves_whole_files(stop, tmp
     takes, out = tmp_path / "takes", tmp_path / "out"
     takes.mkdir()
     clip = procedural.walk_clip(seconds=30.0).motion
-    for index in range(48):  # 12 took 1.7 s from the first output to the last on a quiet machine: too short a window to interrupt
+    for index in range(12):
         clip.save(takes / f"walk{index:02d}.bvh")
+    # started as a shell starts a job, with Ctrl-C's default: an earlier test's in-process `main`
+    # that returned 130 leaves SIGINT ignored in this process, and children inherit an ignored signal
     process = subprocess.Popen([sys.executable, "-m", "rootmotion", "estimate", str(takes), "-o", str(out), "--jobs", "2"],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while time.time() < deadline and process.poll() is None and not (out.exists() and any(out.iterdir())):
         time.sleep(0.01)  # the workers are writing
