@@ -392,8 +392,8 @@ def test_an_interrupt_during_jobs_2_is_one_line_and_leaves_whole_files(stop, tmp
     clip = procedural.walk_clip(seconds=30.0).motion
     for index in range(12):
         clip.save(takes / f"walk{index:02d}.bvh")
-    # started as a shell starts a job, with Ctrl-C's default: an earlier test's in-process `main`
-    # that returned 130 leaves SIGINT ignored in this process, and children inherit an ignored signal
+    # started as an interactive shell starts a job, with Ctrl-C's default: children inherit an ignored
+    # SIGINT (a test run started as a background job has it; so does a process whose `main` returned 130)
     process = subprocess.Popen([sys.executable, "-m", "rootmotion", "estimate", str(takes), "-o", str(out), "--jobs", "2"],
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
