@@ -55,3 +55,17 @@ def test_a_stopped_folder_leaves_no_partial_file(tmp_path):
     assert not [p for p in left if p.name.startswith(".rootmotion-")]
     for written in left:
         assert main(["inspect", str(written)]) == 0  # whole files only: a truncated one fails to read
+
+
+def test_main_in_process_gives_back_the_signal_handlers_it_changed(monkeypatch, tmp_path):
+    """An interrupted command ignores a second Ctrl-C while it says so; a caller running
+    ``main`` in its own process gets its own handlers back after it returns."""
+    import rootmotion.cli as cli
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    monkeypatch.setattr(cli, "_inspect", interrupted)
+    assert cli.main(["inspect", str(tmp_path / "any.bvh")]) == 130
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before

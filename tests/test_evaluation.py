@@ -1,10 +1,11 @@
 import numpy as np
+import pytest
 
 from rootmotion import procedural
 from rootmotion.datasets import WindowDataset, preprocess
 from rootmotion.estimation.estimate import on_clip_frames
 from rootmotion.evaluation import evaluate
-from rootmotion.evaluation.metrics import jitter, native_jitter
+from rootmotion.evaluation.metrics import jitter, jitter_step, native_jitter
 from rootmotion.models.baselines import KinematicBaseline
 
 
@@ -37,3 +38,16 @@ def test_a_path_brought_onto_a_finer_rate_does_not_vibrate_at_the_coarse_rates_f
     t120 = np.arange(241) / 120.0
     exact = np.stack([130 * t120, 90 + 3 * np.sin(2 * np.pi * 2 * t120), 10 * np.sin(2 * np.pi * 0.5 * t120)], axis=1)
     assert native_jitter(fine[6:-6], 120.0) < 1.1 * native_jitter(exact[6:-6], 120.0)
+
+
+def test_a_fine_clips_jitter_is_taken_on_the_frames_a_60_fps_estimate_has():
+    """On a 120 fps capture the frames between the model's carry vibration no 60 fps estimate
+    can make: the truth itself, through 60 fps and back, would score under half its jitter.
+    Taken every second frame, it scores exactly the truth's."""
+    assert (jitter_step(120.0, 60.0), jitter_step(30.0, 60.0), jitter_step(60.0, 60.0), jitter_step(100.0, 60.0)) == (2, 1, 1, 2)
+    t = np.arange(481) / 120.0
+    truth = np.stack([130 * t, 90 + 3 * np.sin(2 * np.pi * 2 * t), np.zeros_like(t)], axis=1)
+    truth[:, 1] += 0.05 * np.where(np.arange(len(t)) % 2, 1.0, -1.0)  # a marker's vibration at 120 fps
+    through = on_clip_frames(truth[::2], 60.0, 120.0, len(t))
+    assert native_jitter(through, 120.0) < 0.5 * native_jitter(truth, 120.0)
+    assert native_jitter(through, 120.0, 2) == pytest.approx(native_jitter(truth, 120.0, 2), rel=1e-9)

@@ -6,7 +6,8 @@ import pytest
 from rootmotion import procedural
 from rootmotion.errors import InputError
 from rootmotion.estimation.fallback import doubt, fall_back, flying, member_spread, unsure_share
-from rootmotion.estimation.flight import G_CM_S2, ballistic, falls, flights
+from rootmotion.estimation.flight import ballistic, falls, flights
+from rootmotion.motion import GRAVITY_CM_S2
 from rootmotion.estimation.options import EstimateOptions
 
 FPS = 60.0
@@ -22,7 +23,7 @@ def _jump_heights(frames: int, takeoff: int, landing: int) -> np.ndarray:
     t = np.arange(frames, dtype=np.float64)
     heights = np.full(frames, 95.0)
     inside = (t >= takeoff) & (t <= landing)
-    heights[inside] += 0.5 * G_CM_S2 / FPS ** 2 * (t[inside] - takeoff) * (landing - t[inside])
+    heights[inside] += 0.5 * GRAVITY_CM_S2 / FPS ** 2 * (t[inside] - takeoff) * (landing - t[inside])
     return heights
 
 
@@ -46,7 +47,7 @@ def test_a_flight_follows_the_parabola_under_g_at_the_clip_rate_and_keeps_its_en
     roots = np.cumsum(rng.normal(size=(60, 3)), axis=0) + [0.0, 95.0, 0.0]
     for fps in (30.0, 60.0, 120.0):
         fallen = ballistic(roots, [(20, 34)], fps, "through")
-        np.testing.assert_allclose(np.diff(fallen[20:35, 1], n=2), -G_CM_S2 / fps ** 2)  # cm per frame², whatever the rate
+        np.testing.assert_allclose(np.diff(fallen[20:35, 1], n=2), -GRAVITY_CM_S2 / fps ** 2)  # cm per frame², whatever the rate
         np.testing.assert_allclose(np.diff(fallen[20:35, [0, 2]], n=2, axis=0), 0.0, atol=1e-9)  # constant horizontal speed
         np.testing.assert_allclose(fallen[[20, 34]], roots[[20, 34]])
         np.testing.assert_array_equal(fallen[:20], roots[:20])
@@ -122,17 +123,19 @@ def test_flight_and_fallback_change_the_default_models_estimate_of_a_run_only_wh
     assert 0.1 < np.abs(unsure - flown).max() < 100
 
 
-def test_cmu_dance_fight_is_cmu_trains_subjects_94_and_135_all_in_its_val_split():
+def test_cmu_train_splits_by_subject_into_salsa_for_training_and_dance_fight_for_validation():
     from rootmotion.datasets import has_splits, resolve
     from rootmotion.datasets.sources import find_named, labels_of
 
     if find_named("cmu-train") is None:
         pytest.skip("cmu-train data not on this machine")
-    files = resolve("cmu-dance-fight", "val")
-    assert files and {row["subject"] for row in labels_of(files)} == {"94", "135"}
+    held_out, salsa = resolve("cmu-dance-fight", "val"), resolve("cmu-salsa", "train")
+    assert held_out and {row["subject"] for row in labels_of(held_out)} == {"94", "135"}
+    assert salsa and {row["subject"] for row in labels_of(salsa)} == {"60", "61"}
     assert resolve("cmu-dance-fight", "train") == [] and resolve("cmu-dance-fight", "test") == []
-    assert has_splits("cmu-dance-fight") and all(pathlib.Path(f).is_file() for f in files)
-    assert set(files) <= set(resolve("cmu-train", "train"))  # seen by a model trained on cmu-train
+    assert resolve("cmu-salsa", "val") == [] and resolve("cmu-salsa", "test") == []
+    assert has_splits("cmu-dance-fight") and all(pathlib.Path(f).is_file() for f in held_out)
+    assert sorted(held_out + salsa) == sorted(resolve("cmu-train", "train"))  # the two split cmu-train, sharing no clip
 
 
 def test_a_stance_foot_held_in_3d_carries_the_root_up_onto_a_box():

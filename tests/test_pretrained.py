@@ -22,6 +22,15 @@ def test_the_default_model_records_its_data_and_its_terms():
     assert saved["estimator"]["licence"].startswith("non-commercial use only")
 
 
+def test_the_default_model_never_saw_cmus_dance_and_karate_its_held_out_validation_set():
+    """cmu-dance-fight (CMU subjects 94 and 135) measures the default on content from a studio
+    it was not trained on: none of its clips is in the default's recorded train or val files."""
+    data = torch.load(SHIPPED["default"].path(), map_location="cpu", weights_only=True)["estimator"]["training_data"]
+    files = data["train"] + data["val"]
+    assert "cmu-train" not in data["data"] and any(name.startswith("cmu-salsa/") for name in data["train"])
+    assert not [name for name in files if name.split("/")[-1].startswith(("94_", "135_"))]
+
+
 def test_the_open_model_estimates_out_of_the_box_and_says_its_terms(tmp_path, capsys):
     from rootmotion import procedural
 

@@ -4,6 +4,7 @@ import pytest
 import rootmotion
 from rootmotion import procedural
 from rootmotion.kinematics import quaternions as quat
+from rootmotion.motion import GRAVITY_CM_S2
 
 H = 165.0
 FOOT = {"L": 16, "R": 20}
@@ -131,7 +132,7 @@ def test_flight_is_ballistic(name):
     inside = airborne[1:-1] & airborne[:-2] & airborne[2:]
     assert inside.sum() >= 5
     acceleration = np.diff(c.root_positions[:, 1], n=2) * c.motion.fps**2
-    np.testing.assert_allclose(acceleration[inside], -procedural.GRAVITY_CM_S2, rtol=0.01)
+    np.testing.assert_allclose(acceleration[inside], -GRAVITY_CM_S2, rtol=0.01)
 
 
 def test_flight_fraction():

@@ -822,7 +822,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
     except SystemExit as stop:  # --help, or an option refused in one line (exit code 2): returned like every other outcome
         return stop.code if isinstance(stop.code, int) else EXIT_BAD_INPUT
-    if threading_is_main():
+    # the handlers this call changes, given back when it returns (main may run in a caller's process)
+    handlers = {number: signal.getsignal(number) for number in (signal.SIGINT, signal.SIGTERM)} if threading_is_main() else {}
+    if handlers:
         signal.signal(signal.SIGTERM, _terminate)
     if not isinstance(warnings.showwarning, functools.partial):
         warnings.showwarning = functools.partial(_show_warning, _default=warnings.showwarning)
@@ -837,7 +839,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(error, file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        if threading_is_main():  # a second Ctrl-C while saying so would be a traceback
+        if handlers:  # a second Ctrl-C while saying so would be a traceback
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
         print("interrupted", file=sys.stderr)
@@ -858,6 +860,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"rootmotion {args.command} needs {error.name}, which comes with the {extra} extra: "
               f"pip install 'rootmotion[{extra}]'", file=sys.stderr)
         return EXIT_BAD_INPUT
+    finally:
+        for number, handler in handlers.items():
+            signal.signal(number, handler)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ Conventions (stated here once, followed everywhere):
 - Units are centimetres, Y is up, X and Z are the ground plane. Readers convert to this
   (AMASS: metres and Z up become centimetres and Y up; FBX and glTF through Blender
   likewise); BVH has no unit field and is read in its own, which :mod:`rootmotion.units`
-  tells from the skeleton before anything is estimated.
+  tells from the skeleton before anything is estimated. Gravity is ``GRAVITY_CM_S2`` in them.
 - Rotations are unit quaternions (w, x, y, z), local to the parent joint (see
   :mod:`rootmotion.kinematics.quaternions`).
 - Joints are in depth-first order, ``parents[j] < j``; the hierarchy's top has parent -1.
@@ -24,6 +24,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .kinematics import forward_kinematics
+
+GRAVITY_CM_S2 = 981.0  # g, down the Y axis, in the units above
 
 
 @dataclasses.dataclass(eq=False)

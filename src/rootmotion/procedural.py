@@ -52,12 +52,11 @@ from typing import Callable
 import numpy as np
 
 from .kinematics import quaternions as quat
-from .motion import Motion
+from .motion import GRAVITY_CM_S2, Motion
 
 __all__ = [
     "SKELETON_NAMES",
     "SKELETON_PARENTS",
-    "GRAVITY_CM_S2",
     "ProceduralClip",
     "skeleton",
     "walk",
@@ -80,7 +79,6 @@ SKELETON_NAMES: tuple[str, ...] = (
 )  # fmt: skip
 SKELETON_PARENTS: tuple[int, ...] = (-1, 0, 1, 2, 3, 4, 3, 6, 7, 8, 3, 10, 11, 12, 1, 14, 15, 16, 1, 18, 19, 20)
 
-GRAVITY_CM_S2 = 981.0
 _J = {name: index for index, name in enumerate(SKELETON_NAMES)}
 _SIDES = ("L", "R")  # footprint k is a left foot when k is even
 _REACH = 0.99  # the hip-ankle distance never exceeds this fraction of thigh + shank

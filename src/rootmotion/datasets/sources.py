@@ -5,8 +5,8 @@ A data spec is one of:
 - a named set: ``bandai-namco`` (the default), ``hdm05``, ``cmu`` or ``cmu-train``, found as
   a ``shared/data/NAME`` or ``data/NAME`` folder at or above the working directory
   (``$ROOTMOTION_BANDAI`` points at the Bandai-Namco one), read with its split; or a set
-  picked by subject from one of them (:data:`BY_SUBJECT`: ``cmu-dance-fight``), every clip
-  in its ``val`` split;
+  picked by subject from one of them (:data:`BY_SUBJECT`: ``cmu-dance-fight`` for
+  validation, ``cmu-salsa`` for training), every clip in the one split it is for;
 - a folder with a ``splits/`` subfolder (``splits/{train,val,test}.txt``, paths relative
   to the folder): the split applies;
 - motion files, folders (searched recursively) or ``.txt`` lists of paths (one a line,
@@ -31,11 +31,13 @@ from ..errors import InputError
 from ..suffixes import MOTION_SUFFIXES
 
 BANDAI = "bandai-namco"
-# sets picked from a named set's clips by their labels.csv ``subject``, all for validation:
+# sets picked from a named set's clips by their labels.csv ``subject``, each wholly in one split:
 # CMU's Indian dance (94) and karate (135), non-locomotion from another studio than
-# Bandai-Namco. They are clips of cmu-train, whose train split lists every clip: a model
-# trained on cmu-train has seen them (both shipped models have, docs/measurements.md).
-BY_SUBJECT = {"cmu-dance-fight": ("cmu-train", ("94", "135"))}
+# Bandai-Namco, held out for validation; the rest of cmu-train (the salsa of 60 and 61) for
+# training. The default is trained on cmu-salsa, so cmu-dance-fight is a hold-out for it; the
+# open model was trained on the whole of cmu-train, which has seen them.
+BY_SUBJECT = {"cmu-dance-fight": ("cmu-train", ("94", "135"), "val"),
+              "cmu-salsa": ("cmu-train", ("60", "61"), "train")}
 NAMED = (BANDAI, "hdm05", "cmu", "cmu-train", *BY_SUBJECT)
 SPLITS = ("train", "val", "test")
 
@@ -114,11 +116,11 @@ def has_splits(spec: Sequence[str] | str | None = None) -> bool:
 
 def _by_subject(name: str, split: str | None) -> list[pathlib.Path]:
     """The clips of a set picked by subject (:data:`BY_SUBJECT`) in ``split``: all of them in
-    ``val`` (and in every split, None), none in ``train`` and ``test``."""
-    if split not in (None, "val"):
+    the split the set is for (and in every split, None), none in the others."""
+    source, subjects, own_split = BY_SUBJECT[name]
+    if split not in (None, own_split):
         return []
-    files = _split_files(find_named(name), SPLITS)  # found: _specs checked it
-    subjects = BY_SUBJECT[name][1]
+    files = _split_files(find_named(source), SPLITS)  # found: _specs checked it
     return [f for f, row in zip(files, labels_of(files)) if row.get("subject") in subjects]
 
 

@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-G_CM_S2 = 981.0
+from ..motion import GRAVITY_CM_S2
+
 UP_BELOW = 0.5  # every foot point's contact probability under this: in the air
 SHORTEST_FRAMES = 2  # frames in the air
 LONGEST_S = 0.3  # a run's flight lasts 0.1-0.25 s; longer runs of low contacts were mostly not flights
@@ -30,7 +31,7 @@ def falls(heights: np.ndarray, fps: float) -> bool:
     t = np.arange(len(heights), dtype=np.float64)
     basis = np.stack([np.ones_like(t), t], axis=1)
     residual = lambda y: float(np.sum((y - basis @ np.linalg.lstsq(basis, y, rcond=None)[0]) ** 2))
-    return residual(heights + 0.5 * G_CM_S2 / fps ** 2 * t ** 2) < residual(heights)
+    return residual(heights + 0.5 * GRAVITY_CM_S2 / fps ** 2 * t ** 2) < residual(heights)
 
 
 def flights(contacts: np.ndarray, fps: float, heights: np.ndarray | None = None) -> list[tuple[int, int]]:
@@ -57,7 +58,7 @@ def ballistic(roots: np.ndarray, spans: list[tuple[int, int]], fps: float, horiz
     if horizontal not in HORIZONTAL:
         raise ValueError(f"horizontal must be one of {', '.join(HORIZONTAL)}, got {horizontal!r}")
     result = roots.copy()
-    g = G_CM_S2 / fps ** 2  # cm per frame²
+    g = GRAVITY_CM_S2 / fps ** 2  # cm per frame²
     for takeoff, landing in spans:
         t = np.arange(takeoff, landing + 1) - takeoff
         duration = landing - takeoff

@@ -30,7 +30,8 @@ import dataclasses
 
 import numpy as np
 
-GRAVITY_CM_S2 = 981.0
+from ..motion import GRAVITY_CM_S2
+
 UNDER_FLOOR_CM = 10.0
 OFF_GROUND_CM = 20.0
 FLIGHT_SLACK_CM = 5.0

@@ -24,7 +24,7 @@ from ..models import count_parameters
 from ..models.baselines import BASELINES
 from ..models.estimator import check_skeleton, load_estimator
 from ..models.interface import Estimator
-from .metrics import native_jitter, native_span, window_metrics
+from .metrics import jitter_step, native_jitter, native_span, window_metrics
 
 METRICS = [
     "mse_cm2",
@@ -120,7 +120,7 @@ def evaluate(estimator: Estimator, dataset: WindowDataset, batch_size: int = 64,
 
 def _native_jitters(dataset: WindowDataset, items: range, mask: np.ndarray, estimates) -> tuple[np.ndarray, np.ndarray]:
     """Jitter (W,) of the estimate and of the truth on windows ``items``, each on its clip's own
-    frames at its own rate (:func:`.metrics.native_jitter`). ``estimates``: each clip's whole
+    frames, at most at the dataset's rate (:func:`.metrics.native_jitter`, :func:`.metrics.jitter_step`). ``estimates``: each clip's whole
     path on its own frames, or the windows' own answers (W, N, 3) at the dataset's rate,
     brought onto the clip's frames that fall in the window by a cubic spline."""
     clips, fps = dataset.clips, dataset.clips.fps
@@ -128,14 +128,14 @@ def _native_jitters(dataset: WindowDataset, items: range, mask: np.ndarray, esti
     for row, item in enumerate(items):
         clip, start = (int(v) for v in dataset.index[item])
         native_fps, valid = float(clips.native_fps[clip]), int(mask[row].sum())
-        span = native_span(start, valid, fps, native_fps)
-        true[row] = native_jitter(clips.native_roots(clip)[span].astype(np.float64), native_fps)
+        span, step = native_span(start, valid, fps, native_fps), jitter_step(native_fps, fps)
+        true[row] = native_jitter(clips.native_roots(clip)[span].astype(np.float64), native_fps, step)
         if isinstance(estimates, list):
             path = estimates[clip][span]
         else:
             times = np.arange(span.start, span.stop) * fps / native_fps - start  # in the window's frames
             path = path_at(estimates[row, :valid], np.clip(times, 0, valid - 1))
-        estimated[row] = native_jitter(path, native_fps)
+        estimated[row] = native_jitter(path, native_fps, step)
     return estimated, true
 
 
@@ -162,7 +162,7 @@ _COLUMNS = [
     ("mse_cm2", "MSE (cm²)", ".2f"),
     ("horizontal_error_cm", "horiz. error (cm)", ".2f"),
     ("vertical_error_cm", "vert. error (cm)", ".2f"),
-    ("jitter_m_s3", "jitter at the clip's rate (m/s³)", ".1f"),
+    ("jitter_m_s3", "jitter on the clip's frames (m/s³)", ".1f"),
     ("foot_sliding_cm", "foot sliding (cm/frame)", ".3f"),
 ]
 

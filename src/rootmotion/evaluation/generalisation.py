@@ -43,13 +43,13 @@ SETS = (
     ("Bandai-Namco test", "bandai-namco", "test"),
     ("HDM05 val (actor mm)", "hdm05", "val"),
     ("CMU 35-39 walks and runs", "cmu", "val"),
-    ("CMU 94 and 135: Indian dance and karate (in cmu-train)", "cmu-dance-fight", "val"),
+    ("CMU 94 and 135: Indian dance and karate (held out of the default)", "cmu-dance-fight", "val"),
 )
 # the learned fusion's fallback where it is unsure (rootmotion.estimation.fallback), by each signal alone
 FALLBACKS = (("ensemble spread", ("spread",)), ("pivots", ("pivot",)), ("contacts near 0.5", ("near_half",)),
              ("steps that disagree", ("disagree",)))
 COLUMNS = (("mse_cm2", "MSE (cm²)", ",.2f"), ("horizontal_error_cm", "horizontal (cm)", ".2f"),
-           ("vertical_error_cm", "vertical (cm)", ".2f"), ("jitter_m_s3", "jitter at the clip's rate (m/s³)", ",.0f"),
+           ("vertical_error_cm", "vertical (cm)", ".2f"), ("jitter_m_s3", "jitter on the clip's frames (m/s³)", ",.0f"),
            ("jitter_true_m_s3", "ground truth's", ",.0f"), ("foot_sliding_cm", "foot sliding (cm/frame)", ".3f"),
            ("foot_sliding_true_cm", "ground truth's", ".3f"))
 # the estimates the generalisation issue compares, every measure per content

@@ -4,10 +4,13 @@ Units: positions in cm; MSE in cm^2 over the 3 coordinates (the paper's metric);
 m/s^3; foot sliding in cm per frame at the evaluation frame rate. Every metric is averaged
 over a window's valid frames first, then over windows.
 
-Jitter is a third derivative, so it is taken on the clip's own frames at its own rate
-(:func:`native_jitter`): a 30 fps clip resampled to 60 by linear interpolation has a spike
-in its third difference at every source frame, in the truth and an estimate alike, and at
-60 fps that artefact is most of what is measured.
+Jitter is a third derivative, so it is taken on the frames that the clip and the model both
+have (:func:`native_jitter`, :func:`jitter_step`): on a 30 fps clip its own, for a 30 fps
+clip resampled to 60 by linear interpolation has a spike in its third difference at every
+source frame, in the truth and an estimate alike, and at 60 fps that artefact is most of what
+is measured; on a 120 fps clip every second one, for an estimate made at 60 fps says nothing
+between its own frames (the truth itself, through 60 fps and back, keeps under half its
+jitter at 120: docs/measurements.md, "Jitter on the frames both have").
 
 Foot contact (for sliding) is judged on the ground truth by the one rule of
 :mod:`rootmotion.features.contacts` (in leg lengths and seconds). Sliding is then how far
@@ -45,12 +48,21 @@ def jitter(roots: np.ndarray, mask: np.ndarray, fps: float) -> np.ndarray:
     return _mean_over(np.linalg.norm(third, axis=-1) * fps**3 / 100.0, valid)
 
 
-def native_jitter(path: np.ndarray, native_fps: float) -> float:
+def native_jitter(path: np.ndarray, native_fps: float, step: int = 1) -> float:
     """Mean norm of the third difference times fps^3 (m/s^3) of a path (T, 3) in cm on a
-    clip's own frames at its own rate; NaN under four frames."""
+    clip's own frames at its own rate ``native_fps``, every ``step``-th of them
+    (:func:`jitter_step`); NaN under four such frames."""
+    path = path[::step]
     if len(path) < 4:
         return float("nan")
-    return float(np.linalg.norm(np.diff(path, n=3, axis=0), axis=-1).mean() * native_fps**3 / 100.0)
+    return float(np.linalg.norm(np.diff(path, n=3, axis=0), axis=-1).mean() * (native_fps / step) ** 3 / 100.0)
+
+
+def jitter_step(native_fps: float, model_fps: float) -> int:
+    """Every how many of a clip's frames its jitter is taken: each one where the clip is as
+    coarse as the model's rate or coarser, else those nearest the model's rate (120 fps at
+    60: every second)."""
+    return max(1, int(round(native_fps / model_fps)))
 
 
 def native_span(start: int, frames: int, fps: float, native_fps: float) -> slice:

@@ -37,6 +37,8 @@ DATA_LICENCES = {
     "hdm05": "HDM05 (Müller et al. 2007, Universität Bonn), reported as CC BY-SA 3.0",
     "cmu-train": "the CMU Graphics Lab Motion Capture Database (mocap.cs.cmu.edu), free for research, "
                  "includable in commercial products but not for resale",
+    "cmu-salsa": "the CMU Graphics Lab Motion Capture Database's salsa (cmu-train's subjects 60 and 61; its Indian dance "
+                 "and karate held out), free for research, includable in commercial products but not for resale",
     "cmu": "the CMU Graphics Lab Motion Capture Database (validation only)",
     "procedural": "rootmotion's own procedural walks and runs (`rootmotion generate set`), made by the project, MIT",
     "procedural-back": "rootmotion's own procedural backward walks (`rootmotion generate set --kinds walk-back`), made by the project, MIT",
