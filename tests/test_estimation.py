@@ -350,37 +350,22 @@ def test_smoothing_the_steps_keeps_the_start_the_travel_and_a_steady_walk():
     assert smooth_steps(noisy, 0.0) is noisy
 
 
-def test_smoothing_keeps_the_planted_steps_and_takes_the_vibration_from_the_others():
-    """Weighted by how surely a foot is down, the smoother keeps those steps' horizontal part
-    nearer their own and still vibrates no more than asked; the vertical is smoothed alike."""
-    from rootmotion.estimation.stitch import ROOT_TO_BODY_JITTER, smooth_like_body, smooth_steps
-
-    steady = np.arange(300)[:, None] * np.array([1.5, 0.0, -0.5]) + [3.0, 90.0, 1.0]
-    noisy = steady + np.random.default_rng(3).normal(scale=0.5, size=steady.shape)
-    planted = (np.arange(299) // 50 % 2).astype(float)  # every other 50 steps
-    steps = lambda path: np.diff(path, axis=0)
-    change = lambda path: np.abs(steps(path) - steps(noisy))[:, [0, 2]]
-    alike, kept = smooth_steps(noisy, 2.0), smooth_steps(noisy, 2.0, 1.0 + 300.0 * planted)
-    assert change(kept)[planted > 0].mean() < 0.5 * change(alike)[planted > 0].mean()
-    np.testing.assert_allclose(kept[:, 1], alike[:, 1])
-    third = lambda roots: np.linalg.norm(np.diff(roots, n=3, axis=0), axis=-1).mean()
-    assert third(smooth_like_body(noisy, 0.5, planted)) <= ROOT_TO_BODY_JITTER * 0.5
-
-
 def test_smoothing_follows_the_bodys_own_jitter():
     """The same noisy path is smoothed more under a calm body than under a jittery one, and
     comes out vibrating as much as the rule allows, to 2 % (found, not picked from a grid);
-    a path calmer than that is untouched."""
-    from rootmotion.estimation.stitch import ROOT_TO_BODY_JITTER, smooth_like_body
+    a path calmer than that is untouched, and none is smoothed beyond the strongest strength."""
+    from rootmotion.estimation.stitch import ROOT_TO_BODY_JITTER, STRENGTH_RANGE, smooth_like_body, smooth_steps
 
     _, truth, _, _ = _walk_and_its_feet()
     noisy = truth + np.random.default_rng(1).normal(scale=0.3, size=truth.shape)
     third = lambda roots: np.linalg.norm(np.diff(roots, n=3, axis=0), axis=-1).mean()
-    calm, jittery = smooth_like_body(noisy, 0.2), smooth_like_body(noisy, 2.0)
-    for smoothed, jitter in ((calm, 0.2), (jittery, 2.0)):
+    calm, jittery = smooth_like_body(noisy, 0.2), smooth_like_body(noisy, 0.8)
+    for smoothed, jitter in ((calm, 0.2), (jittery, 0.8)):
         assert 0.98 * ROOT_TO_BODY_JITTER * jitter <= third(smoothed) <= ROOT_TO_BODY_JITTER * jitter
     assert third(calm) < third(jittery)
     np.testing.assert_array_equal(smooth_like_body(truth, 10 * third(truth)), truth)
+    # a body calmer than any capture (a clean keyframed clip's hips) asks for no more than the strongest strength
+    np.testing.assert_allclose(smooth_like_body(noisy, 1e-4), smooth_steps(noisy, STRENGTH_RANGE[1]))
 
 
 def test_the_smoothers_penalty_is_the_fourth_difference_of_the_path_on_the_clips_frames():

@@ -17,6 +17,7 @@ import torch
 
 from ..errors import InputError
 from ..features import HORIZONTAL, FeatureLayout, motion_features
+from ..features.layout import root_children
 from ..features.rigs import match_to_rig, matched_features, reads_positions_only
 from ..kinematics import quaternions as quat
 from ..kinematics import resample, resample_path
@@ -194,7 +195,8 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
         parts["lowest"] = lambda block: np.minimum(layout.relative(block)[..., 1].min(axis=-1), 0.0).astype(np.float32)
         parts["checked"] = lambda block: layout.relative(block)[:, watched].astype(np.float32)
     if smoothing == "auto":
-        parts["body_jitter"] = lambda block: body_jitter(layout.relative(block), stride)
+        near = root_children(estimator.parents) or slice(None)  # the root's turning, where the rig says which joints show it
+        parts["body_jitter"] = lambda block: body_jitter(layout.relative(block)[:, near], stride)
     if with_leg:
         parts["leg"] = lambda block: layout.leg_length(block[:, None])  # per frame
     features = _Recorded(features, parts)
@@ -274,13 +276,11 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
     passed = network_pass(features, estimator, options, with_leg=plant and (in_legs is not None or blend is not None or not from_contacts),
                           stride=stride, checked=checked)
     roots, foot_points = passed.roots, passed.feet
-    planted = None  # how surely each step holds a planted foot, for the smoothing
     plant = plant and len(roots) > 1  # a single frame has no step to hold
     if plant and from_contacts:
         stance = (stance_confidence(foot_points, passed.contacts) if blend is None
                   else learned_stance(blend, passed, estimator.fps, options.fallback))
         roots = plant_on_contacts(roots, foot_points, estimator.fps, passed.contacts, None if in_legs is None else in_legs * passed.leg, stance)
-        planted = stance[1]
         if options.ground == "stance":
             from .ground import held_in_3d
 
@@ -293,7 +293,7 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
         roots = plant_feet(roots, foot_points, estimator.fps, passed.leg)
     if smoothing == "auto":
         jitter = passed.body_jitter[np.isfinite(passed.body_jitter)]  # none on a clip too short to tell
-        roots = smooth_like_body(roots, float(jitter.mean()) if jitter.size else float("nan"), planted, stride=stride)
+        roots = smooth_like_body(roots, float(jitter.mean()) if jitter.size else float("nan"), stride=stride)
     else:
         roots = smooth_trajectory(roots, smoothing)
     if options.floor is not None:

@@ -90,18 +90,16 @@ def smooth_trajectory(positions: np.ndarray, sigma: float) -> np.ndarray:
     return np.stack([np.convolve(padded[:, axis], kernel, mode="valid") for axis in range(positions.shape[1])], axis=1)
 
 
-def smooth_steps(positions: np.ndarray, strength: float, weights: np.ndarray | None = None, stride: int = 1) -> np.ndarray:
-    """``positions`` (T, 3) rebuilt from the steps ``v`` that minimise ``|v - steps|²_W +
+def smooth_steps(positions: np.ndarray, strength: float, stride: int = 1) -> np.ndarray:
+    """``positions`` (T, 3) rebuilt from the steps ``v`` that minimise ``|v - steps|² +
     strength |D v|²``, ``D v`` the fourth difference, at ``stride`` frames, of the path the
-    steps build (:func:`penalty_bands`): Whittaker's smoother on the velocities, ``(W +
-    strength D'D) v = W steps``, a banded solve. Penalised at the clip's own frames
+    steps build (:func:`penalty_bands`): Whittaker's smoother on the velocities, ``(I +
+    strength D'D) v = steps``, a banded solve. Penalised at the clip's own frames
     (``stride``, :func:`jitter_stride`), it smooths the vibration that the clip will carry and
     not the model's in-between frames; a fourth difference falls off more sharply than a
     third, so the travel's slow changes and the stance foot's steps keep their shape while
-    the vibration goes. The path's start is kept exactly, and with no ``weights`` its whole
-    displacement too (the constant step is in D's null space). ``weights`` (T-1,): how
-    closely each step's horizontal part is kept (the vertical's: 1), so that a planted
-    foot's steps stay and the vibration is taken from the others. The height is smoothed
+    the vibration goes. The path's start is kept exactly, and its whole displacement too (the
+    constant step is in D's null space). The height is smoothed
     ``VERTICAL_STRENGTH`` times as strongly: that is where a network's answers vibrate,
     while the captured path's height changes slowly (the gait's bob)."""
     steps = np.diff(positions, axis=0)
@@ -112,12 +110,11 @@ def smooth_steps(positions: np.ndarray, strength: float, weights: np.ndarray | N
 
     bands = strength * penalty_bands(count, stride)
     horizontal, vertical = bands.copy(), VERTICAL_STRENGTH * bands
-    fidelity = np.ones(count) if weights is None else np.asarray(weights, dtype=np.float64)
-    horizontal[-1] += fidelity
+    horizontal[-1] += 1.0
     vertical[-1] += 1.0
     smoothed = positions.copy()
     solve = lambda bands, right: solveh_banded(bands, right, overwrite_ab=True, check_finite=False)
-    smoothed[1:, HORIZONTAL] = positions[0, HORIZONTAL] + np.cumsum(solve(horizontal, fidelity[:, None] * steps[:, HORIZONTAL]), axis=0)
+    smoothed[1:, HORIZONTAL] = positions[0, HORIZONTAL] + np.cumsum(solve(horizontal, steps[:, HORIZONTAL]), axis=0)
     smoothed[1:, 1] = positions[0, 1] + np.cumsum(solve(vertical, steps[:, 1]))
     return smoothed
 
@@ -140,10 +137,12 @@ def penalty_bands(count: int, stride: int = 1) -> np.ndarray:
     return bands
 
 
-ROOT_TO_BODY_JITTER = 0.85  # how much a root may vibrate against the joints around it, on the clip's own frames
-STANCE_FIDELITY = 300.0  # a fully planted step's weight in the smoother, against 1 for a step in the air
+ROOT_TO_BODY_JITTER = 2.0  # how much a root may vibrate against the joints hung from it, on the clip's own frames
 VERTICAL_STRENGTH = 100.0  # how much more strongly smooth_steps smooths the height than the path on the ground
-STRENGTH_RANGE = (1e-3, 1e6)  # smooth_steps' strengths searched: from next to nothing to a near-straight line
+# smooth_steps' strengths searched: from next to nothing to the most that capture asks for (under 10 on
+# every validation set); a clean keyframed or procedural clip, whose hips barely shake, would ask for more
+# and lose its steps' shape
+STRENGTH_RANGE = (1e-3, 10.0)
 
 
 def third_difference(positions: np.ndarray, stride: int = 1) -> np.ndarray:
@@ -171,21 +170,20 @@ def jitter_stride(fps: float, clip_fps: float | None) -> int:
     return max(1, int(round(fps / clip_fps))) if clip_fps else 1
 
 
-def smooth_like_body(positions: np.ndarray, jitter: float, planted: np.ndarray | None = None,
-                     tolerance: float = 0.02, stride: int = 1) -> np.ndarray:
+def smooth_like_body(positions: np.ndarray, jitter: float, tolerance: float = 0.02, stride: int = 1) -> np.ndarray:
     """``positions`` (T, 3) through the :func:`smooth_steps` whose strength brings their
-    vibration to ``ROOT_TO_BODY_JITTER`` times ``jitter``, the body's own (:func:`body_jitter`,
-    averaged over the clip), or just under it (by at most ``tolerance``, relative); left as
-    they are where they are calmer already. ``planted`` (T-1,), 0 to 1: how surely each step
-    holds a planted foot (:func:`.contacts.stance_confidence`); those steps are kept
-    ``STANCE_FIDELITY`` times as closely, so that the smoothing does not slide the feet.
-    ``stride`` (:func:`jitter_stride`): vibration is measured, and smoothed, on the clip's
-    own frames, as ``jitter`` was measured (:func:`body_jitter` at the same stride).
+    vibration to ``ROOT_TO_BODY_JITTER`` times ``jitter``, the body's own (:func:`body_jitter`
+    of the joints hung from the root, averaged over the clip), or just under it (by at most
+    ``tolerance``, relative); left as they are where they are calmer already. ``stride``
+    (:func:`jitter_stride`): vibration is measured, and smoothed, on the clip's own frames, as
+    ``jitter`` was measured (:func:`body_jitter` at the same stride).
 
     Why: capture vibrates by studio, one fixed amount cannot match them all, and the body
-    tells how much (the captured root's third difference is a steady fraction of its joints'
-    around it). How the bound and the weights were chosen: ``docs/measurements.md``,
-    "Jitter on the clip's own frames".
+    tells how much: the root's markers shake its translation and its turning alike, and its
+    turning shows in the joints hung from it (the hips and spine), whose third difference is a
+    steady fraction of the captured root's from studio to studio, where the limbs' depends on
+    the dance. How the bound was chosen: ``docs/measurements.md``, "Jitter on the frames both
+    have".
     """
     if not np.isfinite(jitter) or jitter <= 0 or len(positions) < 3 * stride + 1:
         return positions
@@ -195,13 +193,12 @@ def smooth_like_body(positions: np.ndarray, jitter: float, planted: np.ndarray |
     too_rough = excess(positions)  # as good as the weakest strength's
     if too_rough <= 0:
         return positions
-    weights = None if planted is None else 1.0 + STANCE_FIDELITY * planted
-    best = smooth_steps(positions, STRENGTH_RANGE[1], weights, stride)
+    best = smooth_steps(positions, STRENGTH_RANGE[1], stride)
     calm = best_excess = excess(best)
     kept = 0  # which end the last step moved: the other end's value is halved if it moves again (Illinois)
     while best_excess < -tolerance and calm_at - too_rough_at > 1e-3:
         middle = (too_rough_at * calm - calm_at * too_rough) / (calm - too_rough)
-        smoothed = smooth_steps(positions, float(np.exp(middle)), weights, stride)
+        smoothed = smooth_steps(positions, float(np.exp(middle)), stride)
         value = excess(smoothed)
         if value <= 0:
             calm_at, calm, best, best_excess = middle, value, smoothed, value

@@ -49,3 +49,13 @@ class FeatureLayout:
         if self.legs is None:
             raise ValueError("the leg length needs the rig's parents; this layout was made without them")
         return leg_length(self.relative(features), self.legs, mask)
+
+
+def root_children(parents: Sequence[int] | None) -> list[int]:
+    """The joints hung straight from the root (index 0), as indices into the root-relative
+    positions (a joint's index less one); all of them where the parents are unknown (None).
+    Their relative positions move only as the root turns: the capture's own vibration of
+    the root's markers, which its translation shares."""
+    if parents is None:
+        return []
+    return [j - 1 for j, parent in enumerate(parents) if parent == 0 and j > 0]
