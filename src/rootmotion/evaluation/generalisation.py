@@ -5,8 +5,9 @@ validation set, against the stance-foot solver, written by one command
 Sets: Bandai-Namco's val and test splits (the styles seen in training), HDM05's val split
 (actor mm, another studio and rig, mostly not locomotion) and the CMU walks and runs of
 subjects 35-39 (another studio, rig and frame rate; validation only); and CMU's Indian
-dance and karate (subjects 94 and 135: not locomotion; picked from cmu-train, which both
-shipped models trained on, so seen in training). Every clip is put
+dance and karate (subjects 94 and 135: not locomotion; picked from cmu-train, held out of
+the default's training, which has the rest of cmu-train, its salsa; the open model trained
+on the whole of cmu-train and has seen them). Every clip is put
 onto the model's skeleton (:mod:`rootmotion.features.rigs`), at its true frame rate and in
 centimetres (its ``labels.csv``), estimated whole as ``rootmotion estimate`` does, and
 scored on the paper's windows (256 frames at 60 fps, every 16).
