@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import signal
 import sys
 from typing import Callable, Sequence
@@ -211,8 +212,8 @@ def _generalisation(args: argparse.Namespace) -> int:
         if not label:
             raise InputError("--compare takes LABEL=CHECKPOINT", item)
         others[label] = path
-    command = " ".join(["rootmotion generalisation", args.model, *(["--compare", *args.compare] if args.compare else []),
-                        *(["--sets", *args.sets] if args.sets else []), "--out", args.out])
+    command = "rootmotion generalisation " + shlex.join([args.model, *(["--compare", *args.compare] if args.compare else []),
+                                                          *(["--sets", *args.sets] if args.sets else []), "--out", args.out])
     print(write_report(args.model, args.out, others, command, progress=not args.quiet, sets=args.sets))
     return 0
 
