@@ -4,7 +4,7 @@
 # validation. Run from the repository root with ../shared/data (or shared/data) at hand; about
 # 100 minutes on a 2-core CPU. Add --resume to a train line to continue an interrupted run.
 # The stages before (commits up to b44da48) are logged in reports/runs/default-base,
-# default-stage2 and default-stage3.
+# default-stage2 and default-stage3; these two in reports/runs/default-heldout-multi and default-heldout.
 set -euo pipefail
 mkdir -p runs
 git show b44da48:src/rootmotion/pretrained/default.pt > runs/default-stage3.pt
