@@ -20,11 +20,11 @@ for data in sets:
     windows = WindowDataset(clips, 256, 16)
     through = [on_clip_frames(clips.clip(c)[1].astype(np.float64), clips.fps, float(clips.native_fps[c]), len(clips.native_roots(c)))
                for c in range(len(clips))]
-    scores = {"every frame": [], "frames both have": []}
+    scores, lengths = {"every frame": [], "frames both have": []}, clips.lengths()
     for item in range(len(windows)):
         clip, start = (int(v) for v in windows.index[item])
         native_fps = float(clips.native_fps[clip])
-        span = native_span(start, int(windows.window(item)[2].sum()), clips.fps, native_fps)
+        span = native_span(start, min(windows.length, int(lengths[clip]) - start), clips.fps, native_fps)  # its valid frames
         truth = clips.native_roots(clip)[span].astype(np.float64)
         for label, step in (("every frame", 1), ("frames both have", jitter_step(native_fps, clips.fps))):
             scores[label].append((native_jitter(through[clip][span], native_fps, step), native_jitter(truth, native_fps, step)))

@@ -476,19 +476,19 @@ def _bone_name(text: str) -> str:
 UNITS_RANGE = (0.01, 1000.0)  # centimetres per unit: a tenth of a millimetre to ten metres
 _FPS = _Ranged(float, 1, 1000, "frames per second")
 _SEED = _Ranged(int, 0, 2**32 - 1)
+_THREADS = _Ranged(int, 1, 1024)
+_positive_int = _Ranged(int, 1, 1_000_000)  # generic ranges, for a count or a quantity with no tighter bound
+_positive = _Ranged(float, 0, 1e9, above=True)
+_smoothing = _Ranged(float, 0, 1000, "frames", words=("auto",))
 
 
 def _kinds(text: str) -> str:
     from . import procedural
 
-    unknown = sorted({kind for kind in text.split(",")} - set(procedural.KINDS))
+    unknown = sorted(set(text.split(",")) - set(procedural.KINDS))
     if unknown:
         raise argparse.ArgumentTypeError(f"unknown kind {', '.join(map(repr, unknown))}: choose from {', '.join(procedural.KINDS)}")
     return text
-_THREADS = _Ranged(int, 1, 1024)
-_positive_int = _Ranged(int, 1, 1_000_000)  # generic ranges, for a count or a quantity with no tighter bound
-_positive = _Ranged(float, 0, 1e9, above=True)
-_smoothing = _Ranged(float, 0, 1000, "frames", words=("auto",))
 
 
 def _add_train_settings(train: argparse.ArgumentParser) -> None:

@@ -195,7 +195,7 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
         parts["lowest"] = lambda block: np.minimum(layout.relative(block)[..., 1].min(axis=-1), 0.0).astype(np.float32)
         parts["checked"] = lambda block: layout.relative(block)[:, watched].astype(np.float32)
     if smoothing == "auto":
-        near = root_children(estimator.parents) or slice(None)  # the root's turning, where the rig says which joints show it
+        near = root_children(estimator.parents) or slice(None)  # the joints that show the root's turning; all, without a skeleton
         parts["body_jitter"] = lambda block: body_jitter(layout.relative(block)[:, near], stride)
     if with_leg:
         parts["leg"] = lambda block: layout.leg_length(block[:, None])  # per frame

@@ -120,9 +120,10 @@ def evaluate(estimator: Estimator, dataset: WindowDataset, batch_size: int = 64,
 
 def _native_jitters(dataset: WindowDataset, items: range, mask: np.ndarray, estimates) -> tuple[np.ndarray, np.ndarray]:
     """Jitter (W,) of the estimate and of the truth on windows ``items``, each on its clip's own
-    frames, at most at the dataset's rate (:func:`.metrics.native_jitter`, :func:`.metrics.jitter_step`). ``estimates``: each clip's whole
-    path on its own frames, or the windows' own answers (W, N, 3) at the dataset's rate,
-    brought onto the clip's frames that fall in the window by a cubic spline."""
+    frames, at most at the dataset's rate (:func:`.metrics.native_jitter`,
+    :func:`.metrics.jitter_step`). ``estimates``: each clip's whole path on its own frames, or
+    the windows' own answers (W, N, 3) at the dataset's rate, brought onto the clip's frames
+    that fall in the window by a cubic spline."""
     clips, fps = dataset.clips, dataset.clips.fps
     estimated, true = np.full(len(items), np.nan), np.full(len(items), np.nan)
     for row, item in enumerate(items):

@@ -53,7 +53,7 @@ class FeatureLayout:
 
 def root_children(parents: Sequence[int] | None) -> list[int]:
     """The joints hung straight from the root (index 0), as indices into the root-relative
-    positions (a joint's index less one); all of them where the parents are unknown (None).
+    positions (a joint's index less one); none where the parents are unknown (None).
     Their relative positions move only as the root turns: the capture's own vibration of
     the root's markers, which its translation shares."""
     if parents is None:
