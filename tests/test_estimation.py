@@ -354,14 +354,14 @@ def test_smoothing_follows_the_bodys_own_jitter():
     """The same noisy path is smoothed more under a calm body than under a jittery one, and
     comes out vibrating as much as the rule allows, to 2 % (found, not picked from a grid);
     a path calmer than that is untouched, and none is smoothed beyond the strongest strength."""
-    from rootmotion.estimation.stitch import ROOT_TO_BODY_JITTER, STRENGTH_RANGE, smooth_like_body, smooth_steps
+    from rootmotion.estimation.stitch import STRENGTH_RANGE, root_to_body_jitter, smooth_like_body, smooth_steps
 
     _, truth, _, _ = _walk_and_its_feet()
     noisy = truth + np.random.default_rng(1).normal(scale=0.3, size=truth.shape)
     third = lambda roots: np.linalg.norm(np.diff(roots, n=3, axis=0), axis=-1).mean()
     calm, jittery = smooth_like_body(noisy, 0.2), smooth_like_body(noisy, 0.8)
     for smoothed, jitter in ((calm, 0.2), (jittery, 0.8)):
-        assert 0.98 * ROOT_TO_BODY_JITTER * jitter <= third(smoothed) <= ROOT_TO_BODY_JITTER * jitter
+        assert 0.98 * root_to_body_jitter(1) * jitter <= third(smoothed) <= root_to_body_jitter(1) * jitter
     assert third(calm) < third(jittery)
     np.testing.assert_array_equal(smooth_like_body(truth, 10 * third(truth)), truth)
     # a body calmer than any capture (a clean keyframed clip's hips) asks for no more than the strongest strength
@@ -393,8 +393,9 @@ def test_the_smoothers_penalty_is_the_fourth_difference_of_the_path_on_the_clips
 def test_smoothing_a_30_fps_clip_spends_nothing_between_its_frames():
     """Penalised on the clip's own frames (every second model frame of a 30 fps clip), the
     smoother leaves a vibration that only the model's in-between frames carry as it is (the
-    clip never shows it), and brings the vibration on the clip's frames to the bound there."""
-    from rootmotion.estimation.stitch import ROOT_TO_BODY_JITTER, smooth_like_body, smooth_steps, third_difference
+    clip never shows it), and brings the vibration on the clip's frames to the bound there,
+    which is the coarser rate's (the captured root shakes more against its body at 30 fps)."""
+    from rootmotion.estimation.stitch import root_to_body_jitter, smooth_like_body, smooth_steps, third_difference
 
     _, truth, _, _ = _walk_and_its_feet()
     noisy = truth + np.random.default_rng(5).normal(scale=0.3, size=truth.shape)
@@ -404,7 +405,9 @@ def test_smoothing_a_30_fps_clip_spends_nothing_between_its_frames():
     assert moved > 0.2  # penalised on every model frame instead, the smoother takes it away
     on_frames = lambda roots: np.linalg.norm(third_difference(roots, 2), axis=-1).mean()
     smoothed = smooth_like_body(noisy, 0.5, stride=2)
-    assert 0.98 * ROOT_TO_BODY_JITTER * 0.5 <= on_frames(smoothed) <= ROOT_TO_BODY_JITTER * 0.5 < on_frames(noisy)
+    bound = root_to_body_jitter(2)
+    assert bound > root_to_body_jitter(1) and root_to_body_jitter(4) == bound
+    assert 0.98 * bound * 0.5 <= on_frames(smoothed) <= bound * 0.5 < on_frames(noisy)
 
 
 def test_smoothing_takes_the_vibration_from_the_height_first():

@@ -137,7 +137,10 @@ def penalty_bands(count: int, stride: int = 1) -> np.ndarray:
     return bands
 
 
-ROOT_TO_BODY_JITTER = 2.0  # how much a root may vibrate against the joints hung from it, on the clip's own frames
+# how much a root may vibrate against the joints hung from it, on the clip's own frames, by how far apart
+# those are (jitter_stride: 1 for 60 fps or finer, 2 for 30): a tenth above the captured root's own
+# ratio, which holds from studio to studio at one rate but is higher at a coarser one
+ROOT_TO_BODY_JITTER = {1: 2.0, 2: 2.5}
 VERTICAL_STRENGTH = 100.0  # how much more strongly smooth_steps smooths the height than the path on the ground
 # smooth_steps' strengths searched: from next to nothing to the most that capture asks for (under 10 on
 # every validation set); a clean keyframed or procedural clip, whose hips barely shake, would ask for more
@@ -170,9 +173,14 @@ def jitter_stride(fps: float, clip_fps: float | None) -> int:
     return max(1, int(round(fps / clip_fps))) if clip_fps else 1
 
 
+def root_to_body_jitter(stride: int) -> float:
+    """:data:`ROOT_TO_BODY_JITTER` at ``stride`` (:func:`jitter_stride`; coarser rates take the coarsest's)."""
+    return ROOT_TO_BODY_JITTER[min(max(stride, 1), max(ROOT_TO_BODY_JITTER))]
+
+
 def smooth_like_body(positions: np.ndarray, jitter: float, tolerance: float = 0.02, stride: int = 1) -> np.ndarray:
     """``positions`` (T, 3) through the :func:`smooth_steps` whose strength brings their
-    vibration to ``ROOT_TO_BODY_JITTER`` times ``jitter``, the body's own (:func:`body_jitter`
+    vibration to :func:`root_to_body_jitter` times ``jitter``, the body's own (:func:`body_jitter`
     of the joints hung from the root, averaged over the clip), or just under it (by at most
     ``tolerance``, relative); left as they are where they are calmer already. ``stride``
     (:func:`jitter_stride`): vibration is measured, and smoothed, on the clip's own frames, as
@@ -187,7 +195,7 @@ def smooth_like_body(positions: np.ndarray, jitter: float, tolerance: float = 0.
     """
     if not np.isfinite(jitter) or jitter <= 0 or len(positions) < 3 * stride + 1:
         return positions
-    target = np.log(ROOT_TO_BODY_JITTER * jitter)
+    target = np.log(root_to_body_jitter(stride) * jitter)
     excess = lambda path: np.log(np.linalg.norm(third_difference(path, stride), axis=-1).mean() + 1e-12) - target
     calm_at, too_rough_at = np.log(STRENGTH_RANGE[1]), np.log(STRENGTH_RANGE[0])
     too_rough = excess(positions)  # as good as the weakest strength's
