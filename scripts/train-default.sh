@@ -11,6 +11,8 @@ git show b44da48:src/rootmotion/pretrained/default.pt > runs/default-stage3.pt
 rootmotion train --config configs/default-multi.toml --out runs/default-multi   # stage 4
 rootmotion train --config configs/default.toml --out runs/default                # stage 5
 rootmotion fit-blend runs/default/best.pt --data bandai-namco hdm05 cmu-salsa
+rootmotion fit-contacts runs/default/best.pt --data bandai-namco hdm05 cmu-salsa            # for --unfamiliar
+rootmotion fit-blend runs/default/best.pt --unfamiliar --network-error 1.0 --data bandai-namco hdm05 cmu-salsa
 ship() { python -m rootmotion.pretrained.ship runs/default --name default --data bandai-namco hdm05 cmu-salsa cmu "$@"; }
 ship
 rootmotion generalisation default --compare open=open --out reports/generalisation.md

@@ -263,13 +263,16 @@ REFUSED = {
     ("train", "--window", "1"): "argument --window",
     ("evaluate", "--batch-size", "0"): "argument --batch-size",
     ("fit-blend", "--kernel", "4"): "odd",
+    ("fit-blend", "--network-error", "-1"): "argument --network-error",
+    ("fit-contacts", "--epochs", "0"): "argument --epochs",
 }
 
 
 @pytest.mark.parametrize("command, flag, value", sorted(REFUSED))
 def test_an_option_out_of_its_range_is_one_line_exit_2(command, flag, value, sample_bvh, tmp_path, capsys):
     args = {"estimate": [str(sample_bvh), "-o", str(tmp_path / "o.bvh")], "generate": ["walk", "-o", str(tmp_path / "o.bvh")],
-            "render": [str(sample_bvh), "-o", str(tmp_path / "o.gif")], "train": [], "evaluate": ["static"], "fit-blend": ["run"]}[command]
+            "render": [str(sample_bvh), "-o", str(tmp_path / "o.gif")], "train": [], "evaluate": ["static"], "fit-blend": ["run"],
+            "fit-contacts": ["run"]}[command]
     code = main([command, *args, f"{flag}={value}"])
     err = capsys.readouterr().err
     assert code == 2 and len(err.splitlines()) == 1 and REFUSED[command, flag, value] in err, err

@@ -352,3 +352,85 @@ def test_learned_fusion_is_fitted_kept_in_the_checkpoint_and_used(tiny_dataset, 
     plain = train(tiny_config(tiny_dataset, tmp_path / "plain", epochs=1), progress=False)
     assert main(["fit-blend", str(plain)]) == 2
     assert main(["fit-blend", str(run / "best.pt"), "--kernel", "4"]) == 2  # a kernel without a middle step: one line
+
+
+def test_contacts_from_the_feet_alone_are_fitted_kept_and_read_by_the_unfamiliar_fusion(tmp_path):
+    """fit_foot_contacts learns the contact rule from the feet (far better than the base
+    rate's guess on its own clips); with --unfamiliar the estimate's pass reads its
+    probabilities in place of the network's and the fusion fitted on them; without, nothing
+    changes; the checkpoint keeps both; a model without them refuses --unfamiliar in one line;
+    the commands write them, each refusing a model that lacks what it needs."""
+    import numpy as np
+    import torch.nn.functional as F
+    from conftest import write_tiny_dataset
+
+    from rootmotion.cli import main
+    from rootmotion.errors import InputError
+    from rootmotion.estimation import stitched_trajectory
+    from rootmotion.estimation.estimate import network_pass
+    from rootmotion.estimation.options import EstimateOptions
+    from rootmotion.models.estimator import load_estimator
+    from rootmotion.training.blend import fit_blend
+    from rootmotion.training.contacts import contact_chunks, fit_foot_contacts
+
+    data = write_tiny_dataset(tmp_path / "data", clips=6, seconds=5.0)  # clips longer than a 4 s chunk
+    run = train(tiny_config(data, tmp_path / "run", epochs=1, representation="heading", contact_weight=1.0), progress=False)
+    estimator = load_estimator(run)
+    cues, labels = contact_chunks(estimator, resolve([str(data)], "train"), estimator.fps)
+    assert cues.shape[:2] == labels.shape[:2] == (len(cues), 240) and labels.shape[2] == len(estimator.contact_points)
+    detector = fit_foot_contacts(estimator, [str(data)], epochs=150)
+    rate = torch.from_numpy(labels).mean()
+    with torch.no_grad():
+        fitted = F.binary_cross_entropy_with_logits(detector(torch.from_numpy(cues)), torch.from_numpy(labels))
+    guess = F.binary_cross_entropy(rate.expand(labels.shape), torch.from_numpy(labels))
+    assert float(fitted) < 0.5 * float(guess)
+    clip = preprocess(resolve([str(data)], "val"), 60.0, progress=False).clip(0)[0]
+    with pytest.raises(InputError, match="fit-contacts"):
+        stitched_trajectory(clip, estimator, unfamiliar=True)
+    estimator.foot_contacts = detector
+    familiar = network_pass(clip, estimator, EstimateOptions(), with_leg=True)
+    unfamiliar = network_pass(clip, estimator, EstimateOptions(unfamiliar=True), with_leg=True)
+    np.testing.assert_allclose(unfamiliar.contacts, detector.probabilities(unfamiliar.feet, unfamiliar.leg, estimator.fps), atol=1e-6)
+    assert not np.allclose(familiar.contacts, unfamiliar.contacts)
+    np.testing.assert_array_equal(familiar.roots, unfamiliar.roots)
+    estimator.blend = fit_blend(estimator, [str(data)], epochs=5)
+    estimator.unfamiliar_blend = fit_blend(estimator, [str(data)], epochs=5, largest_error=1.0, unfamiliar=True)
+    path = tmp_path / "with-feet.pt"
+    torch.save(estimator.checkpoint(), path)
+    loaded = load_estimator(path)
+    assert loaded.foot_contacts.config() == detector.config() and loaded.unfamiliar_blend is not None
+    np.testing.assert_allclose(stitched_trajectory(clip, loaded, unfamiliar=True), stitched_trajectory(clip, estimator, unfamiliar=True))
+    assert not np.allclose(stitched_trajectory(clip, loaded, unfamiliar=True), stitched_trajectory(clip, loaded))
+    out = tmp_path / "cli.pt"
+    assert main(["fit-blend", str(run / "best.pt"), "--unfamiliar", "--data", str(data), "--out", str(out)]) == 2  # no contacts from the feet yet
+    assert main(["fit-contacts", str(run / "best.pt"), "--data", str(data), "--epochs", "1", "--out", str(out)]) == 0
+    assert main(["fit-blend", str(out), "--unfamiliar", "--network-error", "1", "--data", str(data)]) == 0
+    written = torch.load(out, weights_only=True)
+    assert {"foot_contacts", "unfamiliar_blend"} <= set(written["estimator"]) and "blend" not in written["estimator"] and "val_loss" in written
+    plain = train(tiny_config(data, tmp_path / "plain", epochs=1), progress=False)
+    assert main(["fit-contacts", str(plain)]) == 2
+
+
+def test_the_fusion_can_be_fitted_on_a_network_that_errs(tiny_dataset, tmp_path):
+    """blend_data's made-up drift moves the network's steps by a smooth error whose RMS is
+    within the range drawn (a hundredth of the largest to all of it, in legs/s), and leaves
+    the stance foot's steps and the truth's as they were."""
+    import numpy as np
+
+    from rootmotion.models.estimator import load_estimator
+    from rootmotion.training.blend import blend_data, network_error
+
+    error = network_error(600, 60.0, 80.0, 0.5, np.random.default_rng(3))
+    speed = np.sqrt((np.diff(error[:, [0, 2]], axis=0) ** 2).sum(axis=1).mean()) * 60.0 / 80.0  # legs/s
+    assert 0.005 <= speed <= 0.5 and np.all(error[:, 1] == 0)
+    rough = np.abs(np.diff(error[:, 0], n=2)).mean() / np.abs(np.diff(error[:, 0])).mean()
+    assert rough < 0.1  # smooth velocities, not white noise (whose second difference is larger than its first)
+    run = train(tiny_config(tiny_dataset, tmp_path / "run", epochs=1, representation="heading", contact_weight=1.0), progress=False)
+    estimator = load_estimator(run)
+    files = resolve([str(tiny_dataset)], "train")
+    clean, drifted = blend_data(estimator, files, estimator.fps), blend_data(estimator, files, estimator.fps, largest_error=0.5)
+    assert len(clean) == len(drifted)
+    for (_, held, network, truth), (_, held_d, network_d, truth_d) in zip(clean, drifted):
+        np.testing.assert_array_equal(held, held_d)
+        np.testing.assert_array_equal(truth, truth_d)
+    assert any(not np.allclose(c[2], d[2]) for c, d in zip(clean, drifted))

@@ -218,7 +218,8 @@ def _generalisation(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fit_blend(args: argparse.Namespace) -> int:
+def _fit_part(args: argparse.Namespace, part: str, what: str, fit) -> int:
+    """A trained model's ``part`` set to ``fit(estimator)`` and saved, over it or to ``--out``."""
     import io
     import os
 
@@ -226,20 +227,38 @@ def _fit_blend(args: argparse.Namespace) -> int:
 
     from .formats import atomic_write
     from .models.estimator import load_estimator
-    from .training.blend import fit_blend
 
     path = os.path.join(args.model, "checkpoint.pt") if os.path.isdir(args.model) else args.model
     estimator = load_estimator(path)
     if not estimator.contact_points:
-        raise InputError("the model has no contact outputs, so there is nothing to fuse: train it with --contact-weight", path)
-    estimator.blend = fit_blend(estimator, args.data or ["bandai-namco"], clips_per_set=args.clips_per_set, seed=args.seed,
-                                kernel=args.kernel)
+        raise InputError(f"the model has no contact outputs, so {what} has nothing to work on: train it with --contact-weight", path)
+    setattr(estimator, part, fit(estimator))
     saved = torch.load(path, map_location="cpu", weights_only=True)
     buffer = io.BytesIO()
     torch.save({**saved, **estimator.checkpoint()}, buffer)  # a run's epoch, step and validation loss kept
     atomic_write(args.out or path, buffer.getvalue())
-    print(f"{path} -> {args.out or path}: the learned fusion fitted on {', '.join(args.data or ['bandai-namco'])}")
+    print(f"{path} -> {args.out or path}: {what} fitted on {', '.join(args.data or ['bandai-namco'])}")
     return 0
+
+
+def _fit_blend(args: argparse.Namespace) -> int:
+    from .training.blend import fit_blend
+
+    def fit(estimator):
+        if args.unfamiliar and estimator.foot_contacts is None:
+            raise InputError("--unfamiliar reads the contacts from the feet alone, which this model has not: fit them first with rootmotion fit-contacts", args.model)
+        return fit_blend(estimator, args.data or ["bandai-namco"], clips_per_set=args.clips_per_set, seed=args.seed, kernel=args.kernel,
+                         largest_error=args.network_error, unfamiliar=args.unfamiliar)
+
+    return _fit_part(args, "unfamiliar_blend" if args.unfamiliar else "blend",
+                     "the learned fusion for unfamiliar content" if args.unfamiliar else "the learned fusion", fit)
+
+
+def _fit_contacts(args: argparse.Namespace) -> int:
+    from .training.contacts import fit_foot_contacts
+
+    return _fit_part(args, "foot_contacts", "the contacts from the feet alone", lambda estimator: fit_foot_contacts(
+        estimator, args.data or ["bandai-namco"], clips_per_set=args.clips_per_set, epochs=args.epochs, seed=args.seed))
 
 
 def _generate(args: argparse.Namespace) -> int:
@@ -702,9 +721,21 @@ def build_parser() -> argparse.ArgumentParser:
     blend.add_argument("--clips-per-set", type=_Ranged(int, 1, 1_000_000), default=500, metavar="N", help="clips of each set's train split, evenly spread (default 500)")
     blend.add_argument("--kernel", type=_Ranged(int, 1, 1001, odd=True), default=15, metavar="STEPS",
                        help="steps each step's share is read from, odd (default 15, a quarter second at 60 fps; 1: each step alone)")
+    blend.add_argument("--network-error", type=_Ranged(float, 0.0, 100.0), default=0.0, metavar="LEGS_PER_S",
+                       help="fit on the network's paths given a made-up drift up to this large, as on capture it never saw (default 0: none)")
+    blend.add_argument("--unfamiliar", action="store_true",
+                       help="fit the fusion that estimate --unfamiliar uses, on the contacts from the feet alone (rootmotion fit-contacts first)")
     blend.add_argument("--seed", type=_SEED, default=1, help="random seed (default 1)")
     blend.add_argument("--out", metavar="CHECKPOINT", help="where to write the model with its fusion (default: over the input)")
     blend.set_defaults(run=_fit_blend)
+    feet = commands.add_parser("fit-contacts", help="fit a trained model's contacts read from the feet alone, for estimate --unfamiliar (ours); then fit-blend --unfamiliar")
+    feet.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a model with contact outputs (train --contact-weight)")
+    feet.add_argument("--data", nargs="+", metavar="SPEC", help="its training data (default bandai-namco)")
+    feet.add_argument("--clips-per-set", type=_Ranged(int, 1, 1_000_000), default=300, metavar="N", help="clips of each set's train split, evenly spread (default 300)")
+    feet.add_argument("--epochs", type=_Ranged(int, 1, 10_000), default=10, metavar="N", help="passes over the clips (default 10)")
+    feet.add_argument("--seed", type=_SEED, default=0, help="random seed (default 0)")
+    feet.add_argument("--out", metavar="CHECKPOINT", help="where to write the model with them (default: over the input)")
+    feet.set_defaults(run=_fit_contacts)
     report = commands.add_parser("generalisation", help="a model on every validation set (Bandai-Namco, HDM05, CMU) against the stance-foot solver")
     report.add_argument("model", nargs="?", default="default", metavar="RUN_OR_CHECKPOINT", help="a run, checkpoint or shipped model (default, open)")
     report.add_argument("--compare", nargs="+", metavar="LABEL=CHECKPOINT", help="other models in the same tables")
@@ -776,6 +807,10 @@ def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> 
     parser.add_argument("--fallback", action="store_true",
                         help=prefix + "take the stance foot's step where the learned fusion is unsure (its members disagree, or the stance "
                         "point pivots still under the root): off by default, it costs MSE on every validation set")
+    parser.add_argument("--unfamiliar", action="store_true",
+                        help=prefix + "for dance, fights and stunts unlike the model's training, from another studio: contacts read "
+                        "from the feet alone and a fusion that leans on the stance foot (off by default: it costs the studios the "
+                        "model knows; reports/generalisation.md)")
     parser.add_argument("--flight", action=argparse.BooleanOptionalAction, default=True,
                         help=prefix + "where no foot is down and the network's heights fall, the root on the parabola under g at constant "
                         "horizontal speed (default on; --no-flight: the fused path as it is)")
@@ -790,7 +825,8 @@ def _estimate_options(args: argparse.Namespace):
     from .estimation.options import EstimateOptions
 
     return EstimateOptions(hop=args.hop, smoothing=args.smoothing, precision=args.precision, plant=args.plant_feet, contacts=args.contacts,
-                           ground=args.ground, floor=args.floor, fallback=args.fallback, flight=args.flight)
+                           ground=args.ground, floor=args.floor, fallback=args.fallback, flight=args.flight,
+                           unfamiliar=args.unfamiliar)
 
 
 def _terminate(signum, frame) -> None:

@@ -166,7 +166,9 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
     (:func:`.stitch.stitch_windows`), with the parts of the features that ``options`` will
     need (``with_leg``: the leg length in any case; the body's jitter at ``stride``,
     :func:`.stitch.jitter_stride`; the joints the plausibility checks read, ``checked``,
-    :func:`checked_joints`)."""
+    :func:`checked_joints`). With ``options.unfamiliar`` (and planting on), the pass's contacts
+    are the estimator's read from the feet alone
+    (:class:`~rootmotion.models.footcontacts.FootContacts`), in place of the network's."""
     length = estimator.window
     hop = options.hop or default_hop(length)
     if length > 1 and not 0 < hop < length:
@@ -183,6 +185,7 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
         return torch.cat([roots, torch.sigmoid(logits)], dim=-1).double().numpy()  # contact probabilities after the root
 
     plant, smoothing, _ = _resolved(estimator, options)
+    detector = getattr(estimator, "foot_contacts", None) if options.unfamiliar and contacts and plant else None
     points = estimator.contact_points or None  # the contacts' joints, if any; else the feet
     layout = FeatureLayout.of(estimator.joint_names, estimator.parents if with_leg else None, feet=points)
     if (plant or options.floor is not None) and estimator.parents is None:
@@ -197,14 +200,21 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
     if smoothing == "auto":
         near = root_children(estimator.parents) or slice(None)  # the joints that show the root's turning; all, without a skeleton
         parts["body_jitter"] = lambda block: body_jitter(layout.relative(block)[:, near], stride)
-    if with_leg:
+    if with_leg or detector is not None:
         parts["leg"] = lambda block: layout.leg_length(block[:, None])  # per frame
     features = _Recorded(features, parts)
     stitched = stitch_windows(predict, features, length, hop, options.batch_size)
     recorded = features.recorded
-    return NetworkPass(stitched[:, :3], stitched[:, 3:] if contacts else None, recorded.get("feet"),
-                       float(np.median(recorded["leg"])) if "leg" in recorded else None, recorded.get("body_jitter"),
+    leg = float(np.median(recorded["leg"])) if "leg" in recorded else None
+    probabilities = stitched[:, 3:] if contacts else None
+    if detector is not None:
+        probabilities = detector.probabilities(recorded["feet"], leg, estimator.fps)
+    return NetworkPass(stitched[:, :3], probabilities, recorded.get("feet"), leg, recorded.get("body_jitter"),
                        recorded.get("lowest"), recorded.get("checked"))
+
+
+UNFAMILIAR_MISSING = ("this model has no fusion for unfamiliar content (--unfamiliar): fit one with "
+                      "rootmotion fit-contacts, then rootmotion fit-blend --unfamiliar")
 
 
 def _resolved(estimator, options: EstimateOptions) -> tuple[bool, float | str, bool]:
@@ -269,7 +279,9 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
     ``options.checks`` is off or the estimator has no skeleton)."""
     plant, smoothing, from_contacts = _resolved(estimator, options)
     in_legs = estimator.floor_in_legs if options.ground in ("flat", "stance") else None  # the model's floor
-    blend = estimator.blend if options.blend is not False and plant and from_contacts else None
+    if options.unfamiliar and (getattr(estimator, "foot_contacts", None) is None or getattr(estimator, "unfamiliar_blend", None) is None):
+        raise InputError(UNFAMILIAR_MISSING)
+    blend = (estimator.unfamiliar_blend if options.unfamiliar else estimator.blend) if options.blend is not False and plant and from_contacts else None
     # the leg scales the floor, the learned fusion's features or the rule's speeds
     stride = jitter_stride(estimator.fps, clip_fps)
     checked = checked_joints(estimator) if options.checks else None

@@ -25,7 +25,10 @@ class EstimateOptions:
     low and slow (None: the estimator's own choice, on for a model with contact outputs).
     ``blend``: how surely each step's stance foot is down, by the estimator's learned fusion
     where it has one (None or True) or by the contact rule's ramp (False).
-    ``fallback``: with the learned fusion, take more of the stance foot's step where the
+    ``unfamiliar``: for content unlike the model's training (dance, fights, stunts from another
+    studio): contacts read from the feet alone (:class:`~rootmotion.models.footcontacts.FootContacts`)
+    and the learned fusion fitted for a network that errs, which leans on the stance foot (the
+    model's ``unfamiliar_blend``). ``fallback``: with the learned fusion, take more of the stance foot's step where the
     fusion is unsure of it (:mod:`.fallback`; True: by its usual signals, or a tuple of
     the signals' names). ``flight``: where no foot is down, the root on the parabola under
     g and at constant horizontal speed (:mod:`.flight`).
@@ -57,6 +60,7 @@ class EstimateOptions:
     contacts: bool | None = None
     blend: bool | None = None
     fallback: bool | tuple[str, ...] = False
+    unfamiliar: bool = False
     flight: bool = True
     ground: str = "flat"
     floor: float | None = None

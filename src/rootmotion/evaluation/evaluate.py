@@ -19,7 +19,7 @@ import torch
 from ..datasets import WindowDataset, preprocess, resolve
 from ..features import FeatureLayout
 from ..kinematics import path_at
-from ..features.contacts import contact_labels
+from ..features.contacts import contact_cues, contact_labels
 from ..models import count_parameters
 from ..models.baselines import BASELINES
 from ..models.estimator import check_skeleton, load_estimator
@@ -144,19 +144,28 @@ def _native_jitters(dataset: WindowDataset, items: range, mask: np.ndarray, esti
 def contact_scores(estimator: Estimator, dataset: WindowDataset, batch_size: int = 64) -> dict[str, float] | None:
     """Precision and recall of a model's contact outputs (probability over 0.5) against the
     one contact rule on the ground truth, over every valid frame and foot point of the
-    windows; None for a model without contact outputs."""
+    windows, and (``feet_precision``, ``feet_recall``) of its contacts read from the feet
+    alone where it has them; None for a model without contact outputs."""
     points = estimator.contact_points
     if not points:
         return None
     layout = FeatureLayout.of(dataset.clips.joint_names, dataset.clips.parents, feet=points)
-    counts = np.zeros(3)  # true positives, predicted, actual
+    detector = getattr(estimator, "foot_contacts", None)
+    counts = np.zeros((2, 3))  # the network's, the feet alone's: true positives, predicted, actual
     for features, target, mask in torch.utils.data.DataLoader(dataset, batch_size=batch_size):
+        feet, leg = layout.foot_positions(features), layout.leg_length(features, mask)
+        labels = contact_labels(target[:, :, None] + feet, dataset.clips.fps, leg, mask) > 0.5
         _, logits = estimator(features, mask, with_contacts=True)
-        labels = contact_labels(target[:, :, None] + layout.foot_positions(features), dataset.clips.fps,
-                                layout.leg_length(features, mask), mask) > 0.5
-        predicted = (logits > 0) & mask[..., None]
-        counts += [float((predicted & labels).sum()), float(predicted.sum()), float(labels.sum())]
-    return {"contact_precision": counts[0] / max(counts[1], 1.0), "contact_recall": counts[0] / max(counts[2], 1.0)}
+        said = [logits]
+        if detector is not None:
+            with torch.inference_mode():
+                said.append(detector(torch.from_numpy(contact_cues(feet.numpy().astype(np.float64), leg.numpy(), dataset.clips.fps))))
+        for row, found in enumerate(said):
+            predicted = (found > 0) & mask[..., None]
+            counts[row] += [float((predicted & labels).sum()), float(predicted.sum()), float(labels.sum())]
+    precision, recall = counts[:, 0] / np.maximum(counts[:, 1], 1.0), counts[:, 0] / np.maximum(counts[:, 2], 1.0)
+    return {"contact_precision": precision[0], "contact_recall": recall[0],
+            **({"feet_precision": precision[1], "feet_recall": recall[1]} if detector is not None else {})}
 
 
 _COLUMNS = [

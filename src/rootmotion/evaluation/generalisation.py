@@ -14,7 +14,9 @@ scored on the paper's windows (256 frames at 60 fps, every 16).
 
 Rows: the shipped estimate (the network fused with the stance foot, each step's share
 given by its learned fusion, on flat ground, flights on the parabola under g, smoothed as
-the body's jitter asks); the same without flight (``--no-flight``); the same falling back on the
+the body's jitter asks); the same without flight (``--no-flight``); the same for unfamiliar
+content (``--unfamiliar``: contacts from the feet alone, a fusion that leans on the stance
+foot; where the model has them); the same falling back on the
 stance foot where the fusion is unsure (``--fallback``), and by each of its signals alone; the same
 with the share from the contact rule's ramp instead (as shipped before the learned fusion); the same told
 each set's floor, as the solver is; the same with its planted feet at the level the network
@@ -54,7 +56,8 @@ COLUMNS = (("mse_cm2", "MSE (cm²)", ",.2f"), ("horizontal_error_cm", "horizonta
            ("jitter_true_m_s3", "ground truth's", ",.0f"), ("foot_sliding_cm", "foot sliding (cm/frame)", ".3f"),
            ("foot_sliding_true_cm", "ground truth's", ".3f"))
 # the estimates the generalisation issue compares, every measure per content
-PER_CONTENT = ("fused, learned (default)", "network only", "stance-foot solver", "earlier default (rule, 1-frame Gaussian)")
+PER_CONTENT = ("fused, learned (default)", "for unfamiliar content (--unfamiliar)", "network only", "stance-foot solver",
+               "earlier default (rule, 1-frame Gaussian)")
 
 
 def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, progress: bool = True) -> dict[str, Any]:
@@ -77,6 +80,8 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
             "fused, learned (default)": evaluate(estimator, windows, whole_clips=True),
             "without flight (--no-flight)": evaluate(estimator, windows, whole_clips=True, flight=False),
             "falling back where unsure (--fallback)": evaluate(estimator, windows, whole_clips=True, fallback=True),
+            **({"for unfamiliar content (--unfamiliar)": evaluate(estimator, windows, whole_clips=True, unfamiliar=True)}
+               if getattr(estimator, "unfamiliar_blend", None) is not None else {}),
             **{f"falling back by {label} alone": evaluate(estimator, windows, whole_clips=True, fallback=signals)
                for label, signals in FALLBACKS},
             "fused by the contact rule (before the learned fusion)": evaluate(estimator, windows, whole_clips=True, blend=False),
@@ -110,7 +115,9 @@ def format_report(results: dict[str, Any], command: str) -> str:
         contacts = result.get("contacts")
         lines.append(f"{result['clips']} clips, {result['windows']} windows." + (
             f" The model's contacts against the ground truth's: precision {contacts['contact_precision']:.3f}, "
-            f"recall {contacts['contact_recall']:.3f}." if contacts else ""))
+            f"recall {contacts['contact_recall']:.3f}" + (
+                f"; read from the feet alone (--unfamiliar): precision {contacts['feet_precision']:.3f}, recall {contacts['feet_recall']:.3f}"
+                if "feet_precision" in contacts else "") + "." if contacts else ""))
         lines += ["", "| estimate | " + " | ".join(title for _, title, _ in COLUMNS) + " |",
                   "|---|" + "---:|" * len(COLUMNS)]
         for label, row in rows.items():
@@ -123,7 +130,7 @@ def format_report(results: dict[str, Any], command: str) -> str:
             windows = next(row["per_content"][content]["windows"] for row in rows.values() if content in row["per_content"])
             cells = [_cell(row["per_content"].get(content, {}).get("mse_cm2", float("nan"))) for row in rows.values()]
             lines.append(f"| {content} | {windows} | " + " | ".join(cells) + " |")
-        detailed = (*PER_CONTENT, *result.get("compared", []))
+        detailed = (*(label for label in PER_CONTENT if label in rows), *result.get("compared", []))
         lines += ["", f"Every measure per content ({', '.join(detailed)}):", "",
                   "| content | estimate | " + " | ".join(title for _, title, _ in COLUMNS) + " |",
                   "|---|---|" + "---:|" * len(COLUMNS)]

@@ -116,6 +116,27 @@ def contact_weights(feet, fps: float, leg: Any, mask=None):
     return (ramp.clamp(0.0, 1.0) if _is_torch(ramp) else np.clip(ramp, 0.0, 1.0)) * low
 
 
+CUES_PER_POINT = 9
+
+
+def contact_cues(feet: np.ndarray, leg, fps: float) -> np.ndarray:
+    """(..., T, F * ``CUES_PER_POINT``) float32, what :class:`rootmotion.models.footcontacts.FootContacts`
+    reads of the foot points ``feet`` (..., T, F, 3) relative to the root (the left foot's
+    first, then the right's, in the same order), the leg length ``leg`` (a number or (...,)) and the rate: per point its
+    height, its height above the lowest point, its velocity and horizontal speed, and its
+    velocity against the other foot's same point, in legs and legs per second, so that they
+    mean the same on any body and at any rate."""
+    leg = np.asarray(leg, dtype=np.float64)[..., None, None, None]
+    relative = feet / leg
+    velocity = np.gradient(relative, axis=-3) * fps if feet.shape[-3] > 1 else np.zeros_like(relative)
+    above_lowest = relative[..., 1] - relative[..., 1].min(axis=-1, keepdims=True)
+    points = feet.shape[-2]
+    other = (np.arange(points) + points // 2) % points  # the other foot's same point: left heel against right heel
+    cues = [relative[..., 1:2], above_lowest[..., None], velocity, np.linalg.norm(velocity[..., [0, 2]], axis=-1)[..., None],
+            velocity - velocity[..., other, :]]
+    return np.concatenate(cues, axis=-1).reshape(*feet.shape[:-2], -1).astype(np.float32)
+
+
 TIE_CM = 1e-3  # foot points this close in height stand level: the first of them is the stance point
 
 

@@ -22,6 +22,7 @@ from ..errors import InputError
 from ..features.representations import make_representation
 from . import build
 from .blend import StepBlend
+from .footcontacts import FootContacts
 
 
 class RootEstimator(nn.Module):
@@ -45,6 +46,8 @@ class RootEstimator(nn.Module):
         licence: str | None = None,
         floor_in_legs: float | None = None,
         blend: dict[str, int] | None = None,
+        foot_contacts: dict[str, int] | None = None,
+        unfamiliar_blend: dict[str, int] | None = None,
         training_data: dict[str, list[str]] | None = None,
     ):
         super().__init__()
@@ -58,6 +61,11 @@ class RootEstimator(nn.Module):
         # ours: the learned fusion of the stance foot's steps with the network's (rootmotion.models.blend),
         # fitted after the network (rootmotion.training.blend); None: the contact rule's confidence
         self.blend = None if blend is None else StepBlend(**blend)
+        # ours, for content unlike the training data (EstimateOptions.unfamiliar): contacts read from
+        # the feet alone (rootmotion.models.footcontacts, fitted by rootmotion.training.contacts) and a
+        # fusion that reads them, fitted on the network's paths given a made-up drift (rootmotion.training.blend)
+        self.foot_contacts = None if foot_contacts is None else FootContacts(**foot_contacts)
+        self.unfamiliar_blend = None if unfamiliar_blend is None else StepBlend(**unfamiliar_blend)
         self.model_name = model_name
         self.model = build(model_name, **model_config)
         self.joint_names = list(joint_names)
@@ -138,6 +146,8 @@ class RootEstimator(nn.Module):
             **({"licence": self.licence} if self.licence else {}),
             **({"floor_in_legs": self.floor_in_legs} if self.floor_in_legs is not None else {}),
             **({"blend": self.blend.config()} if self.blend is not None else {}),
+            **({"foot_contacts": self.foot_contacts.config()} if self.foot_contacts is not None else {}),
+            **({"unfamiliar_blend": self.unfamiliar_blend.config()} if self.unfamiliar_blend is not None else {}),
             **({"training_data": self.training_data} if self.training_data else {}),
         }
 

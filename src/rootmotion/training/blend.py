@@ -27,20 +27,43 @@ CHUNK_S = 1.0
 CHUNK_HOP_S = 0.25  # between chunk starts: each step in four chunks
 
 
-def blend_data(estimator, files: list, fps: float, margin: int = 0) -> list[tuple[np.ndarray, ...]]:
+NETWORK_ERROR_SMOOTHING_S = 0.3  # the sigma of the made-up velocity errors (network_error)
+
+
+def network_error(count: int, fps: float, leg: float, largest: float, rng: np.random.Generator) -> np.ndarray:
+    """(count, 3) a made-up horizontal error of a network's root path: smooth velocity errors
+    (a Gaussian of ``NETWORK_ERROR_SMOOTHING_S``) whose RMS is drawn log-uniformly from a
+    hundredth of ``largest`` (legs/s) to all of it, summed into a drift."""
+    from scipy.ndimage import gaussian_filter1d
+
+    velocity = gaussian_filter1d(rng.standard_normal((count, 2)), NETWORK_ERROR_SMOOTHING_S * fps, axis=0, mode="wrap")
+    velocity *= largest * 10 ** rng.uniform(-2.0, 0.0) / max(float(np.sqrt((velocity ** 2).sum(axis=1).mean())), 1e-12)
+    drift = np.zeros((count, 3))
+    drift[:, [0, 2]] = np.cumsum(velocity * leg / fps, axis=0)
+    return drift
+
+
+def blend_data(estimator, files: list, fps: float, margin: int = 0, largest_error: float = 0.0,
+               seed: int = 1, unfamiliar: bool = False) -> list[tuple[np.ndarray, ...]]:
     """Per chunk of every clip of ``files``: its steps' features (L + 2 ``margin``, F: the
     steps either side that a blend reading several steps sees, repeated at the clip's ends
     as it pads them in use), the stance foot's steps, the network's and the truth's (L, 2
-    each, horizontal)."""
+    each, horizontal). ``largest_error`` (legs/s): the network's path is given a made-up
+    drift (:func:`network_error`) first, as large as its errors on capture it never saw,
+    which on its own training clips it does not make. ``unfamiliar``: the contacts are the
+    estimator's read from the feet alone, as ``EstimateOptions.unfamiliar`` reads them."""
+    rng = np.random.default_rng(seed)
     clips = preprocess(files, fps, progress=False, rig=rig_of(estimator))
     length = max(int(round(CHUNK_S * fps)), 2)
-    options = EstimateOptions(smoothing=0, plant=True)
+    options = EstimateOptions(smoothing=0, plant=True, unfamiliar=unfamiliar)
     chunks = []
     for clip in range(len(clips)):
         features, truth = clips.clip(clip)
         if len(features) <= length:
             continue
         passed = network_pass(features, estimator, options, with_leg=True)
+        if largest_error > 0:
+            passed = passed._replace(roots=passed.roots + network_error(len(passed.roots), fps, passed.leg, largest_error, rng))
         stance, steps = fusion_inputs(passed, fps)
         padded = np.pad(steps, ((margin, margin), (0, 0)), mode="edge")
         held = stance_steps(passed.feet, stance)[:, [0, 2]]
@@ -53,16 +76,17 @@ def blend_data(estimator, files: list, fps: float, margin: int = 0) -> list[tupl
 
 
 def fit_blend(estimator, data: list[str], split: str = "train", clips_per_set: int = 500, epochs: int = 60,
-              hidden: int = 32, members: int = 3, seed: int = 1, kernel: int = 15) -> StepBlend:
+              hidden: int = 32, members: int = 3, seed: int = 1, kernel: int = 15, largest_error: float = 0.0,
+              unfamiliar: bool = False) -> StepBlend:
     """A :class:`StepBlend` of ``members`` small networks (seeds ``seed``, ``seed + 1``, ...),
     each reading ``kernel`` steps, for ``estimator``, fitted on up to ``clips_per_set`` clips
-    (evenly spread) of each of the ``data`` sets' ``split``."""
+    (evenly spread) of each of the ``data`` sets' ``split``; ``largest_error`` and ``unfamiliar``: see :func:`blend_data`."""
     per_set = []
     for spec in data:
         files = resolve([spec], split)
         if files:
             files = files[:: max(len(files) // clips_per_set, 1)][:clips_per_set]
-            per_set.append(blend_data(estimator, files, estimator.fps, kernel // 2))
+            per_set.append(blend_data(estimator, files, estimator.fps, kernel // 2, largest_error, seed, unfamiliar))
     per_set = [chunks for chunks in per_set if chunks]
     if not per_set:
         raise ValueError("no training clips long enough to fit the fusion on")
