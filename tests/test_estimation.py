@@ -476,3 +476,18 @@ def test_every_estimator_has_the_one_estimator_interface_and_a_baseline_answers_
     roots, contacts = kinematic(features, None, with_contacts=True)
     assert contacts is None and torch.equal(roots, kinematic(features))
     assert static.plants_feet is False and static.smoothing == 0.0 and kinematic.parents == [int(p) for p in walk_clips.parents]
+
+
+def test_the_demos_jitter_is_taken_on_the_clips_frames_that_the_model_has():
+    """As the reports take it: a 120 fps clip's every second frame for a 60 fps model, so the
+    truth scores the same through either; every frame where no model rate is given."""
+    from rootmotion.demo import clip_metrics
+    from rootmotion.evaluation.metrics import native_jitter
+    from rootmotion.features import motion_features
+
+    truth = procedural.walk(seconds=2.0, fps=120.0, speed_cm_s=120.0)
+    roots = motion_features(truth)[1]
+    on_both, on_every = clip_metrics(truth, truth, 60.0), clip_metrics(truth, truth)
+    assert on_both["jitter_true_m_s3"] == on_both["jitter_m_s3"] == pytest.approx(native_jitter(roots, 120.0, 2))
+    assert on_every["jitter_true_m_s3"] == pytest.approx(native_jitter(roots, 120.0, 1), rel=1e-6)
+    assert on_both["jitter_true_m_s3"] != pytest.approx(on_every["jitter_true_m_s3"], rel=1e-3)

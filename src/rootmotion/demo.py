@@ -17,7 +17,7 @@ import numpy as np
 
 from . import procedural
 from .estimation import estimate, resolve_estimator
-from .evaluation.metrics import window_metrics
+from .evaluation.metrics import jitter_step, native_jitter, window_metrics
 from .features import FeatureLayout, foot_joints, motion_features, window_targets
 from .formats import atomic_write_text, load
 from .models.baselines import KinematicBaseline
@@ -44,8 +44,10 @@ def kinematic_for(motion: Motion) -> KinematicBaseline:
     return KinematicBaseline(joint_names, motion.fps, 256, contact_height=floor, parents=list(parents))
 
 
-def clip_metrics(truth, estimated) -> dict[str, float]:
-    """The evaluation metrics of a whole clip taken as one window."""
+def clip_metrics(truth, estimated, model_fps: float | None = None) -> dict[str, float]:
+    """The evaluation metrics of a whole clip taken as one window; jitter (the estimate's and
+    the truth's) on the clip's frames that a model at ``model_fps`` also has, as the reports
+    take it (:func:`~rootmotion.evaluation.metrics.jitter_step`; None: on every frame)."""
     features, true_roots = motion_features(truth)
     _, estimated_roots = motion_features(estimated)
     _, names, parents = truth.skeleton_below_root()
@@ -53,13 +55,19 @@ def clip_metrics(truth, estimated) -> dict[str, float]:
     mask = np.ones((1, len(features)), dtype=bool)
     metrics = window_metrics(window_targets(estimated_roots[None]), window_targets(true_roots[None]), mask,
                              layout.foot_positions(features[None]), truth.fps, layout.leg_length(features[None], mask))
-    return {name: float(values[0]) for name, values in metrics.items()}
+    found = {name: float(values[0]) for name, values in metrics.items()}
+    if model_fps:
+        step = jitter_step(truth.fps, model_fps)
+        found["jitter_m_s3"], found["jitter_true_m_s3"] = (native_jitter(roots, truth.fps, step) for roots in (estimated_roots, true_roots))
+    return found
 
 
-def demo_metrics(truth, estimator) -> dict[str, float]:
-    """The metrics of ``estimator`` on a clip whose root is known, estimated from its joints alone."""
+def demo_metrics(truth, estimator, model_fps: float | None = None) -> dict[str, float]:
+    """The metrics of ``estimator`` on a clip whose root is known, estimated from its joints
+    alone; jitter on the frames a model at ``model_fps`` has (None: the estimator's own rate)."""
     stripped = truth.replace(root_positions=np.zeros_like(truth.root_positions))
-    return clip_metrics(truth, estimate(stripped, estimator, keep_start=False))
+    estimator = resolve_estimator(estimator)
+    return clip_metrics(truth, estimate(stripped, estimator, keep_start=False), model_fps or estimator.fps)
 
 
 def run_demo(out: str | os.PathLike = "rootmotion-demo", model: Any = None, video: bool = True, progress: bool = True,
@@ -94,7 +102,7 @@ def run_demo(out: str | os.PathLike = "rootmotion-demo", model: Any = None, vide
         files["video"] = render_clips({"ground truth": truth, **compared}, out / "demo.mp4", progress=progress)
     report = {
         "clip": f"{clip}, {truth.num_frames} frames at {truth.fps:g} fps",
-        "metrics": {name: clip_metrics(truth, motion) for name, motion in estimates.items()},
+        "metrics": {name: clip_metrics(truth, motion, estimator.fps) for name, motion in estimates.items()},
         "files": {name: str(path) for name, path in files.items()},
     }
     atomic_write_text(out / "metrics.json", json.dumps(report, indent=2) + "\n")

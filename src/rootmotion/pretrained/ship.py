@@ -236,7 +236,7 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Pa
             scores.append({**evaluate(candidate, test, whole_clips=whole_clips), "model": label})
     demo = {}
     for clip, truth in (("CMU 35_01", demo_clip()), ("procedural", procedural.demo_clip().motion)):
-        demo[clip] = {f"{name} model": demo_metrics(truth, estimator), "kinematic baseline": demo_metrics(truth, kinematic_for(truth))}
+        demo[clip] = {f"{name} model": demo_metrics(truth, estimator), "kinematic baseline": demo_metrics(truth, kinematic_for(truth), estimator.fps)}
     report = pathlib.Path(generalisation).read_text() if generalisation else ""
     buffer = io.BytesIO()
     torch.save({**estimator.checkpoint(), "chosen": chosen}, buffer)
