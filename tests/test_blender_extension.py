@@ -298,3 +298,20 @@ def test_naming_the_hips_estimates_a_maya_rig_whose_ik_control_bone_is_read_as_i
     finally:
         bpy.context.scene.rootmotion.hips = ""
     assert np.abs(hips_locations() - before).max() > 1e-3  # named, they carry the estimate too
+
+
+def test_the_sidebars_unfamiliar_content_keys_what_the_command_lines_unfamiliar_writes(walk, extension, tmp_path):
+    from rootmotion.formats.blender import armature_motion
+
+    assert main(["estimate", str(walk), "--unfamiliar", "-o", str(tmp_path / "cli.fbx")]) == 0
+    armature = _armature_from(walk)
+    bpy.context.scene.rootmotion.unfamiliar = True
+    try:
+        assert bpy.ops.rootmotion.estimate_root() == {"FINISHED"}
+    finally:
+        bpy.context.scene.rootmotion.unfamiliar = False
+    in_blender, command_line = armature_motion(armature, str(walk)), rootmotion.load(tmp_path / "cli.fbx")
+    hips = lambda motion: motion.global_positions()[:, motion.joint_names.index("Hips")]
+    np.testing.assert_allclose(hips(in_blender), hips(command_line), atol=0.01)
+    assert main(["estimate", str(walk), "-o", str(tmp_path / "familiar.fbx")]) == 0
+    assert not np.allclose(hips(rootmotion.load(tmp_path / "familiar.fbx")), hips(command_line), atol=0.01)

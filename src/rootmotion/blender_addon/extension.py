@@ -70,6 +70,9 @@ class RootmotionSettings(bpy.types.PropertyGroup):
     plant_feet: BoolProperty(name="Plant feet", default=True, description="hold the feet the network says are down")
     flat_ground: BoolProperty(name="Flat ground", default=True, description="planted feet stand on the floor the model's "
                               "training data stood on; off: at the level the network puts them (stairs, slopes)")
+    unfamiliar: BoolProperty(name="Unfamiliar content", default=False, description="for dance, fights and stunts from another "
+                             "studio, unlike the model's training: contacts read from the feet alone and a fusion that leans on the "
+                             "stance foot (the default model has it; it costs the studios the model knows)")
     use_floor: BoolProperty(name="Floor", default=False, description="stand the lowest foot joint at a given height")
     floor: FloatProperty(name="Floor height (cm)", default=0.0)
     frame_start: IntProperty(name="Start", default=0, description="first frame (0 with End 0: the action's frames)")
@@ -177,7 +180,8 @@ def estimate_root(context) -> str:
         motion = with_root(armature_motion(armature, bpy.data.filepath, frames), settings.root_bone, joint_map.get("hips"))
         estimator = resolve_estimator(model)
         estimated = rootmotion.estimate(motion, estimator, plant=settings.plant_feet, ground="flat" if settings.flat_ground else "network",
-                                        floor=settings.floor if settings.use_floor else None, joint_map=joint_map or None)
+                                        floor=settings.floor if settings.use_floor else None, joint_map=joint_map or None,
+                                        unfamiliar=settings.unfamiliar)
         set_root_keys(armature, estimated, motion.source.first_frame)
     licence = licence or estimator.licence or UNKNOWN_TERMS
     name = settings.model if settings.model != CHECKPOINT else bpy.path.basename(model)
@@ -227,6 +231,7 @@ class ROOTMOTION_PT_panel(bpy.types.Panel):
                 layout.label(text=f"Terms: {licence.split(':')[0]}", icon="INFO")  # the whole of it in the model's tooltip and the status line
         layout.prop(settings, "plant_feet")
         layout.prop(settings, "flat_ground")
+        layout.prop(settings, "unfamiliar")
         row = layout.row()
         row.prop(settings, "use_floor")
         row.prop(settings, "floor", text="")
