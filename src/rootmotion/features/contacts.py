@@ -120,12 +120,12 @@ CUES_PER_POINT = 9
 
 
 def contact_cues(feet: np.ndarray, leg, fps: float) -> np.ndarray:
-    """(..., T, F * ``CUES_PER_POINT``) float32, what :class:`rootmotion.models.footcontacts.FootContacts`
+    """(..., T, F * ``CUES_PER_POINT``) float32: what :class:`rootmotion.models.footcontacts.FootContacts`
     reads of the foot points ``feet`` (..., T, F, 3) relative to the root (the left foot's
-    first, then the right's, in the same order), the leg length ``leg`` (a number or (...,)) and the rate: per point its
-    height, its height above the lowest point, its velocity and horizontal speed, and its
-    velocity against the other foot's same point, in legs and legs per second, so that they
-    mean the same on any body and at any rate."""
+    first, then the right's in the same order), given the leg length ``leg`` (a number or
+    (...,)) and the rate. Per point: its height, its height above the lowest point, its
+    velocity and horizontal speed, and its velocity against the other foot's same point, in
+    legs and legs per second, so that they mean the same on any body and at any rate."""
     leg = np.asarray(leg, dtype=np.float64)[..., None, None, None]
     relative = feet / leg
     velocity = np.gradient(relative, axis=-3) * fps if feet.shape[-3] > 1 else np.zeros_like(relative)

@@ -42,7 +42,9 @@ def contact_chunks(estimator, files: list, fps: float) -> tuple[np.ndarray, np.n
         for first in range(0, len(features) - length + 1, length // 2):
             cues.append(clip_cues[first:first + length])
             labels.append(clip_labels[first:first + length])
-    return np.stack(cues) if cues else np.zeros((0, length, 1), np.float32), np.stack(labels) if labels else np.zeros((0, length, 1), np.float32)
+    if not cues:
+        return np.zeros((0, length, 1), np.float32), np.zeros((0, length, 1), np.float32)
+    return np.stack(cues), np.stack(labels)
 
 
 def fit_foot_contacts(estimator, data: list[str], split: str = "train", clips_per_set: int = 300, epochs: int = 10,
