@@ -14,10 +14,10 @@ scored on the paper's windows (256 frames at 60 fps, every 16).
 
 Rows: the shipped estimate (the network fused with the stance foot, each step's share
 given by its learned fusion, on flat ground, flights on the parabola under g, smoothed as
-the body's jitter asks); the same without flight (``--no-flight``); the same for unfamiliar
-content (``--unfamiliar``: contacts from the feet alone, a fusion that leans on the stance
-foot; where the model has them); the same falling back on the
-stance foot where the fusion is unsure (``--fallback``), and by each of its signals alone; the same
+the body's jitter asks); the same without flight (``--no-flight``); the same falling back on the
+stance foot where the fusion is unsure (``--fallback``); the same for unfamiliar content
+(``--unfamiliar``: contacts from the feet alone, a fusion that leans on the stance foot;
+where the model has them); the fallback by each of its signals alone; the same
 with the share from the contact rule's ramp instead (as shipped before the learned fusion); the same told
 each set's floor, as the solver is; the same with its planted feet at the level the network
 puts them (``--ground network``); the same with the stance foot held in 3D (``--ground stance``); the feet the estimate itself shows low and slow planted instead (the rule,
@@ -81,7 +81,8 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
             "without flight (--no-flight)": evaluate(estimator, windows, whole_clips=True, flight=False),
             "falling back where unsure (--fallback)": evaluate(estimator, windows, whole_clips=True, fallback=True),
             **({"for unfamiliar content (--unfamiliar)": evaluate(estimator, windows, whole_clips=True, unfamiliar=True)}
-               if getattr(estimator, "unfamiliar_blend", None) is not None else {}),
+               if getattr(estimator, "unfamiliar_blend", None) is not None and getattr(estimator, "foot_contacts", None) is not None
+               else {}),
             **{f"falling back by {label} alone": evaluate(estimator, windows, whole_clips=True, fallback=signals)
                for label, signals in FALLBACKS},
             "fused by the contact rule (before the learned fusion)": evaluate(estimator, windows, whole_clips=True, blend=False),
