@@ -716,25 +716,17 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.set_defaults(run=_reproduce)
 
     blend = commands.add_parser("fit-blend", help="fit a trained model's learned fusion of the stance foot's steps with its network's (ours)")
-    blend.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a model with contact outputs (train --contact-weight)")
-    blend.add_argument("--data", nargs="+", metavar="SPEC", help="its training data (default bandai-namco); each set counts alike")
-    blend.add_argument("--clips-per-set", type=_Ranged(int, 1, 1_000_000), default=500, metavar="N", help="clips of each set's train split, evenly spread (default 500)")
+    _add_fit_arguments(blend, "its fusion", clips=500, seed=1, data_note="; each set counts alike")
     blend.add_argument("--kernel", type=_Ranged(int, 1, 1001, odd=True), default=15, metavar="STEPS",
                        help="steps each step's share is read from, odd (default 15, a quarter second at 60 fps; 1: each step alone)")
     blend.add_argument("--network-error", type=_Ranged(float, 0.0, 100.0), default=0.0, metavar="LEGS_PER_S",
                        help="fit on the network's paths given a made-up drift up to this large, as on capture it never saw (default 0: none)")
     blend.add_argument("--unfamiliar", action="store_true",
                        help="fit the fusion that estimate --unfamiliar uses, on the contacts from the feet alone (rootmotion fit-contacts first)")
-    blend.add_argument("--seed", type=_SEED, default=1, help="random seed (default 1)")
-    blend.add_argument("--out", metavar="CHECKPOINT", help="where to write the model with its fusion (default: over the input)")
     blend.set_defaults(run=_fit_blend)
     feet = commands.add_parser("fit-contacts", help="fit a trained model's contacts read from the feet alone, for estimate --unfamiliar (ours); then fit-blend --unfamiliar")
-    feet.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a model with contact outputs (train --contact-weight)")
-    feet.add_argument("--data", nargs="+", metavar="SPEC", help="its training data (default bandai-namco)")
-    feet.add_argument("--clips-per-set", type=_Ranged(int, 1, 1_000_000), default=300, metavar="N", help="clips of each set's train split, evenly spread (default 300)")
+    _add_fit_arguments(feet, "them", clips=300, seed=0)
     feet.add_argument("--epochs", type=_Ranged(int, 1, 10_000), default=10, metavar="N", help="passes over the clips (default 10)")
-    feet.add_argument("--seed", type=_SEED, default=0, help="random seed (default 0)")
-    feet.add_argument("--out", metavar="CHECKPOINT", help="where to write the model with them (default: over the input)")
     feet.set_defaults(run=_fit_contacts)
     report = commands.add_parser("generalisation", help="a model on every validation set (Bandai-Namco, HDM05, CMU) against the stance-foot solver")
     report.add_argument("model", nargs="?", default="default", metavar="RUN_OR_CHECKPOINT", help="a run, checkpoint or shipped model (default, open)")
@@ -786,6 +778,16 @@ def _add_verbose_argument(parser: argparse.ArgumentParser) -> None:
 def _add_action_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--action", metavar="NAME|all", help="FBX and glTF: the action (take) to process, by the name inspect "
                         "lists, or all of them, each in the same output file (default: the file's first; said when there are several)")
+
+
+def _add_fit_arguments(parser: argparse.ArgumentParser, part: str, clips: int, seed: int, data_note: str = "") -> None:
+    """What the commands that fit a part of a trained model after its network take alike."""
+    parser.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a model with contact outputs (train --contact-weight)")
+    parser.add_argument("--data", nargs="+", metavar="SPEC", help="its training data (default bandai-namco)" + data_note)
+    parser.add_argument("--clips-per-set", type=_Ranged(int, 1, 1_000_000), default=clips, metavar="N",
+                        help=f"clips of each set's train split, evenly spread (default {clips})")
+    parser.add_argument("--seed", type=_SEED, default=seed, help=f"random seed (default {seed})")
+    parser.add_argument("--out", metavar="CHECKPOINT", help=f"where to write the model with {part} (default: over the input)")
 
 
 def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> None:

@@ -279,7 +279,7 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
     ``options.checks`` is off or the estimator has no skeleton)."""
     plant, smoothing, from_contacts = _resolved(estimator, options)
     in_legs = estimator.floor_in_legs if options.ground in ("flat", "stance") else None  # the model's floor
-    if options.unfamiliar and (getattr(estimator, "foot_contacts", None) is None or getattr(estimator, "unfamiliar_blend", None) is None):
+    if options.unfamiliar and not getattr(estimator, "fuses_unfamiliar", False):
         raise InputError(UNFAMILIAR_MISSING)
     blend = (estimator.unfamiliar_blend if options.unfamiliar else estimator.blend) if options.blend is not False and plant and from_contacts else None
     # the leg scales the floor, the learned fusion's features or the rule's speeds

@@ -81,8 +81,7 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
             "without flight (--no-flight)": evaluate(estimator, windows, whole_clips=True, flight=False),
             "falling back where unsure (--fallback)": evaluate(estimator, windows, whole_clips=True, fallback=True),
             **({"for unfamiliar content (--unfamiliar)": evaluate(estimator, windows, whole_clips=True, unfamiliar=True)}
-               if getattr(estimator, "unfamiliar_blend", None) is not None and getattr(estimator, "foot_contacts", None) is not None
-               else {}),
+               if getattr(estimator, "fuses_unfamiliar", False) else {}),
             **{f"falling back by {label} alone": evaluate(estimator, windows, whole_clips=True, fallback=signals)
                for label, signals in FALLBACKS},
             "fused by the contact rule (before the learned fusion)": evaluate(estimator, windows, whole_clips=True, blend=False),

@@ -94,6 +94,11 @@ class RootEstimator(nn.Module):
     plants_from_contacts = True
 
     @property
+    def fuses_unfamiliar(self) -> bool:
+        """Whether it has what ``EstimateOptions.unfamiliar`` needs: contacts from the feet alone and their fusion."""
+        return self.foot_contacts is not None and self.unfamiliar_blend is not None
+
+    @property
     def window(self) -> int:
         return self.model.window
 

@@ -130,7 +130,7 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
         *(["- For unfamiliar content (`--unfamiliar`): contacts read from the feet alone (`rootmotion/models/footcontacts.py`, "
            "fitted by `rootmotion fit-contacts` on the training sets' train splits) and a second fusion that reads them, fitted by "
            "`rootmotion fit-blend --unfamiliar` on the network's paths given a made-up drift, so that it leans on the stance foot."]
-          if getattr(estimator, "unfamiliar_blend", None) is not None and getattr(estimator, "foot_contacts", None) is not None else []),
+          if getattr(estimator, "fuses_unfamiliar", False) else []),
         "",
         "## How it was trained",
         "",

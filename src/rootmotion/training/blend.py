@@ -75,6 +75,12 @@ def blend_data(estimator, files: list, fps: float, margin: int = 0, largest_erro
     return chunks
 
 
+def training_files(spec: str, split: str, count: int) -> list:
+    """Up to ``count`` clips of the data set ``spec``'s ``split``, evenly spread over it."""
+    files = resolve([spec], split)
+    return files[:: max(len(files) // count, 1)][:count]
+
+
 def fit_blend(estimator, data: list[str], split: str = "train", clips_per_set: int = 500, epochs: int = 60,
               hidden: int = 32, members: int = 3, seed: int = 1, kernel: int = 15, largest_error: float = 0.0,
               unfamiliar: bool = False) -> StepBlend:
@@ -83,9 +89,8 @@ def fit_blend(estimator, data: list[str], split: str = "train", clips_per_set: i
     (evenly spread) of each of the ``data`` sets' ``split``; ``largest_error`` and ``unfamiliar``: see :func:`blend_data`."""
     per_set = []
     for spec in data:
-        files = resolve([spec], split)
+        files = training_files(spec, split, clips_per_set)
         if files:
-            files = files[:: max(len(files) // clips_per_set, 1)][:clips_per_set]
             per_set.append(blend_data(estimator, files, estimator.fps, kernel // 2, largest_error, seed, unfamiliar))
     per_set = [chunks for chunks in per_set if chunks]
     if not per_set:

@@ -15,11 +15,12 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ..datasets import preprocess, resolve
+from ..datasets import preprocess
 from ..features.contacts import contact_cues, contact_labels
 from ..features.layout import FeatureLayout
 from ..features.rigs import rig_of
 from ..models.footcontacts import FootContacts
+from .blend import training_files
 
 CHUNK_S = 4.0
 
@@ -36,7 +37,7 @@ def contact_chunks(estimator, files: list, fps: float) -> tuple[np.ndarray, np.n
         if len(features) < length:
             continue
         feet = layout.foot_positions(features)
-        leg = float(np.median(layout.leg_length(features[None])))
+        leg = float(layout.leg_length(features[None])[0])
         clip_cues = contact_cues(feet, leg, fps)
         clip_labels = contact_labels((truth[:, None] + feet)[None], fps, leg)[0].astype(np.float32)
         for first in range(0, len(features) - length + 1, length // 2):
@@ -55,9 +56,8 @@ def fit_foot_contacts(estimator, data: list[str], split: str = "train", clips_pe
         raise ValueError("the model has no contact points to read")
     per_set = []
     for spec in data:
-        files = resolve([spec], split)
+        files = training_files(spec, split, clips_per_set)
         if files:
-            files = files[:: max(len(files) // clips_per_set, 1)][:clips_per_set]
             per_set.append(contact_chunks(estimator, files, estimator.fps))
     per_set = [found for found in per_set if len(found[0])]
     if not per_set:
