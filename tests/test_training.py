@@ -224,6 +224,25 @@ def test_ship_writes_weights_and_a_model_card(tiny_dataset, tmp_path):
     assert estimator.representation.name == "heading" and estimator.bone_lengths
 
 
+def test_the_card_names_the_sets_its_fusion_was_fitted_on(tiny_dataset, tmp_path):
+    """The open model's fusion is fitted on its captured sets only, not on all it trained on:
+    its card says which (ship's fusion_from), and says the training sets where not told."""
+    from rootmotion.models.estimator import load_estimator
+    from rootmotion.pretrained.ship import ship
+    from rootmotion.training.blend import fit_blend
+
+    run = train(tiny_config(tiny_dataset, tmp_path / "run", epochs=1, representation="heading", contact_weight=1.0), progress=False)
+    estimator = load_estimator(run)
+    estimator.blend = fit_blend(estimator, [str(tiny_dataset)], epochs=2)
+    fused = tmp_path / "fused.pt"
+    torch.save(estimator.checkpoint(), fused)
+    for fusion_from, said in ((["runs/captured", str(tiny_dataset)], f"on the train splits of captured, {tiny_dataset.name}, each set alike"),
+                              (None, "on the training sets' train splits, each set alike")):
+        shipped = ship(run, [str(tiny_dataset)], tmp_path / "open.pt", name="open", weights=fused, fusion_from=fusion_from)
+        card = shipped.with_name("OPEN_MODEL_CARD.md").read_text()
+        assert "- Fusion: " in card and said in card
+
+
 def test_contact_outputs_are_learnt_beside_the_root(tiny_dataset, tmp_path):
     """--contact-weight widens a trained network by a contact logit per foot point (the root's
     outputs unchanged at the start) and trains it against the one contact rule's labels."""

@@ -100,7 +100,7 @@ SETTINGS = ("init_from", "epochs", "minutes", "batch_size", "lr", "lr_schedule",
 
 def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str, Any]], whole: list[dict[str, Any]],
                demo: dict[str, dict], data: list[str], generalisation: str = "", name: str = "default",
-               test_data: list[str] | None = None) -> str:
+               test_data: list[str] | None = None, fusion_from: list[str] | None = None) -> str:
     config = json.loads((run / "config.json").read_text())
     summary = json.loads((run / "summary.json").read_text())
     description = estimator.description()
@@ -125,7 +125,9 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
            f"(the mean of {estimator.blend.config()['members']} small networks of {estimator.blend.config()['hidden']} units, "
            f"each reading {estimator.blend.config().get('kernel', 1)} steps around the step, "
            "`rootmotion/models/blend.py`), fitted after the network "
-           "by `rootmotion fit-blend` on the training sets' train splits, each set alike."]
+           "by `rootmotion fit-blend` on "
+           + (f"the train splits of {', '.join(pathlib.Path(spec).name for spec in fusion_from)}" if fusion_from else "the training sets' train splits")
+           + ", each set alike."]
           if estimator.blend is not None else []),
         *(["- For unfamiliar content (`--unfamiliar`): contacts read from the feet alone (`rootmotion/models/footcontacts.py`, "
            "fitted by `rootmotion fit-contacts` on the training sets' train splits) and a second fusion that reads them, fitted by "
@@ -200,13 +202,15 @@ def relative_files(files: list[pathlib.Path], data: list[str]) -> list[str]:
 
 def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Path | None = None, name: str = "default",
          generalisation: str | pathlib.Path | None = None, test_data: list[str] | None = None,
-         weights: str | pathlib.Path | None = None, floor_from: list[str] | None = None) -> pathlib.Path:
+         weights: str | pathlib.Path | None = None, floor_from: list[str] | None = None,
+         fusion_from: list[str] | None = None) -> pathlib.Path:
     """The run shipped as model ``name`` (:data:`SHIPPED`), at ``out`` (default: in the
     package), its card beside it. ``weights``: a checkpoint to ship instead of the run's own
     (the shipped one, to remake its card and record its data; ``run`` then gives only the
     settings and the log). ``floor_from``: the training sets whose floor the model keeps
     (default: all it was trained on; procedural clips stand their toe joints on the floor,
-    which no captured rig does, so the open model keeps its captured sets' floor)."""
+    which no captured rig does, so the open model keeps its captured sets' floor). ``fusion_from``:
+    the sets its learned fusion was fitted on, for the card (default: its training sets)."""
     run = pathlib.Path(run)
     data = data or ["bandai-namco"]
     out = pathlib.Path(out) if out is not None else SHIPPED[name].path()
@@ -241,7 +245,8 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Pa
     buffer = io.BytesIO()
     torch.save({**estimator.checkpoint(), "chosen": chosen}, buffer)
     atomic_write(out, buffer.getvalue())
-    atomic_write_text(out.with_name(SHIPPED[name].card), model_card(run, estimator, chosen, results, whole, demo, data, report, name, test_data))
+    atomic_write_text(out.with_name(SHIPPED[name].card), model_card(run, estimator, chosen, results, whole, demo, data, report, name, test_data,
+                                                                     fusion_from))
     return out
 
 
@@ -254,8 +259,9 @@ def main() -> None:
     parser.add_argument("--generalisation", help="the report of rootmotion generalisation on this run, for the card")
     parser.add_argument("--weights", help="ship this checkpoint instead of the run's (to remake a shipped model's card)")
     parser.add_argument("--floor-from", nargs="+", help="the training sets whose floor the model keeps (default: all of --data)")
+    parser.add_argument("--fusion-from", nargs="+", help="the sets its learned fusion was fitted on, for the card (default: its training sets)")
     args = parser.parse_args()
-    print(ship(args.run, args.data, None, args.name, args.generalisation, args.test_data, args.weights, args.floor_from))
+    print(ship(args.run, args.data, None, args.name, args.generalisation, args.test_data, args.weights, args.floor_from, args.fusion_from))
 
 
 if __name__ == "__main__":
