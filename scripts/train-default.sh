@@ -10,10 +10,12 @@ mkdir -p runs
 git show b44da48:src/rootmotion/pretrained/default.pt > runs/default-stage3.pt
 rootmotion train --config configs/default-multi.toml --out runs/default-multi   # stage 4
 rootmotion train --config configs/default.toml --out runs/default                # stage 5
-rootmotion fit-blend runs/default/best.pt --data bandai-namco hdm05 cmu-salsa
+# the fusion on the smaller captured sets only: on Bandai-Namco, most of its training, the network is nearly exact and a
+# fusion fitted there trusts it where it should not (docs/measurements.md, "Where the fusion is fitted")
+rootmotion fit-blend runs/default/best.pt --data hdm05 cmu-salsa
 rootmotion fit-contacts runs/default/best.pt --data bandai-namco hdm05 cmu-salsa            # for --unfamiliar
 rootmotion fit-blend runs/default/best.pt --unfamiliar --network-error 1.0 --data bandai-namco hdm05 cmu-salsa
-ship() { python -m rootmotion.pretrained.ship runs/default --name default --data bandai-namco hdm05 cmu-salsa cmu "$@"; }
+ship() { python -m rootmotion.pretrained.ship runs/default --name default --data bandai-namco hdm05 cmu-salsa cmu --fusion-from hdm05 cmu-salsa "$@"; }
 ship
 rootmotion generalisation default --compare open=open --out reports/generalisation.md
 ship --weights src/rootmotion/pretrained/default.pt --generalisation reports/generalisation.md
