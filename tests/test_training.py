@@ -225,8 +225,8 @@ def test_ship_writes_weights_and_a_model_card(tiny_dataset, tmp_path):
 
 
 def test_the_card_names_the_sets_its_fusion_was_fitted_on(tiny_dataset, tmp_path):
-    """The open model's fusion is fitted on its captured sets only, not on all it trained on:
-    its card says which (ship's fusion_from), and says the training sets where not told."""
+    """Both shipped models' fusions are fitted on some of their training sets only (where their
+    network errs): the card says which (ship's fusion_from), and the training sets where not told."""
     from rootmotion.models.estimator import load_estimator
     from rootmotion.pretrained.ship import ship
     from rootmotion.training.blend import fit_blend
