@@ -294,6 +294,24 @@ def test_generalisation_report_has_every_row_per_set(tiny_dataset, tmp_path):
     assert [_cell(v) for v in (0.00251, 4.7321, 14323.52)] == ["0.00251", "4.73", "14,323.5"]  # a gesture's digits kept
 
 
+def test_generalisation_scores_each_model_on_its_own_rig(tiny_dataset, tmp_path, monkeypatch):
+    """Two models may match another studio's joints differently: each compared model is
+    scored on the clips put onto its own rig, as `rootmotion estimate` would put them."""
+    from rootmotion.evaluation import generalisation as module
+
+    run = train(tiny_config(tiny_dataset, tmp_path / "run", epochs=1, representation="heading", contact_weight=1.0), progress=False)
+    rigs, preprocess = [], module.preprocess
+    monkeypatch.setattr(module, "rig_of", lambda estimator: f"rig of {estimator.model_name} {id(estimator)}")
+
+    def recorded(files, fps, progress=True, rig=None):
+        rigs.append(rig)
+        return preprocess(files, fps, progress=progress)
+
+    monkeypatch.setattr(module, "preprocess", recorded)
+    module.generalisation(str(run), {"again": str(run)}, sets=[("tiny val", str(tiny_dataset), "val")], progress=False)
+    assert len(rigs) == 2 and rigs[0] != rigs[1]  # the compared model loaded apart, on its own rig
+
+
 def test_mirror_augmentation_trains(tiny_dataset, tmp_path):
     run = train(tiny_config(tiny_dataset, tmp_path / "run", epochs=1, representation="heading", augment_mirror=True), progress=False)
     assert json.loads((run / "config.json").read_text())["augment_mirror"] is True

@@ -60,6 +60,13 @@ PER_CONTENT = ("fused, learned (default)", "for unfamiliar content (--unfamiliar
                "earlier default (rule, 1-frame Gaussian)")
 
 
+def _windows(files: list, estimator, progress: bool) -> WindowDataset:
+    """The set's windows as ``estimator`` reads them: each clip put onto its own rig, as
+    `rootmotion estimate` puts it (two models may match another studio's joints differently)."""
+    clips = preprocess(files, estimator.fps, progress=progress, rig=rig_of(estimator))
+    return WindowDataset(clips, estimator.window, 16)
+
+
 def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, progress: bool = True) -> dict[str, Any]:
     """Results per set and row (see the module docstring): ``model`` and ``others``
     ({label: checkpoint}) are checkpoints or run folders."""
@@ -72,8 +79,8 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
         except (OSError, ValueError) as error:
             results[name] = {"missing": str(error)}
             continue
-        clips = preprocess(files, estimator.fps, progress=progress, rig=rig_of(estimator))
-        windows = WindowDataset(clips, estimator.window, 16)
+        windows = _windows(files, estimator, progress)
+        clips = windows.clips
         solver = KinematicBaseline.fit(clips, estimator.window)
         told = {"floor": solver.contact_height}
         rows = {
@@ -95,7 +102,7 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
             **({"stance-foot solver at the model's floor": evaluate(
                 KinematicBaseline.fit(clips, estimator.window, estimator.floor_in_legs), windows, whole_clips=True)}
                if estimator.floor_in_legs is not None else {}),
-            **{label: evaluate(other, windows, whole_clips=True) for label, other in compared.items()},
+            **{label: evaluate(other, _windows(files, other, progress), whole_clips=True) for label, other in compared.items()},
         }
         results[name] = {"clips": len(clips), "windows": len(windows), "rows": rows, "contacts": contact_scores(estimator, windows),
                          "compared": list(compared)}
