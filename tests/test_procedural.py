@@ -18,6 +18,8 @@ CLIPS = {
     "slow walk 30 fps": lambda: procedural.walk_clip(fps=30.0, speed_cm_s=90.0, step_length_cm=55.0, height_cm=180.0),
     "demo": lambda: procedural.demo_clip(),
     "backward walk": lambda: procedural.variety(1, seed=4, seconds=5.0, kinds=("walk-back",))[0],
+    "rolling walk": lambda: procedural.variety(1, seed=6, seconds=5.0, kinds=("walk",), foot_roll=True)[0],
+    "rolling run": lambda: procedural.variety(1, seed=7, seconds=5.0, kinds=("run",), foot_roll=True)[0],
 }
 _cache: dict = {}
 
@@ -251,6 +253,24 @@ def test_a_backward_walk_travels_against_the_way_the_body_faces():
     assert 30.0 < np.median(speed) < 150.0
     assert ((travel * facing).sum(axis=-1) < 0).mean() > 0.95
     assert c.motion.name.startswith("procedural-walk-back-")
+
+
+@pytest.mark.parametrize("name", ["rolling walk", "rolling run"])
+def test_rolling_feet_pivot_about_their_toes_before_toe_off(name):
+    c, p = clip(name), positions(name)
+    flat = procedural.variety(1, seed=6 if name == "rolling walk" else 7, seconds=5.0, kinds=(name.split()[1],))[0]
+    for column, side in enumerate("LR"):
+        rest_ankle = -c.motion.offsets[TOES[side], 1]
+        toes_down = p[:, TOES[side], 1] < 1e-6
+        heel_up = p[:, FOOT[side], 1] > rest_ankle + 0.5
+        rolling = toes_down & heel_up & ~c.contacts[:, column]
+        assert rolling.sum() >= 10  # every stance ends on the toes, some frames each
+        both = rolling[1:] & rolling[:-1]
+        toes_moved = np.linalg.norm(np.diff(p[:, TOES[side]], axis=0), axis=-1)[both]
+        ankle_moved = np.linalg.norm(np.diff(p[:, FOOT[side]], axis=0), axis=-1)[both]
+        assert toes_moved.max() < 1e-6 and ankle_moved.max() > 0.2  # the toes hold while the ankle rolls on
+        # the flat foot is planted longer: the rolling one leaves its flat stance to roll
+        assert c.contacts[:, column].sum() < flat.contacts[:, column].sum()
 
 
 def test_a_set_draws_only_the_kinds_asked_for():

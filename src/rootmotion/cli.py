@@ -266,8 +266,9 @@ def _generate(args: argparse.Namespace) -> int:
 
     if args.kind == "set":
         kinds = tuple(args.kinds.split(",")) if args.kinds else procedural.DEFAULT_KINDS
-        print(f"{procedural.write_set(args.out, args.clips, seed=args.seed, fps=args.fps, kinds=kinds, **_length(args))}: "
-              f"{args.clips} procedural clips with a train split and labels.csv")
+        folder = procedural.write_set(args.out, args.clips, seed=args.seed, fps=args.fps, kinds=kinds, foot_roll=args.foot_roll,
+                                      **_length(args))
+        print(f"{folder}: {args.clips} procedural clips with a train split and labels.csv")
         return 0
     if not args.out.lower().endswith((".bvh", ".bvh.gz")):
         raise InputError("generate writes BVH (.bvh or .bvh.gz): the procedural body is on the Bandai-Namco rig, "
@@ -645,6 +646,8 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--kinds", type=_kinds, metavar="K[,K...]",
                           help="set: the kinds of clip drawn, repeats weighting them (walk, run, walk-run, walk-back; "
                                "default walk,walk,walk,run,run,walk-run)")
+    generate.add_argument("--foot-roll", action="store_true",
+                          help="set: planted feet roll about the heel after touchdown and about the toes before toe-off (default: flat)")
     generate.set_defaults(run=_generate)
 
     estimate = commands.add_parser("estimate", help="put an estimated root trajectory under motion files")

@@ -150,6 +150,9 @@ class _Style:
     elbow: float
     elbow_swing: float
     toe_out: float
+    heel_strike: float = 0.0  # toes-up pitch at touchdown, the foot rolling down about its heel
+    heel_rise: float = 0.0  # heel-up pitch at toe-off, the foot rolling up about its toes
+    heel_off: float = 0.5  # fraction of the contact after which the heel rises
 
 
 def _walk_style(step_length_cm: float, speed_cm_s: float) -> _Style:
@@ -279,7 +282,12 @@ DEFAULT_KINDS = ("walk", "walk", "walk", "run", "run", "walk-run")
 
 
 def variety(
-    count: int, seed: int = 0, seconds: float = 8.0, fps: float = 60.0, kinds: tuple[str, ...] = DEFAULT_KINDS
+    count: int,
+    seed: int = 0,
+    seconds: float = 8.0,
+    fps: float = 60.0,
+    kinds: tuple[str, ...] = DEFAULT_KINDS,
+    foot_roll: bool = False,
 ) -> list[ProceduralClip]:
     """``count`` walks, runs and walks turning into runs of varied speed, cadence, body
     height and curvature: locomotion with a known root that is the project's own, for
@@ -291,6 +299,11 @@ def variety(
     paths curving up to 45 degrees/s either way. Each clip's kind is drawn from ``kinds``
     (names of :data:`KINDS`; repeats weight them): by default walks, runs and, one clip in
     six, a walk that turns into a run part-way, like :func:`demo_clip`.
+
+    ``foot_roll``: planted feet roll as captured ones do, down about the heel after touchdown
+    (walks 5-15 degrees, runs 0-10) and up about the toes before toe-off (walks 25-45 degrees
+    from 45-65 % of the contact, runs 30-55 from 35-55 %), so that the ankle moves on under
+    the hips in late stance; without it they stay flat, their ankles fixed.
     """
     unknown = sorted(set(kinds) - set(KINDS))
     if unknown or not kinds:
@@ -308,9 +321,12 @@ def variety(
         facing = 0.0
         if kind == "walk-back":
             walk_speed, facing = rng.uniform(40.0, 110.0) * scale, math.pi
+        d = math.radians
+        walk_roll = dict(heel_strike=d(rng.uniform(5, 15)), heel_rise=d(rng.uniform(25, 45)), heel_off=rng.uniform(0.45, 0.65)) if foot_roll else {}
+        run_roll = dict(heel_strike=d(rng.uniform(0, 10)), heel_rise=d(rng.uniform(30, 55)), heel_off=rng.uniform(0.35, 0.55)) if foot_roll else {}
         for _ in range(20):  # steps the legs cannot reach are made quicker and shorter
-            walk_style = _walk_style(walk_speed / walk_cadence, walk_speed)
-            run_style = _run_style(run_speed / run_cadence, run_speed, flight)
+            walk_style = dataclasses.replace(_walk_style(walk_speed / walk_cadence, walk_speed), **walk_roll)
+            run_style = dataclasses.replace(_run_style(run_speed / run_cadence, run_speed, flight), **run_roll)
             try:
                 if kind == "walk-run":
                     clip = _generate(f"procedural-walk-run-{index:04d}", seconds, fps, height, walk_style, run_style,
@@ -331,7 +347,8 @@ def variety(
     return clips
 
 
-def write_set(folder, count: int, seed: int = 0, seconds: float = 8.0, fps: float = 60.0, kinds: tuple[str, ...] = DEFAULT_KINDS):
+def write_set(folder, count: int, seed: int = 0, seconds: float = 8.0, fps: float = 60.0, kinds: tuple[str, ...] = DEFAULT_KINDS,
+              foot_roll: bool = False):
     """:func:`variety` as a data folder rootmotion trains on: ``clips/NAME.bvh.gz``, a
     ``labels.csv`` (content: the clip's kind) and ``splits/`` with every clip in train."""
     import pathlib
@@ -342,7 +359,7 @@ def write_set(folder, count: int, seed: int = 0, seconds: float = 8.0, fps: floa
     (folder / "clips").mkdir(parents=True, exist_ok=True)
     (folder / "splits").mkdir(exist_ok=True)
     names = []
-    for clip in variety(count, seed, seconds, fps, kinds):
+    for clip in variety(count, seed, seconds, fps, kinds, foot_roll):
         clip.motion.save(folder / "clips" / f"{clip.motion.name}.bvh.gz")
         names.append(f"clips/{clip.motion.name}.bvh.gz")
     contents = [name.split("/")[1].removeprefix("procedural-").rsplit("-", 1)[0] for name in names]
@@ -484,6 +501,9 @@ def _plan(
         "position": np.stack([position[:, 0], np.full(len(mid), ankle_height), position[:, 1]], axis=1),
         "yaw": heading + side * toe_out,
         "lift": style["lift"] * height,
+        "heel_strike": style["heel_strike"],
+        "heel_rise": style["heel_rise"],
+        "heel_off": style["heel_off"],
     }
 
 
@@ -520,14 +540,16 @@ def _left(heading: np.ndarray) -> np.ndarray:
 
 
 def _foot_track(t: np.ndarray, plan: dict[str, np.ndarray], side: int, offsets: np.ndarray) -> dict[str, np.ndarray]:
-    """One foot's ``ankle`` (T, 3), ``rotation`` (T, 4) and ``contact`` (T,): planted flat on a
-    footprint, or swinging to the next on a smooth lift (toes kept above the floor)."""
+    """One foot's ``ankle`` (T, 3), ``rotation`` (T, 4) and ``contact`` (T,): planted on a
+    footprint (flat, or rolling about its heel after touchdown and about its toes before
+    toe-off), or swinging to the next on a smooth lift (toes and heel kept above the floor).
+    ``contact`` is where the foot is planted flat, its ankle fixed."""
     ours = np.arange(side, len(plan["mid"]), 2)
     down = plan["mid"][ours] - plan["contact"][ours] / 2
     up = plan["mid"][ours] + plan["contact"][ours] / 2
     j = np.clip(np.searchsorted(down, t, side="right") - 1, 0, len(ours) - 2)
-    contact = t <= up[j]
-    u = np.where(contact, 0.0, (t - up[j]) / (down[j + 1] - up[j]))
+    planted = t <= up[j]
+    u = np.where(planted, 0.0, (t - up[j]) / (down[j + 1] - up[j]))
     u = np.clip(u, 0.0, 1.0)
     forward = u * u * (3 - 2 * u)
     bump = 4 * u * (1 - u)  # the foot leaves and lands with vertical speed, as after a toe-off push
@@ -539,8 +561,43 @@ def _foot_track(t: np.ndarray, plan: dict[str, np.ndarray], side: int, offsets: 
     # the toes drop at most toe * pitch below the ankle's lift: pitch <= 0.8 lift / toe keeps them up
     pitch = np.minimum(math.radians(25), 0.8 * plan["lift"][a] / toe) * bump * np.cos(np.pi * u)
     yaw = plan["yaw"][a] + forward * (plan["yaw"][b] - plan["yaw"][a])
-    rotation = quat.multiply(quat.about_axis("Y", yaw), quat.about_axis("X", pitch))
+
+    # the roll: in contact, down about the heel after touchdown and up about the toes before
+    # toe-off; in swing, from the toe-off pitch and ankle to the next touchdown's, as the foot moves
+    strike, rise, heel_off = plan["heel_strike"], plan["heel_rise"], plan["heel_off"]
+    c = np.clip((t - down[j]) / (up[j] - down[j]), 0.0, 1.0)
+    early = 1 - _smoothstep(c / 0.2)  # flat a fifth of the way into the contact
+    late = np.clip((c - heel_off[a]) / np.maximum(1 - heel_off[a], 1e-6), 0.0, 1.0) ** 2
+    roll_planted = rise[a] * late - strike[a] * early
+    roll = np.where(planted, roll_planted, (1 - forward) * rise[a] - forward * strike[b])
+    offset = np.where(
+        planted[:, None],
+        _roll_offset(roll_planted, yaw, offsets),
+        (1 - forward)[:, None] * _roll_offset(rise[a], yaw, offsets) + forward[:, None] * _roll_offset(-strike[b], yaw, offsets),
+    )
+    ankle = ankle + offset
+    rotation = quat.multiply(quat.about_axis("Y", yaw), quat.about_axis("X", pitch + roll))
+    lowest = np.minimum(*(quat.rotate(rotation, point)[:, 1] for point in _foot_points(offsets)))
+    floor = plan["position"][a, 1] + _foot_points(offsets)[0][1]
+    ankle[:, 1] = np.where(planted, ankle[:, 1], np.maximum(ankle[:, 1], floor - lowest))
+    contact = planted & (roll_planted == 0)
     return {"ankle": ankle, "rotation": rotation, "contact": contact, "yaw": yaw}
+
+
+def _foot_points(offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The toes and the heel (on the floor under the ankle, a little behind it), from the left ankle, at rest."""
+    toes = offsets[_J["Toes_L"]]
+    return toes, np.array([0.0, toes[1], -0.3 * toes[2]])
+
+
+def _roll_offset(pitch: np.ndarray, yaw: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(T, 3) how far the ankle moves from its flat footprint when the foot pitches by
+    ``pitch`` (heel up when positive) about the toes, or (toes up) about the heel."""
+    toes, heel = _foot_points(offsets)
+    pitch = np.broadcast_to(pitch, yaw.shape)
+    pivot = np.where((pitch > 0)[:, None], toes, heel)
+    turned = quat.about_axis("Y", yaw)
+    return quat.rotate(turned, pivot) - quat.rotate(quat.multiply(turned, quat.about_axis("X", pitch)), pivot)
 
 
 def _height_limit(foot: dict, hips_xz: np.ndarray, hips_rotation: np.ndarray, hip_offset: np.ndarray, reach: float) -> np.ndarray:
