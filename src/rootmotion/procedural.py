@@ -24,7 +24,10 @@ of constant curvature; footprint k has its mid-stance at time m_k, when the hips
 it. Each foot stays flat with its ankle fixed for its whole contact (``duty`` steps long,
 centred on mid-stance): 1.1 steps in a walk (10 % double support per step; real walking has
 about 20 %, but a foot that is planted flat, with no heel or toe roll, cannot sweep that
-far without a deep crouch) and 1 - ``flight_fraction`` steps in a run. Swing feet move from
+far without a deep crouch) and 1 - ``flight_fraction`` steps in a run. A set drawn with
+``foot_roll`` rolls its planted feet instead, as captured feet do: down about the heel after
+touchdown, flat, then up about the toes before toe-off, so that the ankle moves on under the
+hips in late stance (``contacts`` then marks the flat part only). Swing feet move from
 one footprint to the next by a smoothstep forward and a parabolic lift (the foot leaves and
 lands with some vertical speed, as after a toe-off push; a lift starting at rest would
 lag behind the hips and force them lower), pitched so that the toes clear the floor. The hips follow the path at the gait speed, sway towards the
