@@ -15,7 +15,7 @@ rootmotion train --config configs/default.toml --out runs/default               
 rootmotion fit-blend runs/default/best.pt --data hdm05 cmu-salsa
 rootmotion fit-contacts runs/default/best.pt --data bandai-namco hdm05 cmu-salsa            # for --unfamiliar
 rootmotion fit-blend runs/default/best.pt --unfamiliar --network-error 1.0 --data bandai-namco hdm05 cmu-salsa
-ship() { python -m rootmotion.pretrained.ship runs/default --name default --data bandai-namco hdm05 cmu-salsa cmu --fusion-from hdm05 cmu-salsa "$@"; }
+ship() { python -m rootmotion.pretrained.ship runs/default --name default --data bandai-namco hdm05 cmu-salsa cmu "$@"; }
 ship
 rootmotion generalisation default --compare open=open --out reports/generalisation.md
 ship --weights src/rootmotion/pretrained/default.pt --generalisation reports/generalisation.md

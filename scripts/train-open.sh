@@ -12,7 +12,7 @@ rootmotion train --config configs/open-finetune.toml --out runs/open2      # sta
 # the fusion on the captured sets only: on its procedural clips the network is nearly exact, and a fusion fitted there trusts it
 rootmotion fit-blend runs/open2/best.pt --data hdm05 cmu-train
 ship() { python -m rootmotion.pretrained.ship runs/open2 --name open --data runs/procedural runs/procedural-back hdm05 cmu-train cmu \
-    --test-data bandai-namco --floor-from hdm05 cmu-train --fusion-from hdm05 cmu-train "$@"; }
+    --test-data bandai-namco --floor-from hdm05 cmu-train "$@"; }
 ship  # the floor of the captured sets (procedural toes stand on the floor itself)
 rootmotion generalisation default --compare open=open --out reports/generalisation.md
 ship --weights src/rootmotion/pretrained/open.pt --generalisation reports/generalisation.md

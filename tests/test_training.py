@@ -226,7 +226,8 @@ def test_ship_writes_weights_and_a_model_card(tiny_dataset, tmp_path):
 
 def test_the_card_names_the_sets_its_fusion_was_fitted_on(tiny_dataset, tmp_path):
     """Both shipped models' fusions are fitted on some of their training sets only (where their
-    network errs): the card says which (ship's fusion_from), and the training sets where not told."""
+    network errs): fit_blend records which in the checkpoint, and the card says them; a fusion
+    that records none is said to be fitted on the training sets."""
     from rootmotion.models.estimator import load_estimator
     from rootmotion.pretrained.ship import ship
     from rootmotion.training.blend import fit_blend
@@ -236,9 +237,13 @@ def test_the_card_names_the_sets_its_fusion_was_fitted_on(tiny_dataset, tmp_path
     estimator.blend = fit_blend(estimator, [str(tiny_dataset)], epochs=2)
     fused = tmp_path / "fused.pt"
     torch.save(estimator.checkpoint(), fused)
-    for fusion_from, said in ((["runs/captured", str(tiny_dataset)], f"on the train splits of captured, {tiny_dataset.name}, each set alike"),
-                              (None, "on the training sets' train splits, each set alike")):
-        shipped = ship(run, [str(tiny_dataset)], tmp_path / "open.pt", name="open", weights=fused, fusion_from=fusion_from)
+    assert load_estimator(fused).blend.fitted_on == [tiny_dataset.name]
+    estimator.blend.fitted_on = None
+    unrecorded = tmp_path / "unrecorded.pt"
+    torch.save(estimator.checkpoint(), unrecorded)
+    for weights, said in ((fused, f"on the train splits of {tiny_dataset.name}, each set alike"),
+                          (unrecorded, "on the training sets' train splits, each set alike")):
+        shipped = ship(run, [str(tiny_dataset)], tmp_path / "open.pt", name="open", weights=weights)
         card = shipped.with_name("OPEN_MODEL_CARD.md").read_text()
         assert "- Fusion: " in card and said in card
 

@@ -16,6 +16,8 @@ the paper's.
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 from torch import Tensor, nn
 
@@ -38,9 +40,10 @@ class StepBlend(nn.Module):
     -> (..., S) weights in [0, 1]: the stance foot's share of each step, the mean of
     ``members`` small networks fitted alike from other seeds (one alone moved HDM05's MSE by
     10 %). Each one's first layer reads ``kernel`` steps centred on the step (1: that step
-    alone, a perceptron), the rest that step's own."""
+    alone, a perceptron), the rest that step's own. ``fitted_on``: the names of the sets it was
+    fitted on, kept for the model card."""
 
-    def __init__(self, features: int, hidden: int = 32, members: int = 1, kernel: int = 1):
+    def __init__(self, features: int, hidden: int = 32, members: int = 1, kernel: int = 1, fitted_on: list[str] | None = None):
         super().__init__()
         if kernel < 1 or kernel % 2 == 0:
             raise ValueError(f"the blend's kernel must be a positive odd number of steps, got {kernel}")
@@ -48,7 +51,7 @@ class StepBlend(nn.Module):
         self.members = nn.ModuleList(
             nn.Sequential(first(), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, 1))
             for _ in range(members))
-        self.hidden, self.kernel = hidden, kernel
+        self.hidden, self.kernel, self.fitted_on = hidden, kernel, list(fitted_on) if fitted_on else None
         self.register_buffer("mean", torch.zeros(features))
         self.register_buffer("std", torch.ones(features))
 
@@ -58,6 +61,6 @@ class StepBlend(nn.Module):
     def forward(self, features: Tensor) -> Tensor:
         return torch.stack([self.member(index, features) for index in range(len(self.members))]).mean(dim=0)
 
-    def config(self) -> dict[str, int]:
+    def config(self) -> dict[str, Any]:
         return {"features": int(self.mean.numel()), "hidden": self.hidden, "members": len(self.members),
-                **({"kernel": self.kernel} if self.kernel > 1 else {})}
+                **({"kernel": self.kernel} if self.kernel > 1 else {}), **({"fitted_on": self.fitted_on} if self.fitted_on else {})}

@@ -100,10 +100,13 @@ SETTINGS = ("init_from", "epochs", "minutes", "batch_size", "lr", "lr_schedule",
 
 def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str, Any]], whole: list[dict[str, Any]],
                demo: dict[str, dict], data: list[str], generalisation: str = "", name: str = "default",
-               test_data: list[str] | None = None, fusion_from: list[str] | None = None) -> str:
+               test_data: list[str] | None = None) -> str:
     config = json.loads((run / "config.json").read_text())
     summary = json.loads((run / "summary.json").read_text())
     description = estimator.description()
+    def fitted_on(blend) -> str:
+        return f"the train splits of {', '.join(blend.fitted_on)}" if blend.fitted_on else "the training sets' train splits"
+
     demo_rows = [f"| {clip} | {name} | {m['mse_cm2']:,.1f} | {m['horizontal_error_cm']:.1f} | {m['vertical_error_cm']:.1f} | "
                  f"{m['jitter_m_s3']:,.0f} | {m['foot_sliding_cm']:.3f} |" for clip, rows in demo.items() for name, m in rows.items()]
     return "\n".join([
@@ -126,12 +129,12 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
            f"each reading {estimator.blend.config().get('kernel', 1)} steps around the step, "
            "`rootmotion/models/blend.py`), fitted after the network "
            "by `rootmotion fit-blend` on "
-           + (f"the train splits of {', '.join(pathlib.Path(spec).name for spec in fusion_from)}" if fusion_from else "the training sets' train splits")
-           + ", each set alike."]
+           + fitted_on(estimator.blend) + ", each set alike."]
           if estimator.blend is not None else []),
         *(["- For unfamiliar content (`--unfamiliar`): contacts read from the feet alone (`rootmotion/models/footcontacts.py`, "
            "fitted by `rootmotion fit-contacts` on the training sets' train splits) and a second fusion that reads them, fitted by "
-           "`rootmotion fit-blend --unfamiliar` on the network's paths given a made-up drift, so that it leans on the stance foot."]
+           "`rootmotion fit-blend --unfamiliar` on the network's paths given a made-up drift, so that it leans on the stance foot, "
+           f"on {fitted_on(estimator.unfamiliar_blend)}."]
           if getattr(estimator, "fuses_unfamiliar", False) else []),
         "",
         "## How it was trained",
@@ -202,15 +205,13 @@ def relative_files(files: list[pathlib.Path], data: list[str]) -> list[str]:
 
 def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Path | None = None, name: str = "default",
          generalisation: str | pathlib.Path | None = None, test_data: list[str] | None = None,
-         weights: str | pathlib.Path | None = None, floor_from: list[str] | None = None,
-         fusion_from: list[str] | None = None) -> pathlib.Path:
+         weights: str | pathlib.Path | None = None, floor_from: list[str] | None = None) -> pathlib.Path:
     """The run shipped as model ``name`` (:data:`SHIPPED`), at ``out`` (default: in the
     package), its card beside it. ``weights``: a checkpoint to ship instead of the run's own
     (the shipped one, to remake its card and record its data; ``run`` then gives only the
     settings and the log). ``floor_from``: the training sets whose floor the model keeps
     (default: all it was trained on; procedural clips stand their toe joints on the floor,
-    which no captured rig does, so the open model keeps its captured sets' floor). ``fusion_from``:
-    the sets its learned fusion was fitted on, for the card (default: its training sets)."""
+    which no captured rig does, so the open model keeps its captured sets' floor)."""
     run = pathlib.Path(run)
     data = data or ["bandai-namco"]
     out = pathlib.Path(out) if out is not None else SHIPPED[name].path()
@@ -245,8 +246,7 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Pa
     buffer = io.BytesIO()
     torch.save({**estimator.checkpoint(), "chosen": chosen}, buffer)
     atomic_write(out, buffer.getvalue())
-    atomic_write_text(out.with_name(SHIPPED[name].card), model_card(run, estimator, chosen, results, whole, demo, data, report, name, test_data,
-                                                                     fusion_from))
+    atomic_write_text(out.with_name(SHIPPED[name].card), model_card(run, estimator, chosen, results, whole, demo, data, report, name, test_data))
     return out
 
 
@@ -259,9 +259,8 @@ def main() -> None:
     parser.add_argument("--generalisation", help="the report of rootmotion generalisation on this run, for the card")
     parser.add_argument("--weights", help="ship this checkpoint instead of the run's (to remake a shipped model's card)")
     parser.add_argument("--floor-from", nargs="+", help="the training sets whose floor the model keeps (default: all of --data)")
-    parser.add_argument("--fusion-from", nargs="+", help="the sets its learned fusion was fitted on, for the card (default: its training sets)")
     args = parser.parse_args()
-    print(ship(args.run, args.data, None, args.name, args.generalisation, args.test_data, args.weights, args.floor_from, args.fusion_from))
+    print(ship(args.run, args.data, None, args.name, args.generalisation, args.test_data, args.weights, args.floor_from))
 
 
 if __name__ == "__main__":

@@ -13,6 +13,8 @@ How the chunks, the kernel and the seeds were chosen: ``docs/measurements.md``, 
 
 from __future__ import annotations
 
+import pathlib
+
 import numpy as np
 import torch
 
@@ -99,7 +101,7 @@ def fit_blend(estimator, data: list[str], split: str = "train", clips_per_set: i
                                         for i in range(4))
     weights = torch.cat([torch.full((len(chunks),), 1.0 / len(chunks)) for chunks in per_set])
     weights /= weights.mean()  # every set alike
-    blend = StepBlend(STEP_FEATURES, hidden, members, kernel)
+    blend = StepBlend(STEP_FEATURES, hidden, members, kernel, fitted_on=[pathlib.Path(spec).name for spec in data])
     length, margin = truth.shape[1], kernel // 2
     flat = features[:, margin:margin + length].reshape(-1, STEP_FEATURES)
     blend.mean.copy_(flat.mean(dim=0))
