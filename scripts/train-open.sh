@@ -11,6 +11,9 @@ rootmotion train --config configs/open.toml --out runs/open                # sta
 rootmotion train --config configs/open-finetune.toml --out runs/open2      # stage 2: continued, backward walks added
 # the fusion on the captured sets only: on its procedural clips the network is nearly exact, and a fusion fitted there trusts it
 rootmotion fit-blend runs/open2/best.pt --data hdm05 cmu-train
+# its travel calibrated on validation capture: CMU's walks and runs (a studio it never saw, where it travels short) and HDM05's
+# actor mm (a studio it saw, where it does not)
+rootmotion fit-travel runs/open2/best.pt --data cmu hdm05
 ship() { python -m rootmotion.pretrained.ship runs/open2 --name open --data runs/procedural runs/procedural-back hdm05 cmu-train cmu \
     --test-data bandai-namco --floor-from hdm05 cmu-train "$@"; }
 ship  # the floor of the captured sets (procedural toes stand on the floor itself)

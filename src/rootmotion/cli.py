@@ -254,6 +254,18 @@ def _fit_blend(args: argparse.Namespace) -> int:
                      "the learned fusion for unfamiliar content" if args.unfamiliar else "the learned fusion", fit)
 
 
+def _fit_travel(args: argparse.Namespace) -> int:
+    from .training.travel import fit_travel_gain
+
+    def fit(estimator):
+        found = fit_travel_gain(estimator, args.data, split=args.split)
+        if found is None:
+            print("no gain on the grid beats none: the model's travel is left as it is")
+        return found
+
+    return _fit_part(args, "travel_gain", "its travel calibration", fit)
+
+
 def _fit_contacts(args: argparse.Namespace) -> int:
     from .training.contacts import fit_foot_contacts
 
@@ -731,6 +743,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_fit_arguments(feet, "them", clips=300, seed=0)
     feet.add_argument("--epochs", type=_Ranged(int, 1, 10_000), default=10, metavar="N", help="passes over the clips (default 10)")
     feet.set_defaults(run=_fit_contacts)
+    travel = commands.add_parser("fit-travel", help="fit a trained model's travel calibration on validation capture (ours): "
+                                 "its network's steps scaled by its own speed where they meet the stance foot's")
+    travel.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a model with contact outputs and its fusion (fit-blend first)")
+    travel.add_argument("--data", nargs="+", required=True, metavar="SPEC",
+                        help="sets to fit on, each counting alike: capture from studios the network never saw, and some it saw")
+    travel.add_argument("--split", default="val", help="their split (default val)")
+    travel.add_argument("--out", metavar="CHECKPOINT", help="where to write the model with it (default: over the input)")
+    travel.set_defaults(run=_fit_travel)
     report = commands.add_parser("generalisation", help="a model on every validation set (Bandai-Namco, HDM05, CMU) against the stance-foot solver")
     report.add_argument("model", nargs="?", default="default", metavar="RUN_OR_CHECKPOINT", help="a run, checkpoint or shipped model (default, open)")
     report.add_argument("--compare", nargs="+", metavar="LABEL=CHECKPOINT", help="other models in the same tables")

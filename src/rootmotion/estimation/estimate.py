@@ -29,6 +29,7 @@ from .contacts import (plant_feet, plant_on_contacts, stance_confidence, stance_
 from .options import PRECISIONS, EstimateOptions, JointMap, options_from
 from .rootbone import to_root_motion
 from .stitch import body_jitter, default_hop, jitter_stride, smooth_like_body, smooth_trajectory, stitch_windows
+from .travel import calibrated_travel
 
 DEFAULT_MODEL = "default"
 
@@ -285,13 +286,17 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
     # the leg scales the floor, the learned fusion's features or the rule's speeds
     stride = jitter_stride(estimator.fps, clip_fps)
     checked = checked_joints(estimator) if options.checks else None
-    passed = network_pass(features, estimator, options, with_leg=plant and (in_legs is not None or blend is not None or not from_contacts),
+    travel = getattr(estimator, "travel_gain", None) if options.travel else None
+    passed = network_pass(features, estimator, options,
+                          with_leg=plant and (in_legs is not None or blend is not None or travel is not None or not from_contacts),
                           stride=stride, checked=checked)
     roots, foot_points = passed.roots, passed.feet
     plant = plant and len(roots) > 1  # a single frame has no step to hold
     if plant and from_contacts:
         stance = (stance_confidence(foot_points, passed.contacts) if blend is None
                   else learned_stance(blend, passed, estimator.fps, options.fallback))
+        if travel is not None:  # the network's steps calibrated where they meet the stance foot's
+            roots = calibrated_travel(roots, estimator.fps, passed.leg, travel["slope"], travel["largest"])
         roots = plant_on_contacts(roots, foot_points, estimator.fps, passed.contacts, None if in_legs is None else in_legs * passed.leg, stance)
         if options.ground == "stance":
             from .ground import held_in_3d

@@ -31,7 +31,8 @@ class EstimateOptions:
     model's ``unfamiliar_blend``). ``fallback``: with the learned fusion, take more of the stance foot's step where the
     fusion is unsure of it (:mod:`.fallback`; True: by its usual signals, or a tuple of
     the signals' names). ``flight``: where no foot is down, the root on the parabola under
-    g and at constant horizontal speed (:mod:`.flight`).
+    g and at constant horizontal speed (:mod:`.flight`). ``travel``: the network's steps scaled
+    by the model's travel calibration where it has one (:mod:`.travel`; False: as the network gives them).
     ``ground``: where those planted feet stand, "flat" (on the floor the model's training
     data stood on; a model that kept none: as "network"), "network" (at the level the network
     puts them: stairs and slopes) or "stance" (the stance foot held in 3D, its height kept
@@ -62,6 +63,7 @@ class EstimateOptions:
     fallback: bool | tuple[str, ...] = False
     unfamiliar: bool = False
     flight: bool = True
+    travel: bool = True
     ground: str = "flat"
     floor: float | None = None
     joint_map: JointMap = None

@@ -48,6 +48,7 @@ class RootEstimator(nn.Module):
         blend: dict[str, int] | None = None,
         foot_contacts: dict[str, int] | None = None,
         unfamiliar_blend: dict[str, int] | None = None,
+        travel_gain: dict[str, Any] | None = None,
         training_data: dict[str, list[str]] | None = None,
     ):
         super().__init__()
@@ -66,6 +67,9 @@ class RootEstimator(nn.Module):
         # fusion that reads them, fitted on the network's paths given a made-up drift (rootmotion.training.blend)
         self.foot_contacts = None if foot_contacts is None else FootContacts(**foot_contacts)
         self.unfamiliar_blend = None if unfamiliar_blend is None else StepBlend(**unfamiliar_blend)
+        # ours: the network's travel calibrated to other studios' capture ({"slope", "largest", "fitted_on"},
+        # rootmotion.estimation.travel), fitted by rootmotion.training.travel; None: left as it is
+        self.travel_gain = travel_gain
         self.model_name = model_name
         self.model = build(model_name, **model_config)
         self.joint_names = list(joint_names)
@@ -153,6 +157,7 @@ class RootEstimator(nn.Module):
             **({"blend": self.blend.config()} if self.blend is not None else {}),
             **({"foot_contacts": self.foot_contacts.config()} if self.foot_contacts is not None else {}),
             **({"unfamiliar_blend": self.unfamiliar_blend.config()} if self.unfamiliar_blend is not None else {}),
+            **({"travel_gain": self.travel_gain} if self.travel_gain else {}),
             **({"training_data": self.training_data} if self.training_data else {}),
         }
 
