@@ -17,6 +17,7 @@ import torch
 
 from ..errors import InputError
 from ..features import HORIZONTAL, FeatureLayout, motion_features
+from ..features.contacts import feet_end_at_ankles
 from ..features.layout import root_children
 from ..features.rigs import match_to_rig, matched_features, reads_positions_only
 from ..kinematics import quaternions as quat
@@ -295,6 +296,9 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
     if plant and from_contacts:
         stance = (stance_confidence(foot_points, passed.contacts) if blend is None
                   else learned_stance(blend, passed, estimator.fps, options.fallback))
+        ankle = getattr(estimator, "ankle_floor_in_legs", None)
+        if in_legs is not None and ankle is not None and feet_end_at_ankles(foot_points, passed.leg):
+            in_legs = ankle  # a rig without toes stands on its ankles
         if travel is not None:  # the network's steps calibrated where they meet the stance foot's
             roots = calibrated_travel(roots, estimator.fps, passed.leg, travel["slope"], travel["largest"])
         roots = plant_on_contacts(roots, foot_points, estimator.fps, passed.contacts, None if in_legs is None else in_legs * passed.leg, stance)

@@ -38,7 +38,7 @@ from typing import Any
 from ..datasets import WindowDataset, preprocess, resolve
 from ..features.rigs import rig_of
 from ..formats import atomic_write_text
-from ..models.baselines import KinematicBaseline
+from ..models.baselines import KinematicBaseline, model_floor
 from .evaluate import contact_scores, evaluate, load_any
 
 SETS = (
@@ -100,7 +100,7 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
             "earlier default (rule, 1-frame Gaussian)": evaluate(estimator, windows, whole_clips=True, contacts=False, smoothing=1.0),
             "stance-foot solver": evaluate(solver, windows, whole_clips=True),
             **({"stance-foot solver at the model's floor": evaluate(
-                KinematicBaseline.fit(clips, estimator.window, estimator.floor_in_legs), windows, whole_clips=True)}
+                KinematicBaseline.fit(clips, estimator.window, model_floor(estimator, clips)), windows, whole_clips=True)}
                if estimator.floor_in_legs is not None else {}),
             **{label: evaluate(other, _windows(files, other, progress), whole_clips=True) for label, other in compared.items()},
         }

@@ -140,6 +140,22 @@ def contact_cues(feet: np.ndarray, leg, fps: float) -> np.ndarray:
 TIE_CM = 1e-3  # foot points this close in height stand level: the first of them is the stance point
 
 
+ANKLE_ENDED_GAP = 0.01  # legs: foot points closer than this (the median over frames) are one point
+
+
+def feet_end_at_ankles(feet: np.ndarray, leg: float) -> bool:
+    """Whether the foot points ``feet`` (T, F, 3) of a clip put on a model's rig coincide in
+    pairs: a rig without toe joints (CMU's Daz rig), whose toes were matched onto its ankles,
+    so that its lowest foot point, the ankle, stands well above the floor where a toe would
+    touch it (docs/measurements.md, "The floor of a rig without toes")."""
+    feet = np.asarray(feet)[:: max(len(feet) // 2000, 1)]
+    if feet.shape[1] < 2 or not len(feet):
+        return False
+    gaps = np.linalg.norm(feet[:, :, None] - feet[:, None, :], axis=-1)
+    gaps[:, np.arange(feet.shape[1]), np.arange(feet.shape[1])] = np.inf
+    return float(np.median(gaps.min(axis=(1, 2)))) < ANKLE_ENDED_GAP * leg
+
+
 def stance_points(feet):
     """(..., T-1) the stance point of each step t -> t+1 among the foot points ``feet``
     (..., T, F, 3; relative to the root or in the world, in cm): the lowest over both frames,

@@ -18,7 +18,7 @@ import torch
 from torch import Tensor, nn
 
 from ..features import FeatureLayout
-from ..features.contacts import stance_points
+from ..features.contacts import feet_end_at_ankles, stance_points
 
 
 class Baseline(nn.Module):
@@ -58,25 +58,59 @@ class StaticBaseline(Baseline):
         return roots
 
 
-def floor_height(clips) -> float:
-    """cm: the median over the clips' frames of their lowest foot point's height, where a
-    rig's feet stand on its floor (the stance-foot solver's one number)."""
-    feet = FeatureLayout.of(clips.joint_names).foot_positions(clips.features)
-    return float(np.median((feet[:, :, 1] + clips.root_positions[:, 1:2]).min(axis=1)))
+def floor_height(clips, frames: np.ndarray | None = None) -> float:
+    """cm: the median over the clips' frames (those of the boolean mask ``frames``, or all) of
+    their lowest foot point's height, where a rig's feet stand on its floor (the stance-foot
+    solver's one number)."""
+    features, roots = (clips.features, clips.root_positions) if frames is None else (clips.features[frames], clips.root_positions[frames])
+    feet = FeatureLayout.of(clips.joint_names).foot_positions(features)
+    return float(np.median((feet[:, :, 1] + roots[:, 1:2]).min(axis=1)))
 
 
-def median_leg(clips) -> float:
+def median_leg(clips, frames: np.ndarray | None = None) -> float:
     """cm: the clips' median leg length (hip to ankle, the unit of the networks' answers,
-    :mod:`rootmotion.features.representations`), over their first 100,000 frames."""
+    :mod:`rootmotion.features.representations`), over their first 100,000 frames (of the mask ``frames``)."""
     layout = FeatureLayout.of(clips.joint_names, clips.parents)
-    return float(np.median(layout.leg_length(clips.features[:100_000, None])))  # each frame a window
+    features = clips.features if frames is None else clips.features[frames]
+    return float(np.median(layout.leg_length(features[:100_000, None])))  # each frame a window
 
 
-def floor_in_legs(clips) -> float:
+def floor_in_legs(clips, frames: np.ndarray | None = None) -> float:
     """:func:`floor_height` in leg lengths: what a trained model keeps of its training
     data's floor, so that a smaller body's feet stand proportionally lower
     (:func:`rootmotion.estimation.contacts.plant_on_contacts`)."""
-    return floor_height(clips) / median_leg(clips)
+    return floor_height(clips, frames) / median_leg(clips, frames)
+
+
+def ankle_ended(clips) -> np.ndarray:
+    """(clips,) which clips' rigs end their feet at the ankles (:func:`~rootmotion.features.contacts.feet_end_at_ankles`)."""
+    layout = FeatureLayout.of(clips.joint_names, clips.parents)
+    found = []
+    for index in range(len(clips)):
+        features = clips.clip(index)[0][:2000]
+        found.append(feet_end_at_ankles(layout.foot_positions(features), float(np.median(layout.leg_length(features[:, None])))))
+    return np.array(found, dtype=bool)
+
+
+def floors_in_legs(clips) -> tuple[float, float | None]:
+    """:func:`floor_in_legs` of the clips whose rigs have toes (of all, where none has), and
+    of those whose feet end at the ankles (None where none does, or all do): the lowest foot
+    point of a rig without toes is its ankle, which stands higher (CMU's Daz rig: 0.096 legs
+    against HDM05's toes at 0.039)."""
+    ended = ankle_ended(clips)
+    per_frame = np.repeat(ended, clips.lengths())
+    if ended.all() or not ended.any():
+        return floor_in_legs(clips), None
+    return floor_in_legs(clips, ~per_frame), floor_in_legs(clips, per_frame)
+
+
+def model_floor(estimator, clips) -> float | None:
+    """The floor (in legs) that ``estimator`` puts ``clips``' planted feet on: its ankle floor
+    where their rig ends its feet at the ankles and it keeps one, else its floor."""
+    ankle = getattr(estimator, "ankle_floor_in_legs", None)
+    if ankle is not None and len(clips) and ankle_ended(clips)[0]:
+        return ankle
+    return estimator.floor_in_legs
 
 
 class KinematicBaseline(Baseline):

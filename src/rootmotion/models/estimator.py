@@ -45,6 +45,7 @@ class RootEstimator(nn.Module):
         contact_points: list[int] | None = None,
         licence: str | None = None,
         floor_in_legs: float | None = None,
+        ankle_floor_in_legs: float | None = None,
         blend: dict[str, int] | None = None,
         foot_contacts: dict[str, int] | None = None,
         unfamiliar_blend: dict[str, int] | None = None,
@@ -59,6 +60,9 @@ class RootEstimator(nn.Module):
         # ours: where the training data's feet stood, in leg lengths (models.baselines.floor_in_legs),
         # the floor that planted feet are put on (rootmotion.estimation.contacts.plant_on_contacts)
         self.floor_in_legs = None if floor_in_legs is None else float(floor_in_legs)
+        # ours: the same for rigs whose feet end at the ankles (no toe joints: their lowest foot point
+        # stands higher, models.baselines.floors_in_legs); None: the one floor for every rig
+        self.ankle_floor_in_legs = None if ankle_floor_in_legs is None else float(ankle_floor_in_legs)
         # ours: the learned fusion of the stance foot's steps with the network's (rootmotion.models.blend),
         # fitted after the network (rootmotion.training.blend); None: the contact rule's confidence
         self.blend = None if blend is None else StepBlend(**blend)
@@ -154,6 +158,7 @@ class RootEstimator(nn.Module):
             **({"contact_points": self.contact_points} if self.contact_points else {}),
             **({"licence": self.licence} if self.licence else {}),
             **({"floor_in_legs": self.floor_in_legs} if self.floor_in_legs is not None else {}),
+            **({"ankle_floor_in_legs": self.ankle_floor_in_legs} if self.ankle_floor_in_legs is not None else {}),
             **({"blend": self.blend.config()} if self.blend is not None else {}),
             **({"foot_contacts": self.foot_contacts.config()} if self.foot_contacts is not None else {}),
             **({"unfamiliar_blend": self.unfamiliar_blend.config()} if self.unfamiliar_blend is not None else {}),

@@ -27,7 +27,7 @@ from ..datasets import WindowDataset, preprocess, resolve
 from ..datasets.sources import NAMED, find_named
 from ..evaluation import evaluate, format_content_table, format_table
 from ..formats import atomic_write, atomic_write_text
-from ..models.baselines import KinematicBaseline, floor_in_legs
+from ..models.baselines import KinematicBaseline, floors_in_legs
 from ..models.estimator import load_estimator
 from . import SHIPPED
 
@@ -122,7 +122,9 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
         "other rigs are matched by structure when the representation uses positions only.",
         f"- Frame rate {estimator.fps:g} fps (clips are resampled to it and back), windows of {estimator.window} frames.",
         *([f"- Floor: where a foot is down, its lowest point stands {estimator.floor_in_legs:.4f} leg lengths (hip to ankle) up, "
-           "as its training data's did (the median over their frames); `--ground network` puts it where the network does instead."]
+           + (f"or {estimator.ankle_floor_in_legs:.4f} on a rig whose feet end at the ankles (no toe joints), "
+              if getattr(estimator, "ankle_floor_in_legs", None) is not None else "")
+           + "as its training data's did (the median over their frames); `--ground network` puts it where the network does instead."]
           if estimator.floor_in_legs is not None else []),
         *(["- Fusion: each step's share of the stance foot against the network's own comes from a learned fusion "
            f"(the mean of {estimator.blend.config()['members']} small networks of {estimator.blend.config()['hidden']} units, "
@@ -237,9 +239,9 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Pa
     training = preprocess(resolve(data, "train"), estimator.fps, rig=rig)
     kinematic = KinematicBaseline.fit(training, estimator.window)
     if floor_from:
-        estimator.floor_in_legs = floor_in_legs(preprocess(resolve(floor_from, "train"), estimator.fps, rig=rig))
-    elif estimator.floor_in_legs is None:  # a run from before training kept it
-        estimator.floor_in_legs = floor_in_legs(training)
+        estimator.floor_in_legs, estimator.ankle_floor_in_legs = floors_in_legs(preprocess(resolve(floor_from, "train"), estimator.fps, rig=rig))
+    else:  # the training data's, also for a run from before training kept them
+        estimator.floor_in_legs, estimator.ankle_floor_in_legs = floors_in_legs(training)
     results, whole = [], []
     for label, candidate in ((f"{name} model", estimator), ("kinematic baseline", kinematic)):
         for scores, whole_clips in ((results, False), (whole, True)):

@@ -46,7 +46,7 @@ from ..features.skeletons import body_segments
 from ..features.representations import make_representation
 from ..formats import atomic_write, atomic_write_text
 from ..models import count_parameters
-from ..models.baselines import floor_in_legs
+from ..models.baselines import floors_in_legs
 from ..models.estimator import RootEstimator, check_skeleton, load_estimator
 from ..pretrained import SHIPPED, model_path
 from .config import FIXED_ON_RESUME, TrainConfig, learning_rate
@@ -515,7 +515,7 @@ def train(config: TrainConfig, resume: bool = False, progress: bool = True) -> p
         estimator = new_estimator(config, train_set, segments).to(device)
     if config.contact_weight and not estimator.contact_points:
         estimator = estimator.with_contacts([j + 1 for j in layout.feet]).to(device)
-    estimator.floor_in_legs = floor_in_legs(train_set.clips)  # the floor its answers stand on
+    estimator.floor_in_legs, estimator.ankle_floor_in_legs = floors_in_legs(train_set.clips)  # the floors its answers stand on
     objective = Objective(config, layout)
     optimizer = torch.optim.Adam(estimator.parameters(), lr=config.lr, betas=config.betas)
 
