@@ -216,9 +216,10 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Pa
     """The run shipped as model ``name`` (:data:`SHIPPED`), at ``out`` (default: in the
     package), its card beside it. ``weights``: a checkpoint to ship instead of the run's own
     (the shipped one, to remake its card and record its data; ``run`` then gives only the
-    settings and the log). ``floor_from``: the training sets whose floor the model keeps
-    (default: all it was trained on; procedural clips stand their toe joints on the floor,
-    which no captured rig does, so the open model keeps its captured sets' floor)."""
+    settings and the log). ``floor_from``: the training sets whose floors the model keeps, one
+    for rigs with toes and one for rigs whose feet end at the ankles (:func:`floors_in_legs`;
+    default: those it kept from training; procedural clips stand their toe joints on the floor,
+    which no captured rig does, so the open model keeps its captured sets' floors)."""
     run = pathlib.Path(run)
     data = data or ["bandai-namco"]
     out = pathlib.Path(out) if out is not None else SHIPPED[name].path()
@@ -240,7 +241,7 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Pa
     kinematic = KinematicBaseline.fit(training, estimator.window)
     if floor_from:
         estimator.floor_in_legs, estimator.ankle_floor_in_legs = floors_in_legs(preprocess(resolve(floor_from, "train"), estimator.fps, rig=rig))
-    else:  # the training data's, also for a run from before training kept them
+    elif estimator.floor_in_legs is None:  # a run from before training kept them
         estimator.floor_in_legs, estimator.ankle_floor_in_legs = floors_in_legs(training)
     results, whole = [], []
     for label, candidate in ((f"{name} model", estimator), ("kinematic baseline", kinematic)):
