@@ -747,7 +747,7 @@ def build_parser() -> argparse.ArgumentParser:
                                  "its network's steps scaled by its own speed where they meet the stance foot's")
     travel.add_argument("model", metavar="RUN_OR_CHECKPOINT", help="a model with contact outputs and its fusion (fit-blend first)")
     travel.add_argument("--data", nargs="+", required=True, metavar="SPEC",
-                        help="sets to fit on, each counting alike: capture from studios the network never saw, and some it saw")
+                        help="sets to fit on, each counting alike: capture unlike the network's training, and some like it")
     travel.add_argument("--split", default="val", help="their split (default val)")
     travel.add_argument("--out", metavar="CHECKPOINT", help="where to write the model with it (default: over the input)")
     travel.set_defaults(run=_fit_travel)

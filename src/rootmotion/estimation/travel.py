@@ -1,8 +1,8 @@
-"""The network's travel calibrated to capture from studios it never saw (ours).
+"""The network's travel calibrated to capture unlike its training (ours).
 
 A network trained where it is nearly exact (the open model on its procedural clips) travels
-short on other studios' capture, the more so the faster the body goes: walks by about a
-tenth, runs by a fifth to a quarter (``docs/measurements.md``, "The open model's travel").
+short on captured locomotion unlike its training, the more so the faster the body goes
+(``docs/measurements.md``, "The open model's travel").
 Its horizontal steps are scaled, where they enter the fusion with the stance foot, by
 ``min(1 + slope * v, largest)``, ``v`` its own speed in legs per second over half a second;
 the stance foot's steps, which are measured and not guessed, are left as they are. The two

@@ -140,7 +140,7 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
           if getattr(estimator, "fuses_unfamiliar", False) else []),
         *([f"- Travel: where the network's steps meet the stance foot's, they are scaled by min(1 + {estimator.travel_gain['slope']:g} v, "
            f"{estimator.travel_gain['largest']:g}), v the network's own speed in legs/s (`rootmotion/estimation/travel.py`): on capture "
-           "from studios it never saw it travels short, the more so the faster. Fitted by `rootmotion fit-travel` on "
+           "unlike its training it travels short, the more so the faster. Fitted by `rootmotion fit-travel` on "
            f"{', '.join(estimator.travel_gain.get('fitted_on', ['validation capture']))}, each set alike."]
           if getattr(estimator, "travel_gain", None) else []),
         "",

@@ -1,7 +1,7 @@
 """Fitting a trained model's travel calibration (:mod:`rootmotion.estimation.travel`), after
 its fusion: ours. A grid of the gain's two numbers, each scored by the whole-clip MSE it gives
 on every ``data`` set, relative to the set's MSE without it, every set alike; on validation
-capture of studios the network never saw, where it travels short, and of those it saw,
+capture unlike the network's training, where it travels short, and like it,
 where it does not, so that the gain is what both can bear."""
 
 from __future__ import annotations
