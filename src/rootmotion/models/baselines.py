@@ -95,8 +95,8 @@ def ankle_ended(clips) -> np.ndarray:
 def floors_in_legs(clips) -> tuple[float, float | None]:
     """:func:`floor_in_legs` of the clips whose rigs have toes (of all, where none has), and
     of those whose feet end at the ankles (None where none does, or all do): the lowest foot
-    point of a rig without toes is its ankle, which stands higher (CMU's Daz rig: 0.096 legs
-    against HDM05's toes at 0.039)."""
+    point of a rig without toes is its ankle, which stands higher (docs/measurements.md, "The
+    floor of a rig without toes")."""
     ended = ankle_ended(clips)
     per_frame = np.repeat(ended, clips.lengths())
     if ended.all() or not ended.any():
