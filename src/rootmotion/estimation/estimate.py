@@ -287,7 +287,7 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
     # the leg scales the floor, the learned fusion's features or the rule's speeds
     stride = jitter_stride(estimator.fps, clip_fps)
     checked = checked_joints(estimator) if options.checks else None
-    travel = getattr(estimator, "travel_gain", None) if options.travel else None
+    travel = estimator.travel_gain if options.travel else None
     passed = network_pass(features, estimator, options,
                           with_leg=plant and (in_legs is not None or blend is not None or travel is not None or not from_contacts),
                           stride=stride, checked=checked)
@@ -296,7 +296,7 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
     if plant and from_contacts:
         stance = (stance_confidence(foot_points, passed.contacts) if blend is None
                   else learned_stance(blend, passed, estimator.fps, options.fallback))
-        ankle = getattr(estimator, "ankle_floor_in_legs", None)
+        ankle = estimator.ankle_floor_in_legs
         if in_legs is not None and ankle is not None and feet_end_at_ankles(foot_points, passed.leg):
             in_legs = ankle  # a rig without toes stands on its ankles
         if travel is not None:  # the network's steps calibrated where they meet the stance foot's

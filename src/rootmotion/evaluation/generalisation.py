@@ -60,11 +60,17 @@ PER_CONTENT = ("fused, learned (default)", "for unfamiliar content (--unfamiliar
                "earlier default (rule, 1-frame Gaussian)")
 
 
-def _windows(files: list, estimator, progress: bool) -> WindowDataset:
-    """The set's windows as ``estimator`` reads them: each clip put onto its own rig, as
-    `rootmotion estimate` puts it (two models may match another studio's joints differently)."""
-    clips = preprocess(files, estimator.fps, progress=progress, rig=rig_of(estimator))
-    return WindowDataset(clips, estimator.window, 16)
+def windows_for(files: list, estimator, progress: bool = False) -> WindowDataset:
+    """The windows of ``files`` as ``estimator`` reads them, 16 frames apart: each clip put onto
+    its rig (:func:`~rootmotion.features.rigs.rig_of`), as `rootmotion estimate` puts it, at its
+    rate (two models may match another studio's joints differently)."""
+    return WindowDataset(preprocess(files, estimator.fps, progress=progress, rig=rig_of(estimator)), estimator.window, 16)
+
+
+def _reads_alike(one, other) -> bool:
+    """Whether two estimators read a set's clips the same: one rig, rate and window, so that
+    the windows prepared for one serve the other."""
+    return rig_of(one) == rig_of(other) and one.fps == other.fps and one.window == other.window
 
 
 def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, progress: bool = True) -> dict[str, Any]:
@@ -79,7 +85,7 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
         except (OSError, ValueError) as error:
             results[name] = {"missing": str(error)}
             continue
-        windows = _windows(files, estimator, progress)
+        windows = windows_for(files, estimator, progress)
         clips = windows.clips
         solver = KinematicBaseline.fit(clips, estimator.window)
         told = {"floor": solver.contact_height}
@@ -102,7 +108,8 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
             **({"stance-foot solver at the model's floor": evaluate(
                 KinematicBaseline.fit(clips, estimator.window, model_floor(estimator, clips)), windows, whole_clips=True)}
                if estimator.floor_in_legs is not None else {}),
-            **{label: evaluate(other, _windows(files, other, progress), whole_clips=True) for label, other in compared.items()},
+            **{label: evaluate(other, windows if _reads_alike(other, estimator) else windows_for(files, other, progress), whole_clips=True)
+               for label, other in compared.items()},
         }
         results[name] = {"clips": len(clips), "windows": len(windows), "rows": rows, "contacts": contact_scores(estimator, windows),
                          "compared": list(compared)}

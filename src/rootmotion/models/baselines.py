@@ -30,7 +30,7 @@ class Baseline(nn.Module):
     bone_lengths = offsets = contact_points = None
     smoothing: float | str = 0.0
     plants_feet = plants_from_contacts = False
-    floor_in_legs = blend = licence = None
+    floor_in_legs = ankle_floor_in_legs = travel_gain = blend = licence = None
 
     def forward(self, features: Tensor, mask: Tensor | None = None, with_contacts: bool = False):
         """Root positions (B, N, 3) in cm; ``with_contacts``: and None, a baseline's contacts."""
@@ -107,9 +107,8 @@ def floors_in_legs(clips) -> tuple[float, float | None]:
 def model_floor(estimator, clips) -> float | None:
     """The floor (in legs) that ``estimator`` puts ``clips``' planted feet on: its ankle floor
     where their rig ends its feet at the ankles and it keeps one, else its floor."""
-    ankle = getattr(estimator, "ankle_floor_in_legs", None)
-    if ankle is not None and len(clips) and ankle_ended(clips)[0]:
-        return ankle
+    if estimator.ankle_floor_in_legs is not None and len(clips) and ankle_ended(clips)[0]:
+        return estimator.ankle_floor_in_legs
     return estimator.floor_in_legs
 
 

@@ -24,6 +24,8 @@ class Estimator(Protocol):
     plants_feet: bool  # whether estimate() plants the feet by default (estimation.contacts)
     plants_from_contacts: bool  # whether it plants from its contact outputs, not the rule
     floor_in_legs: float | None  # where its training data's feet stood, in leg lengths; None: not known
+    ankle_floor_in_legs: float | None  # the same on rigs whose feet end at the ankles; None: floor_in_legs for every rig
+    travel_gain: dict[str, Any] | None  # its network's travel calibration (estimation.travel); None: none
     blend: Any  # the learned fusion of the stance foot's steps (models.blend.StepBlend), or None
     licence: str | None  # the training data's terms, which the weights inherit; None: not recorded
 

@@ -23,9 +23,10 @@ import torch
 from .. import procedural
 from ..demo import demo_clip, demo_metrics, kinematic_for
 from ..features.rigs import rig_of
-from ..datasets import WindowDataset, preprocess, resolve
+from ..datasets import preprocess, resolve
 from ..datasets.sources import NAMED, find_named
 from ..evaluation import evaluate, format_content_table, format_table
+from ..evaluation.generalisation import windows_for
 from ..formats import atomic_write, atomic_write_text
 from ..models.baselines import KinematicBaseline, floors_in_legs
 from ..models.estimator import load_estimator
@@ -104,6 +105,7 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
     config = json.loads((run / "config.json").read_text())
     summary = json.loads((run / "summary.json").read_text())
     description = estimator.description()
+
     def fitted_on(blend) -> str:
         return f"the train splits of {', '.join(blend.fitted_on)}" if blend.fitted_on else "the training sets' train splits"
 
@@ -123,7 +125,7 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
         f"- Frame rate {estimator.fps:g} fps (clips are resampled to it and back), windows of {estimator.window} frames.",
         *([f"- Floor: where a foot is down, its lowest point stands {estimator.floor_in_legs:.4f} leg lengths (hip to ankle) up, "
            + (f"or {estimator.ankle_floor_in_legs:.4f} on a rig whose feet end at the ankles (no toe joints), "
-              if getattr(estimator, "ankle_floor_in_legs", None) is not None else "")
+              if estimator.ankle_floor_in_legs is not None else "")
            + "as its training data's did (the median over their frames); `--ground network` puts it where the network does instead."]
           if estimator.floor_in_legs is not None else []),
         *(["- Fusion: each step's share of the stance foot against the network's own comes from a learned fusion "
@@ -142,7 +144,7 @@ def model_card(run: pathlib.Path, estimator, chosen: str, results: list[dict[str
            f"{estimator.travel_gain['largest']:g}), v the network's own speed in legs/s (`rootmotion/estimation/travel.py`): on capture "
            "unlike its training it travels short, the more so the faster. Fitted by `rootmotion fit-travel` on "
            f"{', '.join(estimator.travel_gain.get('fitted_on', ['validation capture']))}, each set alike."]
-          if getattr(estimator, "travel_gain", None) else []),
+          if estimator.travel_gain else []),
         "",
         "## How it was trained",
         "",
@@ -236,7 +238,7 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Pa
     estimator.training_data = {"data": names,
                                **{split: relative_files(resolve(data, split), data) for split in ("train", "val")}}
     rig = rig_of(estimator)
-    test = WindowDataset(preprocess(resolve(test_data or data, "test"), estimator.fps, rig=rig), estimator.window, 16)
+    test = windows_for(resolve(test_data or data, "test"), estimator, progress=True)
     training = preprocess(resolve(data, "train"), estimator.fps, rig=rig)
     kinematic = KinematicBaseline.fit(training, estimator.window)
     if floor_from:

@@ -11,9 +11,9 @@ import pathlib
 
 import numpy as np
 
-from ..datasets import WindowDataset, preprocess, resolve
+from ..datasets import resolve
 from ..evaluation.evaluate import evaluate
-from ..features.rigs import rig_of
+from ..evaluation.generalisation import windows_for
 
 SLOPES = (0.05, 0.1, 0.15, 0.2, 0.25)  # gain per leg/s of the network's speed
 LARGEST = (1.1, 1.2, 1.3, 1.4)  # the gain's ceiling
@@ -24,8 +24,7 @@ def fit_travel_gain(estimator, data: list[str], split: str = "val", slopes=SLOPE
     """The ``{"slope", "largest", "fitted_on"}`` of the grid with the lowest mean relative MSE
     over the ``data`` sets' ``split`` (whole clips, the estimate's defaults), or None where no
     setting beats none; each setting's scores passed to ``report``."""
-    sets = {spec: WindowDataset(preprocess(resolve([spec], split), estimator.fps, progress=False, rig=rig_of(estimator)),
-                                estimator.window, 16) for spec in data}
+    sets = {spec: windows_for(resolve([spec], split), estimator) for spec in data}
     before = estimator.travel_gain
     try:
         estimator.travel_gain = None
