@@ -676,3 +676,37 @@ def test_a_walk_on_a_pelvis_beside_the_spine_rig_is_estimated_as_on_its_own_rig(
     written = rootmotion.load(tmp_path / "out.bvh")
     assert written.joint_names[written.root] == on_rig.joint_names[on_rig.root]
     np.testing.assert_allclose(written.global_positions()[:, written.root], hips, atol=0.05)
+
+
+def test_a_leg_that_ends_at_the_ankle_gets_its_toes_from_the_end_site():
+    """CMU's Daz rig has no toe joints: the model's toes go to the foot's End Site, not the ankle."""
+    from rootmotion.estimation import resolve_estimator
+    from rootmotion.features.layout import FeatureLayout
+    from rootmotion.features.rigs import match_to_rig, rig_features, toe_tips
+    from rootmotion.units import scaled
+
+    clip = scaled(rootmotion.load(pathlib.Path(rootmotion.__file__).parent / "data" / "cmu-35_01.bvh.gz").frames(1, 61), 1.2791)
+    tips = {clip.joint_names[foot]: offset for foot, offset in toe_tips(clip).items()}
+    assert sorted(tips) == ["lFoot", "rFoot"]
+    np.testing.assert_allclose(tips["lFoot"], np.array([1.1221, -3.69964, 12.103]) * 1.2791)  # in the clip's lengths
+    model = resolve_estimator()
+    match, _ = match_to_rig(clip, model)
+    toes = [model.joint_names.index(name) for name in ("Toes_L", "Toes_R")]
+    assert (match.first[toes] >= len(clip.descendants())).all()  # on the added tips, past the clip's own joints
+    features = rig_features(clip, model)[0]
+    layout = FeatureLayout.of(model.joint_names, model.parents, feet=model.contact_points)
+    feet = layout.foot_positions(features)  # (T, 4, 3): each foot's ankle, then its toes
+    reach = np.linalg.norm(feet[:, 1] - feet[:, 0], axis=-1)
+    np.testing.assert_allclose(reach, np.linalg.norm(tips["lFoot"]), rtol=1e-6)  # 16 cm ahead of and below the ankle
+    assert np.median(feet[:, 0, 1] - feet[:, 1, 1]) > 3.0  # the toes stand lower than the ankle (4.7 cm on a flat foot)
+
+
+def test_a_rig_with_toe_joints_gets_no_added_tips():
+    from rootmotion.features.rigs import toe_tips
+
+    from rootmotion.formats.bvh import format_bvh, parse_bvh
+
+    clip = procedural.walk(seconds=0.5, fps=30)
+    assert toe_tips(clip) == {}  # not read from BVH: no End Sites
+    read = parse_bvh(format_bvh(clip))
+    assert read.source.end_sites and toe_tips(read) == {}  # End Sites under the toes, which are joints already

@@ -30,7 +30,7 @@ from ..units import scaled
 from .sources import contents_of, labels_of
 
 # Bump when anything that shapes cached clips changes (readers, resampling, features).
-CACHE_VERSION = 7
+CACHE_VERSION = 8
 
 
 @dataclasses.dataclass

@@ -17,7 +17,9 @@ import numpy as np
 
 from ..errors import InputError
 from ..kinematics import quaternions as quat
+from ..formats.bvh import end_site_offsets
 from ..motion import Motion
+from .bodyparts import PARTS, has_words
 from .paper import features_from_kinematics
 from .skeletons import JointMapError, JointMatch, load_joint_map, match_joints, rest_positions
 
@@ -64,6 +66,11 @@ def match_to_rig(motion: Motion, rig: Any, joint_map: Mapping[str, str] | str | 
     subtree, names, parents = motion.skeleton_below_root()
     offsets = motion.rest_offsets()[subtree]
     parents = [int(p) for p in parents]
+    tips = toe_tips(motion)
+    position = {int(joint): i for i, joint in enumerate(subtree)}
+    names = names + [f"{motion.joint_names[foot]}_end" for foot in tips]
+    parents = parents + [position[foot] for foot in tips]
+    offsets = np.concatenate([offsets, np.reshape(list(tips.values()), (-1, 3))])
     try:
         match = match_joints(rig.joint_names, rig.parents, np.asarray(rig.bone_lengths),
                              names, parents, np.linalg.norm(offsets, axis=-1), rest_positions(offsets, parents), joint_map)
@@ -119,6 +126,29 @@ def rig_features(motion: Motion, rig: Any, joint_map=None) -> tuple[np.ndarray, 
     return _matched(motion, match_to_rig(motion, rig, joint_map)[0], len(rig.joint_names))
 
 
+def toe_tips(motion: Motion) -> dict[int, np.ndarray]:
+    """Foot joint -> where its toes end (an offset in its frame), for each leg of ``motion``
+    that ends at a foot with no toe joint but with a BVH End Site (CMU's Daz rig): the match
+    then puts the model's toes there and not on the ankle, which stands 5 cm higher and
+    points nowhere. Empty for every other rig."""
+    below = motion.descendants()
+    has_children = np.zeros(motion.num_joints, dtype=bool)
+    has_children[motion.parents[motion.parents >= 0]] = True
+    ankle_words = tuple(w for group in PARTS["foot"] for w in group)
+    return {joint: offset for joint, offset in end_site_offsets(motion).items()
+            if joint in below and not has_children[joint] and has_words(motion.joint_names[joint], ankle_words)
+            and not has_words(motion.joint_names[joint], PARTS["toe"][0])}
+
+
 def _matched(motion: Motion, match: JointMatch, joints: int) -> tuple[np.ndarray, np.ndarray]:
-    positions = match.apply(motion.global_positions()[:, motion.descendants()])
+    below = motion.descendants()
+    rotations, positions = motion.forward_kinematics()
+    tips = toe_tips(motion)
+    if tips:
+        feet = list(tips)
+        ends = positions[:, feet] + quat.rotate(rotations[:, feet], np.stack(list(tips.values())))
+        positions = np.concatenate([positions[:, below], ends], axis=1)
+    else:
+        positions = positions[:, below]
+    positions = match.apply(positions)
     return features_from_kinematics(quat.identity((len(positions), joints)), positions), positions[:, 0]

@@ -84,6 +84,18 @@ class BVHLayout:
     offset_texts: dict = dataclasses.field(default_factory=dict)
 
 
+def end_site_offsets(motion: Motion) -> dict[int, np.ndarray]:
+    """Each joint's first End Site offset, in the motion's lengths (the file's, scaled as the
+    motion's bones are), for a motion read from BVH ({} for any other): a rig whose legs end at
+    the ankle keeps the tip of the foot there."""
+    layout = motion.source
+    if not isinstance(layout, BVHLayout) or len(layout.channels) != motion.num_joints:
+        return {}
+    rest, read = np.linalg.norm(motion.rest_offsets(), axis=-1), np.linalg.norm(np.asarray(layout.file_offsets), axis=-1)
+    return {joint: sites[0] * (rest[joint] / read[joint]) for joint, sites in layout.end_sites.items()
+            if sites and read[joint] > 1e-9}
+
+
 # ---------------------------------------------------------------------------------------
 # reading
 
