@@ -305,13 +305,13 @@ def test_the_sidebars_unfamiliar_content_keys_what_the_command_lines_unfamiliar_
 
     assert main(["estimate", str(walk), "--unfamiliar", "-o", str(tmp_path / "cli.fbx")]) == 0
     armature = _armature_from(walk)
-    bpy.context.scene.rootmotion.unfamiliar = True
+    bpy.context.scene.rootmotion.unfamiliar = "on"
     try:
         assert bpy.ops.rootmotion.estimate_root() == {"FINISHED"}
     finally:
-        bpy.context.scene.rootmotion.unfamiliar = False
+        bpy.context.scene.rootmotion.unfamiliar = "auto"
     in_blender, command_line = armature_motion(armature, str(walk)), rootmotion.load(tmp_path / "cli.fbx")
     hips = lambda motion: motion.global_positions()[:, motion.joint_names.index("Hips")]
     np.testing.assert_allclose(hips(in_blender), hips(command_line), atol=0.01)
-    assert main(["estimate", str(walk), "-o", str(tmp_path / "familiar.fbx")]) == 0
+    assert main(["estimate", str(walk), "--no-unfamiliar", "-o", str(tmp_path / "familiar.fbx")]) == 0
     assert not np.allclose(hips(rootmotion.load(tmp_path / "familiar.fbx")), hips(command_line), atol=0.01)

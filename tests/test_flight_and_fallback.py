@@ -5,7 +5,7 @@ import pytest
 
 from rootmotion import procedural
 from rootmotion.errors import InputError
-from rootmotion.estimation.fallback import doubt, fall_back, flying, member_spread, unsure_share
+from rootmotion.estimation.fallback import MISSED_CONTACTS, doubt, fall_back, flying, member_spread, misses_contacts, unsure_share
 from rootmotion.estimation.flight import ballistic, falls, flights
 from rootmotion.motion import GRAVITY_CM_S2
 from rootmotion.estimation.options import EstimateOptions
@@ -165,3 +165,30 @@ def test_generalisation_sets_keeps_only_the_sets_of_the_data_named(tmp_path, mon
     assert "--sets bandai-namco cmu-dance-fight" in (tmp_path / "r.md").read_text()
     assert main(["generalisation", "--out", str(tmp_path / "all.md"), "--quiet"]) == 0
     assert asked[1] == list(report.SETS)
+
+
+def test_a_clip_is_unfamiliar_where_its_feet_show_contacts_the_network_misses():
+    network = _contacts(100, slice(40, 60))  # 20 of 100 frames up
+    assert not misses_contacts(network, network)
+    assert MISSED_CONTACTS < 0.1
+    assert not misses_contacts(network, _contacts(100, slice(40, 55)))  # down by the feet alone: 5 frames x 4 points, 5 %
+    missed = _contacts(100, slice(40, 60))
+    missed[40:60, :2] = 0.9  # one foot down throughout: 20 frames x 2 of 4 points, 10 %
+    assert misses_contacts(network, missed)
+    assert not misses_contacts(missed, network)  # the network down where the feet are not is not a miss
+
+
+@pytest.mark.parametrize("clip_name", ["94_04", "135_04"])
+def test_the_default_reads_the_feet_alone_on_another_studios_dance_and_karate_and_not_on_a_walk(clip_name):
+    from rootmotion import estimate, load
+    from rootmotion.datasets.sources import find_named
+
+    folder = find_named("cmu-train")
+    if folder is None:
+        pytest.skip("cmu-train data not on this machine")
+    clip = load(folder / "cmu-daz" / f"{clip_name}.bvh.gz").frames(1, 1201)
+    auto = estimate(clip, fps=120, units=1.2791).root_positions
+    np.testing.assert_allclose(auto, estimate(clip, fps=120, units=1.2791, unfamiliar=True).root_positions)
+    assert not np.allclose(auto, estimate(clip, fps=120, units=1.2791, unfamiliar=False).root_positions)
+    walk = procedural.walk(seconds=4.0)
+    np.testing.assert_allclose(estimate(walk).root_positions, estimate(walk, unfamiliar=False).root_positions)

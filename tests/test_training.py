@@ -442,7 +442,7 @@ def test_contacts_from_the_feet_alone_are_fitted_kept_and_read_by_the_unfamiliar
     loaded = load_estimator(path)
     assert loaded.foot_contacts.config() == detector.config() and loaded.unfamiliar_blend is not None
     np.testing.assert_allclose(stitched_trajectory(clip, loaded, unfamiliar=True), stitched_trajectory(clip, estimator, unfamiliar=True))
-    assert not np.allclose(stitched_trajectory(clip, loaded, unfamiliar=True), stitched_trajectory(clip, loaded))
+    assert not np.allclose(stitched_trajectory(clip, loaded, unfamiliar=True), stitched_trajectory(clip, loaded, unfamiliar=False))
     out = tmp_path / "cli.pt"
     assert main(["fit-blend", str(run / "best.pt"), "--unfamiliar", "--data", str(data), "--out", str(out)]) == 2  # no contacts from the feet yet
     assert main(["fit-contacts", str(run / "best.pt"), "--data", str(data), "--epochs", "1", "--out", str(out)]) == 0

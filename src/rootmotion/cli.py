@@ -832,10 +832,10 @@ def _add_estimate_options(parser: argparse.ArgumentParser, prefix: str = "") -> 
     parser.add_argument("--fallback", action="store_true",
                         help=prefix + "take the stance foot's step where the learned fusion is unsure (its members disagree, or the stance "
                         "point pivots still under the root): off by default, it costs MSE on every validation set")
-    parser.add_argument("--unfamiliar", action="store_true",
+    parser.add_argument("--unfamiliar", action=argparse.BooleanOptionalAction, default=None,
                         help=prefix + "for dance, fights and stunts unlike the model's training, from another studio: contacts read "
-                        "from the feet alone and a fusion that leans on the stance foot (off by default: it costs the studios the "
-                        "model knows; reports/generalisation.md)")
+                        "from the feet alone and a fusion that leans on the stance foot (default: for each clip whose feet show "
+                        "contacts the network misses; --no-unfamiliar: never; reports/generalisation.md)")
     parser.add_argument("--flight", action=argparse.BooleanOptionalAction, default=True,
                         help=prefix + "where no foot is down and the network's heights fall, the root on the parabola under g at constant "
                         "horizontal speed (default on; --no-flight: the fused path as it is)")

@@ -70,9 +70,10 @@ class RootmotionSettings(bpy.types.PropertyGroup):
     plant_feet: BoolProperty(name="Plant feet", default=True, description="hold the feet the network says are down")
     flat_ground: BoolProperty(name="Flat ground", default=True, description="planted feet stand on the floor the model's "
                               "training data stood on; off: at the level the network puts them (stairs, slopes)")
-    unfamiliar: BoolProperty(name="Unfamiliar content", default=False, description="for dance, fights and stunts from another "
+    unfamiliar: EnumProperty(name="Unfamiliar content", default="auto", description="for dance, fights and stunts from another "
                              "studio, unlike the model's training: contacts read from the feet alone and a fusion that leans on the "
-                             "stance foot (the default model has it; it costs the studios the model knows)")
+                             "stance foot (the default model has it)",
+                             items=[("auto", "Auto", "where the feet show contacts the network misses"), ("on", "Always", ""), ("off", "Never", "")])
     use_floor: BoolProperty(name="Floor", default=False, description="stand the lowest foot joint at a given height")
     floor: FloatProperty(name="Floor height (cm)", default=0.0)
     frame_start: IntProperty(name="Start", default=0, description="first frame (0 with End 0: the action's frames)")
@@ -181,7 +182,7 @@ def estimate_root(context) -> str:
         estimator = resolve_estimator(model)
         estimated = rootmotion.estimate(motion, estimator, plant=settings.plant_feet, ground="flat" if settings.flat_ground else "network",
                                         floor=settings.floor if settings.use_floor else None, joint_map=joint_map or None,
-                                        unfamiliar=settings.unfamiliar)
+                                        unfamiliar={"auto": None, "on": True, "off": False}[settings.unfamiliar])
         set_root_keys(armature, estimated, motion.source.first_frame)
     licence = licence or estimator.licence or UNKNOWN_TERMS
     name = settings.model if settings.model != CHECKPOINT else bpy.path.basename(model)

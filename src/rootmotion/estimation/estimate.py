@@ -27,6 +27,7 @@ from ..motion import Motion
 from ..units import cm_per_unit, scaled
 from .contacts import (plant_feet, plant_on_contacts, stance_confidence, stance_points, stand_on_floor, standing_still,
                        step_features)
+from .fallback import misses_contacts
 from .options import PRECISIONS, EstimateOptions, JointMap, options_from
 from .rootbone import to_root_motion
 from .stitch import body_jitter, default_hop, jitter_stride, smooth_like_body, smooth_trajectory, stitch_windows
@@ -140,6 +141,7 @@ class NetworkPass(NamedTuple):
     body_jitter: np.ndarray | None
     lowest: np.ndarray | None = None
     checked: np.ndarray | None = None
+    unfamiliar: bool = False  # whether ``contacts`` are those read from the feet alone
 
 
 def checked_joints(estimator) -> dict[str, list[int]] | None:
@@ -170,7 +172,9 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
     :func:`.stitch.jitter_stride`; the joints the plausibility checks read, ``checked``,
     :func:`checked_joints`). With ``options.unfamiliar`` (and planting on), the pass's contacts
     are the estimator's read from the feet alone
-    (:class:`~rootmotion.models.footcontacts.FootContacts`), in place of the network's."""
+    (:class:`~rootmotion.models.footcontacts.FootContacts`), in place of the network's; where it
+    is None, for a clip whose feet show contacts the network misses
+    (:func:`.fallback.misses_contacts`), if the estimator fuses unfamiliar content."""
     length = estimator.window
     hop = options.hop or default_hop(length)
     if length > 1 and not 0 < hop < length:
@@ -187,7 +191,8 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
         return torch.cat([roots, torch.sigmoid(logits)], dim=-1).double().numpy()  # contact probabilities after the root
 
     plant, smoothing, _ = _resolved(estimator, options)
-    detector = getattr(estimator, "foot_contacts", None) if options.unfamiliar and contacts and plant else None
+    asked = options.unfamiliar or (options.unfamiliar is None and getattr(estimator, "fuses_unfamiliar", False))
+    detector = getattr(estimator, "foot_contacts", None) if asked and contacts and plant else None
     points = estimator.contact_points or None  # the contacts' joints, if any; else the feet
     layout = FeatureLayout.of(estimator.joint_names, estimator.parents if with_leg else None, feet=points)
     if (plant or options.floor is not None) and estimator.parents is None:
@@ -208,11 +213,13 @@ def network_pass(features, estimator, options: EstimateOptions, with_leg: bool =
     stitched = stitch_windows(predict, features, length, hop, options.batch_size)
     recorded = features.recorded
     leg = float(np.median(recorded["leg"])) if "leg" in recorded else None
-    probabilities = stitched[:, 3:] if contacts else None
+    probabilities, unfamiliar = stitched[:, 3:] if contacts else None, False
     if detector is not None:
-        probabilities = detector.probabilities(recorded["feet"], leg, estimator.fps)
+        from_feet = detector.probabilities(recorded["feet"], leg, estimator.fps)
+        unfamiliar = bool(options.unfamiliar) or misses_contacts(probabilities, from_feet)
+        probabilities = from_feet if unfamiliar else probabilities
     return NetworkPass(stitched[:, :3], probabilities, recorded.get("feet"), leg, recorded.get("body_jitter"),
-                       recorded.get("lowest"), recorded.get("checked"))
+                       recorded.get("lowest"), recorded.get("checked"), unfamiliar)
 
 
 UNFAMILIAR_MISSING = ("this model has no fusion for unfamiliar content (--unfamiliar): fit one with "
@@ -283,7 +290,7 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
     in_legs = estimator.floor_in_legs if options.ground in ("flat", "stance") else None  # the model's floor
     if options.unfamiliar and not getattr(estimator, "fuses_unfamiliar", False):
         raise InputError(UNFAMILIAR_MISSING)
-    blend = (estimator.unfamiliar_blend if options.unfamiliar else estimator.blend) if options.blend is not False and plant and from_contacts else None
+    blend = estimator.blend if options.blend is not False and plant and from_contacts else None
     # the leg scales the floor, the learned fusion's features or the rule's speeds
     stride = jitter_stride(estimator.fps, clip_fps)
     checked = checked_joints(estimator) if options.checks else None
@@ -291,6 +298,8 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
     passed = network_pass(features, estimator, options,
                           with_leg=plant and (in_legs is not None or blend is not None or travel is not None or not from_contacts),
                           stride=stride, checked=checked)
+    if passed.unfamiliar and blend is not None:
+        blend = estimator.unfamiliar_blend
     roots, foot_points = passed.roots, passed.feet
     plant = plant and len(roots) > 1  # a single frame has no step to hold
     if plant and from_contacts:

@@ -28,7 +28,8 @@ class EstimateOptions:
     ``unfamiliar``: for content unlike the model's training (dance, fights, stunts from another
     studio): contacts read from the feet alone (:class:`~rootmotion.models.footcontacts.FootContacts`)
     and the learned fusion fitted for a network that errs, which leans on the stance foot (the
-    model's ``unfamiliar_blend``). ``fallback``: with the learned fusion, take more of the stance foot's step where the
+    model's ``unfamiliar_blend``); None: for a clip whose feet show contacts the network misses
+    (:func:`.fallback.misses_contacts`), where the model has both. ``fallback``: with the learned fusion, take more of the stance foot's step where the
     fusion is unsure of it (:mod:`.fallback`; True: by its usual signals, or a tuple of
     the signals' names). ``flight``: where no foot is down, the root on the parabola under
     g and at constant horizontal speed (:mod:`.flight`). ``travel``: the network's steps scaled
@@ -61,7 +62,7 @@ class EstimateOptions:
     contacts: bool | None = None
     blend: bool | None = None
     fallback: bool | tuple[str, ...] = False
-    unfamiliar: bool = False
+    unfamiliar: bool | None = None
     flight: bool = True
     travel: bool = True
     ground: str = "flat"

@@ -14,10 +14,11 @@ scored on the paper's windows (256 frames at 60 fps, every 16).
 
 Rows: the shipped estimate (the network fused with the stance foot, each step's share
 given by its learned fusion, on flat ground, flights on the parabola under g, smoothed as
-the body's jitter asks); the same without flight (``--no-flight``); the same falling back on the
+the body's jitter asks; a clip whose feet show contacts the network misses read as
+unfamiliar content, below); the same without flight (``--no-flight``); the same falling back on the
 stance foot where the fusion is unsure (``--fallback``); the same for unfamiliar content
-(``--unfamiliar``: contacts from the feet alone, a fusion that leans on the stance foot;
-where the model has them); the fallback by each of its signals alone; the same
+on every clip (``--unfamiliar``: contacts from the feet alone, a fusion that leans on the stance foot;
+where the model has them) and on none (``--no-unfamiliar``); the fallback by each of its signals alone; the same
 with the share from the contact rule's ramp instead (as shipped before the learned fusion); the same told
 each set's floor, as the solver is; the same with its planted feet at the level the network
 puts them (``--ground network``); the same with the stance foot held in 3D (``--ground stance``); the feet the estimate itself shows low and slow planted instead (the rule,
@@ -56,7 +57,7 @@ COLUMNS = (("mse_cm2", "MSE (cm²)", ",.2f"), ("horizontal_error_cm", "horizonta
            ("jitter_true_m_s3", "ground truth's", ",.0f"), ("foot_sliding_cm", "foot sliding (cm/frame)", ".3f"),
            ("foot_sliding_true_cm", "ground truth's", ".3f"))
 # the estimates the generalisation issue compares, every measure per content
-PER_CONTENT = ("fused, learned (default)", "for unfamiliar content (--unfamiliar)", "network only", "stance-foot solver",
+PER_CONTENT = ("fused, learned (default)", "for unfamiliar content (--unfamiliar)", "never as unfamiliar (--no-unfamiliar)", "network only", "stance-foot solver",
                "earlier default (rule, 1-frame Gaussian)")
 
 
@@ -93,7 +94,8 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
             "fused, learned (default)": evaluate(estimator, windows, whole_clips=True),
             "without flight (--no-flight)": evaluate(estimator, windows, whole_clips=True, flight=False),
             "falling back where unsure (--fallback)": evaluate(estimator, windows, whole_clips=True, fallback=True),
-            **({"for unfamiliar content (--unfamiliar)": evaluate(estimator, windows, whole_clips=True, unfamiliar=True)}
+            **({"for unfamiliar content (--unfamiliar)": evaluate(estimator, windows, whole_clips=True, unfamiliar=True),
+                "never as unfamiliar (--no-unfamiliar)": evaluate(estimator, windows, whole_clips=True, unfamiliar=False)}
                if getattr(estimator, "fuses_unfamiliar", False) else {}),
             **{f"falling back by {label} alone": evaluate(estimator, windows, whole_clips=True, fallback=signals)
                for label, signals in FALLBACKS},
