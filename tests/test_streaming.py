@@ -1,6 +1,7 @@
 """Estimating BVH files a block of frames at a time gives what the whole clip in memory gives."""
 
 import gzip
+import pathlib
 
 import numpy as np
 import pytest
@@ -134,3 +135,13 @@ def test_fps_overrides_a_header_that_lies(tmp_path):
     np.testing.assert_allclose(read_bvh(tmp_path / "lying-root.bvh").root_positions, read_bvh(tmp_path / "honest-root.bvh").root_positions,
                                atol=1e-5)
     assert read_bvh(tmp_path / "lying-root.bvh").fps == 60.0
+
+
+def test_a_rig_without_toes_streams_with_its_end_site_toes(tmp_path):
+    """The Daz rig's toes come from its End Sites (features.rigs.toe_tips): on every block
+    of a streamed file as in the whole clip."""
+    source, target = tmp_path / "daz.bvh", tmp_path / "daz-root.bvh"
+    source.write_bytes(gzip.decompress((pathlib.Path(rootmotion.__file__).parent / "data" / "cmu-35_01.bvh.gz").read_bytes()))
+    estimate_file(source, target, "default", block_bytes=20000, fps=120.0)  # about 20 frames a block
+    whole = estimate(read_bvh(source), "default", fps=120.0)
+    np.testing.assert_allclose(read_bvh(target).root_positions, whole.root_positions, atol=1e-4)

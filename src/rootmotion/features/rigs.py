@@ -80,7 +80,7 @@ def match_to_rig(motion: Motion, rig: Any, joint_map: Mapping[str, str] | str | 
         raise InputError(f"skeleton is not the model's and cannot be matched to it: {error}; "
                          "name its joints in a joint map (--joint-map FILE)", motion.name or "clip") from None
     _refuse_all_fours(names, parents, rest_positions(offsets, parents), joint_map, motion.name or "clip")
-    return match, int(subtree[match.first[0]])
+    return dataclasses.replace(match, ends=tips), int(subtree[match.first[0]])
 
 
 UPRIGHT_DEGREES = 45.0  # a biped's shoulders stand within this of straight above its hips, over its feet
@@ -142,13 +142,12 @@ def toe_tips(motion: Motion) -> dict[int, np.ndarray]:
 
 def _matched(motion: Motion, match: JointMatch, joints: int) -> tuple[np.ndarray, np.ndarray]:
     below = motion.descendants()
-    rotations, positions = motion.forward_kinematics()
-    tips = toe_tips(motion)
-    if tips:
-        feet = list(tips)
-        ends = positions[:, feet] + quat.rotate(rotations[:, feet], np.stack(list(tips.values())))
+    if match.ends:
+        rotations, positions = motion.forward_kinematics()
+        joints_with_ends = list(match.ends)
+        ends = positions[:, joints_with_ends] + quat.rotate(rotations[:, joints_with_ends], np.stack(list(match.ends.values())))
         positions = np.concatenate([positions[:, below], ends], axis=1)
     else:
-        positions = positions[:, below]
+        positions = motion.global_positions()[:, below]
     positions = match.apply(positions)
     return features_from_kinematics(quat.identity((len(positions), joints)), positions), positions[:, 0]

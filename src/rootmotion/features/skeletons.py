@@ -76,11 +76,14 @@ class JointMapError(ValueError):
 
 @dataclasses.dataclass(frozen=True)
 class JointMatch:
-    """Model joint i sits at ``(1 - weights[i]) * p[first[i]] + weights[i] * p[second[i]]``."""
+    """Model joint i sits at ``(1 - weights[i]) * p[first[i]] + weights[i] * p[second[i]]``,
+    ``p`` the clip's joints and after them the ``ends``: points fixed in a clip joint's frame
+    (joint -> offset; a foot's End Site, :func:`~rootmotion.features.rigs.toe_tips`)."""
 
     first: np.ndarray
     second: np.ndarray
     weights: np.ndarray
+    ends: dict[int, np.ndarray] = dataclasses.field(default_factory=dict)
 
     def apply(self, positions: np.ndarray) -> np.ndarray:
         """Model-joint positions (..., J_model, 3) from clip-joint positions (..., J_clip, 3)."""
