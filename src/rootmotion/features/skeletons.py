@@ -77,8 +77,9 @@ class JointMapError(ValueError):
 @dataclasses.dataclass(frozen=True)
 class JointMatch:
     """Model joint i sits at ``(1 - weights[i]) * p[first[i]] + weights[i] * p[second[i]]``,
-    ``p`` the clip's joints and after them the ``ends``: points fixed in a clip joint's frame
-    (joint -> offset; a foot's End Site, :func:`~rootmotion.features.rigs.toe_tips`)."""
+    ``p`` the clip's joints and after them the ``ends``: points fixed in a joint's frame (the
+    joint's index in the clip's motion -> offset; a foot's End Site,
+    :func:`~rootmotion.features.rigs.toe_tips`)."""
 
     first: np.ndarray
     second: np.ndarray
