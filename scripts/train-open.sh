@@ -14,6 +14,9 @@ rootmotion fit-blend runs/open2/best.pt --data hdm05 cmu-train
 # its travel calibrated on validation capture: CMU's walks and runs (a studio it never saw, where it travels short) and HDM05's
 # actor mm (a studio it saw, where it does not)
 rootmotion fit-travel runs/open2/best.pt --data cmu hdm05
+# contacts from the feet alone and their fusion, for clips whose feet show contacts the network misses (--unfamiliar)
+rootmotion fit-contacts runs/open2/best.pt --data hdm05 cmu-train
+rootmotion fit-blend runs/open2/best.pt --unfamiliar --network-error 1.0 --data hdm05 cmu-train
 ship() { python -m rootmotion.pretrained.ship runs/open2 --name open --data runs/procedural runs/procedural-back hdm05 cmu-train cmu \
     --test-data bandai-namco --floor-from hdm05 cmu-train "$@"; }
 ship  # the floor of the captured sets (procedural toes stand on the floor itself)
