@@ -141,13 +141,10 @@ def toe_tips(motion: Motion) -> dict[int, np.ndarray]:
 
 
 def _matched(motion: Motion, match: JointMatch, joints: int) -> tuple[np.ndarray, np.ndarray]:
-    below = motion.descendants()
-    if match.ends:
-        rotations, positions = motion.forward_kinematics()
-        joints_with_ends = list(match.ends)
-        ends = positions[:, joints_with_ends] + quat.rotate(rotations[:, joints_with_ends], np.stack(list(match.ends.values())))
-        positions = np.concatenate([positions[:, below], ends], axis=1)
-    else:
-        positions = motion.global_positions()[:, below]
-    positions = match.apply(positions)
+    rotations, positions = motion.forward_kinematics()
+    points = [positions[:, motion.descendants()]]
+    if match.ends:  # after the clip's joints, as the match counts them
+        holders = list(match.ends)
+        points.append(positions[:, holders] + quat.rotate(rotations[:, holders], np.stack(list(match.ends.values()))))
+    positions = match.apply(np.concatenate(points, axis=1))
     return features_from_kinematics(quat.identity((len(positions), joints)), positions), positions[:, 0]
