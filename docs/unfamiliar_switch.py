@@ -14,6 +14,7 @@ import numpy as np
 from rootmotion.datasets import resolve
 from rootmotion.estimation import stitched_trajectory
 from rootmotion.estimation.estimate import network_pass
+from rootmotion.estimation.fallback import missed_share
 from rootmotion.estimation.options import EstimateOptions
 from rootmotion.evaluation.evaluate import load_any
 from rootmotion.evaluation.generalisation import windows_for
@@ -31,7 +32,7 @@ for data in sets:
         features, truth = windows.clips.clip(clip)
         passed = network_pass(features, estimator, EstimateOptions(unfamiliar=False), with_leg=True)
         feet = estimator.foot_contacts.probabilities(passed.feet, passed.leg, estimator.fps)
-        missed.append(((feet > 0.5) & (passed.contacts <= 0.5)).mean())
+        missed.append(missed_share(passed.contacts, feet))
         starts = windows.index[windows.index[:, 0] == clip, 1]
         for unfamiliar in (False, True):
             path = stitched_trajectory(features, estimator, unfamiliar=unfamiliar, clip_fps=float(windows.clips.native_fps[clip]))

@@ -30,14 +30,19 @@ FLYING_BELOW = 0.5  # every foot point's contact probability under this: no foot
 MISSED_CONTACTS = 0.08  # of a clip's frames and foot points: down by the feet, not by the network
 
 
+def missed_share(network: np.ndarray, feet: np.ndarray) -> float:
+    """The share of a clip's frames and foot points where the contacts read from the feet
+    alone (``feet``, (T, P), :class:`~rootmotion.models.footcontacts.FootContacts`) say down
+    and the network's contact probabilities (T, P) say not."""
+    return float(((feet > 0.5) & (network <= 0.5)).mean())
+
+
 def misses_contacts(network: np.ndarray, feet: np.ndarray) -> bool:
-    """Whether the network's contact probabilities (T, P) miss the contacts that the feet
-    alone show (``feet``, (T, P), :class:`~rootmotion.models.footcontacts.FootContacts`): on
-    more than ``MISSED_CONTACTS`` of the clip's frames and points the feet say down and the
-    network says not. Where it does, the clip is unlike the network's training (Indian dance,
-    karate from another studio), and its fusion would trust a network that is lost; the
-    threshold: ``docs/measurements.md``, "Unfamiliar by the clip"."""
-    return bool(((feet > 0.5) & (network <= 0.5)).mean() > MISSED_CONTACTS)
+    """Whether the network misses the contacts the feet show: its :func:`missed_share` above
+    ``MISSED_CONTACTS``. Where it does, the clip is unlike the network's training (Indian
+    dance, karate from another studio), and its fusion would trust a network that is lost;
+    the threshold: ``docs/measurements.md``, "Unfamiliar by the clip"."""
+    return missed_share(network, feet) > MISSED_CONTACTS
 
 
 def _ramp(values: np.ndarray, ends: tuple[float, float]) -> np.ndarray:
