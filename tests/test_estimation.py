@@ -350,6 +350,25 @@ def test_smoothing_the_steps_keeps_the_start_the_travel_and_a_steady_walk():
     assert smooth_steps(noisy, 0.0) is noisy
 
 
+def test_smoothing_leaves_the_steps_on_a_held_foot_as_they_are():
+    """Steps whose foot is held down move less than half as far from their value (the foot
+    slides less), while the network's steps away from them are smoothed as before; the
+    height is smoothed alike, and nothing held is the smoothing without it."""
+    from rootmotion.estimation.stitch import smooth_steps
+
+    rng = np.random.default_rng(3)
+    path = np.cumsum(np.tile([1.0, 0.0, 0.2], (300, 1)) + rng.normal(scale=0.4, size=(300, 3)), axis=0)
+    held = np.zeros(299)
+    held[100:200] = 1.0
+    plain, kept = smooth_steps(path, 0.5), smooth_steps(path, 0.5, held=held)
+    moved = lambda smoothed: np.abs(np.diff(smoothed, axis=0) - np.diff(path, axis=0))[:, [0, 2]]
+    inside = slice(110, 190)
+    assert moved(kept)[inside].mean() < 0.5 * moved(plain)[inside].mean()
+    np.testing.assert_allclose(moved(kept)[:90].mean(), moved(plain)[:90].mean(), rtol=1e-3)  # the rest smoothed as before
+    np.testing.assert_allclose(kept[:, 1], plain[:, 1])
+    np.testing.assert_allclose(smooth_steps(path, 0.5, held=np.zeros(299)), plain, atol=1e-9)
+
+
 def test_smoothing_follows_the_bodys_own_jitter():
     """The same noisy path is smoothed more under a calm body than under a jittery one, and
     comes out vibrating as much as the rule allows, to 2 % (found, not picked from a grid);

@@ -300,7 +300,7 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
                           stride=stride, checked=checked)
     if passed.unfamiliar and blend is not None:
         blend = estimator.unfamiliar_blend
-    roots, foot_points = passed.roots, passed.feet
+    roots, foot_points, held = passed.roots, passed.feet, None
     plant = plant and len(roots) > 1  # a single frame has no step to hold
     if plant and from_contacts:
         stance = (stance_confidence(foot_points, passed.contacts) if blend is None
@@ -311,6 +311,7 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
         if travel is not None:  # the network's steps calibrated where they meet the stance foot's
             roots = calibrated_travel(roots, estimator.fps, passed.leg, travel["slope"], travel["largest"])
         roots = plant_on_contacts(roots, foot_points, estimator.fps, passed.contacts, None if in_legs is None else in_legs * passed.leg, stance)
+        held = stance[1] if options.keep_held else None
         if options.ground == "stance":
             from .ground import held_in_3d
 
@@ -323,7 +324,7 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
         roots = plant_feet(roots, foot_points, estimator.fps, passed.leg)
     if smoothing == "auto":
         jitter = passed.body_jitter[np.isfinite(passed.body_jitter)]  # none on a clip too short to tell
-        roots = smooth_like_body(roots, float(jitter.mean()) if jitter.size else float("nan"), stride=stride)
+        roots = smooth_like_body(roots, float(jitter.mean()) if jitter.size else float("nan"), stride=stride, held=held)
     else:
         roots = smooth_trajectory(roots, smoothing)
     if options.floor is not None:

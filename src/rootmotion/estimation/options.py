@@ -34,6 +34,8 @@ class EstimateOptions:
     the signals' names). ``flight``: where no foot is down, the root on the parabola under
     g and at constant horizontal speed (:mod:`.flight`). ``travel``: the network's steps scaled
     by the model's travel calibration where it has one (:mod:`.travel`; False: as the network gives them).
+    ``keep_held``: the smoothing keeps the steps taken on a foot held down closer to what the
+    foot gives (:func:`.stitch.smooth_steps`; False: smooths them like the rest).
     ``ground``: where those planted feet stand, "flat" (on the floor the model's training
     data stood on; a model that kept none: as "network"), "network" (at the level the network
     puts them: stairs and slopes) or "stance" (the stance foot held in 3D, its height kept
@@ -65,6 +67,7 @@ class EstimateOptions:
     unfamiliar: bool | None = None
     flight: bool = True
     travel: bool = True
+    keep_held: bool = True
     ground: str = "flat"
     floor: float | None = None
     joint_map: JointMap = None

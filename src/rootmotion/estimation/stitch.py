@@ -90,31 +90,39 @@ def smooth_trajectory(positions: np.ndarray, sigma: float) -> np.ndarray:
     return np.stack([np.convolve(padded[:, axis], kernel, mode="valid") for axis in range(positions.shape[1])], axis=1)
 
 
-def smooth_steps(positions: np.ndarray, strength: float, stride: int = 1) -> np.ndarray:
-    """``positions`` (T, 3) rebuilt from the steps ``v`` that minimise ``|v - steps|² +
+def smooth_steps(positions: np.ndarray, strength: float, stride: int = 1, held: np.ndarray | None = None) -> np.ndarray:
+    """``positions`` (T, 3) rebuilt from the steps ``v`` that minimise ``|v - steps|²_W +
     strength |D v|²``, ``D v`` the fourth difference, at ``stride`` frames, of the path the
-    steps build (:func:`penalty_bands`): Whittaker's smoother on the velocities, ``(I +
-    strength D'D) v = steps``, a banded solve. Penalised at the clip's own frames
+    steps build (:func:`penalty_bands`): Whittaker's smoother on the velocities, ``(W +
+    strength D'D) v = W steps``, a banded solve. Penalised at the clip's own frames
     (``stride``, :func:`jitter_stride`), it smooths the vibration that the clip will carry and
     not the model's in-between frames; a fourth difference falls off more sharply than a
     third, so the travel's slow changes and the stance foot's steps keep their shape while
-    the vibration goes. The path's start is kept exactly, and its whole displacement too (the
-    constant step is in D's null space). The height is smoothed
+    the vibration goes. The path's start is kept exactly, and with ``W = I`` its whole
+    displacement too (the constant step is in D's null space). The height is smoothed
     ``VERTICAL_STRENGTH`` times as strongly: that is where a network's answers vibrate,
-    while the captured path's height changes slowly (the gait's bob)."""
+    while the captured path's height changes slowly (the gait's bob).
+
+    ``held`` (T-1,; None: none): each step's share of the planted foot's (0-1). On the ground
+    ``W`` weighs each step by ``1 + HELD_WEIGHT held ** HELD_POWER``, so that the steps taken
+    on a foot held down stay closer to what the foot gives and the vibration is taken out
+    where the network steps: a held step carries the body's own vibration already, and smoothing it
+    slides the foot. The height keeps ``W = I``: it stands on the stance foot's level, and
+    weighted steps would drift from it."""
     steps = np.diff(positions, axis=0)
     count = len(steps)
     if strength <= 0 or count < 4 * stride:
         return positions
     from scipy.linalg import solveh_banded
 
+    fidelity = np.ones(count) if held is None else 1.0 + HELD_WEIGHT * np.clip(held, 0.0, 1.0) ** HELD_POWER
     bands = strength * penalty_bands(count, stride)
     horizontal, vertical = bands.copy(), VERTICAL_STRENGTH * bands
-    horizontal[-1] += 1.0
+    horizontal[-1] += fidelity
     vertical[-1] += 1.0
     smoothed = positions.copy()
     solve = lambda bands, right: solveh_banded(bands, right, overwrite_ab=True, check_finite=False)
-    smoothed[1:, HORIZONTAL] = positions[0, HORIZONTAL] + np.cumsum(solve(horizontal, steps[:, HORIZONTAL]), axis=0)
+    smoothed[1:, HORIZONTAL] = positions[0, HORIZONTAL] + np.cumsum(solve(horizontal, fidelity[:, None] * steps[:, HORIZONTAL]), axis=0)
     smoothed[1:, 1] = positions[0, 1] + np.cumsum(solve(vertical, steps[:, 1]))
     return smoothed
 
@@ -141,6 +149,9 @@ def penalty_bands(count: int, stride: int = 1) -> np.ndarray:
 # those are (jitter_stride: 1 for 60 fps or finer, 2 for 30): a tenth above the captured root's own
 # ratio, which holds from studio to studio at one rate but is higher at a coarser one
 ROOT_TO_BODY_JITTER = {1: 2.0, 2: 2.5}
+# how much more a step on a fully held foot keeps its value than a network's in smooth_steps, and how sharply that
+# falls off with the stance foot's share (docs/measurements.md, "Held steps kept through the smoothing")
+HELD_WEIGHT, HELD_POWER = 30.0, 8.0
 VERTICAL_STRENGTH = 100.0  # how much more strongly smooth_steps smooths the height than the path on the ground
 # smooth_steps' strengths searched: from next to nothing to the most that capture asks for (under 10 on
 # every validation set); a clean keyframed or procedural clip, whose hips barely shake, would ask for more
@@ -178,13 +189,14 @@ def root_to_body_jitter(stride: int) -> float:
     return ROOT_TO_BODY_JITTER[min(max(stride, 1), max(ROOT_TO_BODY_JITTER))]
 
 
-def smooth_like_body(positions: np.ndarray, jitter: float, tolerance: float = 0.02, stride: int = 1) -> np.ndarray:
+def smooth_like_body(positions: np.ndarray, jitter: float, tolerance: float = 0.02, stride: int = 1,
+                     held: np.ndarray | None = None) -> np.ndarray:
     """``positions`` (T, 3) through the :func:`smooth_steps` whose strength brings their
     vibration to :func:`root_to_body_jitter` times ``jitter``, the body's own (:func:`body_jitter`
     of the joints hung from the root, averaged over the clip), or just under it (by at most
     ``tolerance``, relative); left as they are where they are calmer already. ``stride``
     (:func:`jitter_stride`): vibration is measured, and smoothed, on the clip's own frames, as
-    ``jitter`` was measured (:func:`body_jitter` at the same stride).
+    ``jitter`` was measured (:func:`body_jitter` at the same stride). ``held``: as :func:`smooth_steps` takes it.
 
     Why: capture vibrates by studio, one fixed amount cannot match them all, and the body
     tells how much: the root's markers shake its translation and its turning alike, and its
@@ -201,12 +213,12 @@ def smooth_like_body(positions: np.ndarray, jitter: float, tolerance: float = 0.
     too_rough = excess(positions)  # as good as the weakest strength's
     if too_rough <= 0:
         return positions
-    best = smooth_steps(positions, STRENGTH_RANGE[1], stride)
+    best = smooth_steps(positions, STRENGTH_RANGE[1], stride, held)
     calm = best_excess = excess(best)
     kept = 0  # which end the last step moved: the other end's value is halved if it moves again (Illinois)
     while best_excess < -tolerance and calm_at - too_rough_at > 1e-3:
         middle = (too_rough_at * calm - calm_at * too_rough) / (calm - too_rough)
-        smoothed = smooth_steps(positions, float(np.exp(middle)), stride)
+        smoothed = smooth_steps(positions, float(np.exp(middle)), stride, held)
         value = excess(smoothed)
         if value <= 0:
             calm_at, calm, best, best_excess = middle, value, smoothed, value

@@ -15,7 +15,8 @@ scored on the paper's windows (256 frames at 60 fps, every 16).
 Rows: the shipped estimate (the network fused with the stance foot, each step's share
 given by its learned fusion, on flat ground, flights on the parabola under g, smoothed as
 the body's jitter asks; a clip whose feet show contacts the network misses read as
-unfamiliar content, below); the same without flight (``--no-flight``); the same falling back on the
+unfamiliar content, below); the same without flight (``--no-flight``); the same with the
+steps on a held foot smoothed like the rest (as shipped before they were kept: ``keep_held=False``); the same falling back on the
 stance foot where the fusion is unsure (``--fallback``); the same for unfamiliar content
 on every clip (``--unfamiliar``: contacts from the feet alone, a fusion that leans on the stance foot;
 where the model has them) and on none (``--no-unfamiliar``); the fallback by each of its signals alone; the same
@@ -93,6 +94,7 @@ def generalisation(model: str, others: dict[str, str] | None = None, sets=SETS, 
         rows = {
             "fused, learned (default)": evaluate(estimator, windows, whole_clips=True),
             "without flight (--no-flight)": evaluate(estimator, windows, whole_clips=True, flight=False),
+            "smoothing the held steps like the rest (before)": evaluate(estimator, windows, whole_clips=True, keep_held=False),
             "falling back where unsure (--fallback)": evaluate(estimator, windows, whole_clips=True, fallback=True),
             **({"for unfamiliar content (--unfamiliar)": evaluate(estimator, windows, whole_clips=True, unfamiliar=True),
                 "never as unfamiliar (--no-unfamiliar)": evaluate(estimator, windows, whole_clips=True, unfamiliar=False)}
