@@ -43,7 +43,7 @@ def test_a_rig_without_toes_stands_on_the_model_s_ankle_floor(tmp_path):
     assert 0.1 * leg < toeless_after - toeless_before < 0.3 * leg  # the one without stands 0.2 legs higher
 
 
-def test_the_floors_are_fitted_apart_for_rigs_with_toes_and_without(tmp_path):
+def test_the_floors_are_fitted_apart_for_rigs_with_toes_and_without_and_the_ankles_of_either_give_the_ankle_floor(tmp_path):
     from rootmotion.datasets import preprocess
     from rootmotion.models.baselines import floors_in_legs
 
@@ -56,4 +56,14 @@ def test_the_floors_are_fitted_apart_for_rigs_with_toes_and_without(tmp_path):
     toes, ankles = floors_in_legs(preprocess(files, 60.0, progress=False))
     # procedural toes stand on the floor; their ankles 0.039 of the body's height up, its legs 0.491 of it long
     assert abs(toes) < 0.005 and abs(ankles - 0.039 / 0.491) < 0.005
-    assert floors_in_legs(preprocess(files[::2], 60.0, progress=False))[1] is None  # all with toes: one floor
+    toes_only, ankles_of_toes = floors_in_legs(preprocess(files[::2], 60.0, progress=False))  # all with toes
+    assert abs(toes_only) < 0.005 and abs(ankles_of_toes - ankles) < 1e-6  # their ankles give the same ankle floor
+
+
+def test_the_shipped_models_stand_a_rig_without_toes_on_its_ankles():
+    """Each shipped model keeps an ankle floor, well above the floor its toes stand on."""
+    from rootmotion.estimation.estimate import resolve_estimator
+
+    for name in ("default", "open"):
+        estimator = resolve_estimator(name)
+        assert estimator.ankle_floor_in_legs is not None and estimator.ankle_floor_in_legs > estimator.floor_in_legs + 0.03, name

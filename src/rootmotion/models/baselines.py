@@ -94,14 +94,25 @@ def ankle_ended(clips) -> np.ndarray:
 
 def floors_in_legs(clips) -> tuple[float, float | None]:
     """:func:`floor_in_legs` of the clips whose rigs have toes (of all, where none has), and
-    of those whose feet end at the ankles (None where none does, or all do): the lowest foot
-    point of a rig without toes is its ankle, which stands higher (docs/measurements.md, "The
-    floor of a rig without toes")."""
+    the floor of their ankles (:func:`ankle_floor_in_legs`): the lowest foot point of a rig
+    without toes is its ankle, which stands higher (docs/measurements.md, "The floor of a
+    rig without toes")."""
     ended = ankle_ended(clips)
-    per_frame = np.repeat(ended, clips.lengths())
-    if ended.all() or not ended.any():
-        return floor_in_legs(clips), None
-    return floor_in_legs(clips, ~per_frame), floor_in_legs(clips, per_frame)
+    toed = None if ended.all() or not ended.any() else ~np.repeat(ended, clips.lengths())
+    return floor_in_legs(clips, toed), ankle_floor_in_legs(clips)
+
+
+def ankle_floor_in_legs(clips) -> float | None:
+    """In leg lengths, the median over the clips' frames of their lower ankle's height (the
+    last joint of each leg's hip-to-ankle chain), on every rig, with toes or without: where a
+    rig without toes, whose lowest foot point is its ankle, stands. None for a rig whose legs
+    are not known."""
+    layout = FeatureLayout.of(clips.joint_names, clips.parents)
+    if layout.legs is None:
+        return None
+    ankles = [chain[-1] - 1 for chain in layout.legs.values()]  # into the root-relative positions
+    heights = layout.relative(clips.features)[:, ankles, 1] + clips.root_positions[:, 1:2]
+    return float(np.median(heights.min(axis=1))) / median_leg(clips)
 
 
 def model_floor(estimator, clips) -> float | None:

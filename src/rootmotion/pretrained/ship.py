@@ -28,7 +28,7 @@ from ..datasets.sources import NAMED, find_named
 from ..evaluation import evaluate, format_content_table, format_table
 from ..evaluation.generalisation import windows_for
 from ..formats import atomic_write, atomic_write_text
-from ..models.baselines import KinematicBaseline, floors_in_legs
+from ..models.baselines import KinematicBaseline, ankle_floor_in_legs, floors_in_legs
 from ..models.estimator import load_estimator
 from . import SHIPPED
 
@@ -220,7 +220,7 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Pa
     (the shipped one, to remake its card and record its data; ``run`` then gives only the
     settings and the log). ``floor_from``: the training sets whose floors the model keeps, one
     for rigs with toes and one for rigs whose feet end at the ankles (:func:`floors_in_legs`;
-    default: those it kept from training; procedural clips stand their toe joints on the floor,
+    default: those it kept from training, the ankles' read from its training data where it kept none; procedural clips stand their toe joints on the floor,
     which no captured rig does, so the open model keeps its captured sets' floors)."""
     run = pathlib.Path(run)
     data = data or ["bandai-namco"]
@@ -245,6 +245,8 @@ def ship(run: str | pathlib.Path, data: list[str] | None = None, out: pathlib.Pa
         estimator.floor_in_legs, estimator.ankle_floor_in_legs = floors_in_legs(preprocess(resolve(floor_from, "train"), estimator.fps, rig=rig))
     elif estimator.floor_in_legs is None:  # a run from before training kept them
         estimator.floor_in_legs, estimator.ankle_floor_in_legs = floors_in_legs(training)
+    if estimator.ankle_floor_in_legs is None:  # kept from before every rig's ankles gave one
+        estimator.ankle_floor_in_legs = ankle_floor_in_legs(training)
     results, whole = [], []
     for label, candidate in ((f"{name} model", estimator), ("kinematic baseline", kinematic)):
         for scores, whole_clips in ((results, False), (whole, True)):
