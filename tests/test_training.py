@@ -278,7 +278,8 @@ def test_generalisation_report_has_every_row_per_set(tiny_dataset, tmp_path):
     results = generalisation(str(run), {"again": str(run)}, sets=[("tiny val", str(tiny_dataset), "val"),
                                                                    ("nowhere", str(tmp_path / "none"), "val")], progress=False)
     rows = results["tiny val"]["rows"]
-    assert list(rows) == ["fused, learned (default)", "without flight (--no-flight)", "falling back where unsure (--fallback)",
+    assert list(rows) == ["fused, learned (default)", "without flight (--no-flight)", "smoothing the held steps like the rest (before)",
+                          "falling back where unsure (--fallback)",
                           *(f"falling back by {label} alone" for label in ("ensemble spread", "pivots", "contacts near 0.5", "steps that disagree")),
                           "fused by the contact rule (before the learned fusion)",
                           "fused, told the floor (as the solver)",
