@@ -350,7 +350,7 @@ def test_smoothing_the_steps_keeps_the_start_the_travel_and_a_steady_walk():
     assert smooth_steps(noisy, 0.0) is noisy
 
 
-def test_smoothing_leaves_the_steps_on_a_held_foot_as_they_are():
+def test_smoothing_keeps_the_steps_on_a_held_foot_closer_to_their_values():
     """Steps whose foot is held down move less than half as far from their value (the foot
     slides less), while the network's steps away from them are smoothed as before; the
     height is smoothed alike, and nothing held is the smoothing without it."""
