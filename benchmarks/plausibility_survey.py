@@ -50,7 +50,7 @@ def main() -> None:
         motion = rootmotion.load(path, fps=fps) if amc else rootmotion.load(path)
         if fps and not amc:
             motion = motion.replace(fps=fps)
-        _, found = estimate_and_check(motion, model, EstimateOptions())
+        found = estimate_and_check(motion, model, EstimateOptions())[1].implausible
         counts[(source, content, "warned" if found else "quiet")] += 1
         print(source, content, path.name, motion.num_frames, f"{time.perf_counter() - started:.1f} s", [describe(f) for f in found], flush=True)
     for key, count in sorted(counts.items()):

@@ -192,3 +192,24 @@ def test_the_default_reads_the_feet_alone_on_another_studios_dance_and_karate_an
     assert not np.allclose(auto, estimate(clip, fps=120, units=1.2791, unfamiliar=False).root_positions)
     walk = procedural.walk(seconds=4.0)
     np.testing.assert_allclose(estimate(walk).root_positions, estimate(walk, unfamiliar=False).root_positions)
+
+
+def test_the_one_line_result_says_where_the_clips_own_feet_made_it_unfamiliar(tmp_path, capsys):
+    """`rootmotion estimate` says so of a karate clip from another studio, where the default
+    decided it by the clip's feet, and not where the user asked for it or of a walk."""
+    from rootmotion import load
+    from rootmotion.cli import UNFAMILIAR_NOTE, main
+    from rootmotion.datasets.sources import find_named
+
+    folder = find_named("cmu-train")
+    if folder is None:
+        pytest.skip("cmu-train data not on this machine")
+    karate, walk = tmp_path / "karate.bvh", tmp_path / "walk.bvh"
+    load(folder / "cmu-daz" / "135_04.bvh.gz").frames(1, 1201).save(karate)
+    procedural.walk(seconds=4.0).save(walk)
+    lines = {}
+    for name, path, extra in (("auto", karate, []), ("asked", karate, ["--unfamiliar"]), ("walk", walk, [])):
+        assert main(["estimate", str(path), "-o", str(tmp_path / f"{name}-root.bvh"), "--quiet", *extra]) == 0
+        lines[name] = [line for line in capsys.readouterr().out.splitlines() if " -> " in line]
+    assert lines["auto"][0].endswith(UNFAMILIAR_NOTE)
+    assert not any(UNFAMILIAR_NOTE in line for line in lines["asked"] + lines["walk"])

@@ -376,8 +376,13 @@ def _estimate(args: argparse.Namespace) -> int:
             say(error, file=sys.stderr)
             failed += 1
             continue
-        say(f"{done.source} -> {done.target}")
+        read_as = UNFAMILIAR_NOTE if done.estimated.unfamiliar and options.unfamiliar is None else ""
+        say(f"{done.source} -> {done.target}{read_as}")
     return EXIT_BAD_INPUT if failed else 0
+
+
+# what the one-line result adds where the clip's own feet decided it is unlike the model's training
+UNFAMILIAR_NOTE = " (read as unfamiliar content: contacts from the feet alone; --no-unfamiliar to not)"
 
 
 def _in_place(args: argparse.Namespace) -> int:

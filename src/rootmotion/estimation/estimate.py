@@ -282,10 +282,18 @@ def stitched_trajectory(features, estimator, options: EstimateOptions | None = N
     return stitched_and_checked(features, estimator, options_from(options, changes), clip_fps)[0]
 
 
-def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps: float | None = None) -> tuple[np.ndarray, list]:
-    """:func:`stitched_trajectory`, and what the body it gives does that a body cannot
-    (:func:`.plausibility.implausible`, frames at the estimator's rate; none where
-    ``options.checks`` is off or the estimator has no skeleton)."""
+class Checked(NamedTuple):
+    """What :func:`stitched_and_checked` gives, for the caller to report."""
+
+    roots: np.ndarray  # (T, 3) cm, at the estimator's rate
+    implausible: list  # what the body does that a body cannot (.plausibility.implausible), frames at the estimator's rate
+    unfamiliar: bool  # read as unfamiliar content (EstimateOptions.unfamiliar): contacts from the feet alone
+
+
+def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps: float | None = None) -> Checked:
+    """:func:`stitched_trajectory`, what the body it gives does that a body cannot
+    (:func:`.plausibility.implausible`; none where ``options.checks`` is off or the
+    estimator has no skeleton), and whether the clip was read as unfamiliar content."""
     plant, smoothing, from_contacts = _resolved(estimator, options)
     in_legs = estimator.floor_in_legs if options.ground in ("flat", "stance") else None  # the model's floor
     if options.unfamiliar and not getattr(estimator, "fuses_unfamiliar", False):
@@ -329,7 +337,7 @@ def stitched_and_checked(features, estimator, options: EstimateOptions, clip_fps
         roots = smooth_trajectory(roots, smoothing)
     if options.floor is not None:
         roots = stand_on_floor(roots, foot_points, estimator.fps, options.floor)
-    return roots, _implausible(roots, passed, checked, estimator.fps, options)
+    return Checked(roots, _implausible(roots, passed, checked, estimator.fps, options), passed.unfamiliar)
 
 
 def _implausible(roots: np.ndarray, passed: NetworkPass, checked: dict[str, list[int]] | None, fps: float,
@@ -420,25 +428,26 @@ def estimate(motion: Motion, model: Any = None, options: EstimateOptions | None 
     """
     options = options_from(options, changes)
     estimator = resolve_estimator(model)
-    estimated, found = estimate_and_check(motion, estimator, options)
-    report_implausible(found, estimator.fps, options.fps or motion.fps, motion.num_frames, options, motion.name or None)
+    estimated, checked = estimate_and_check(motion, estimator, options)
+    report_implausible(checked.implausible, estimator.fps, options.fps or motion.fps, motion.num_frames, options, motion.name or None)
     return estimated
 
 
-def estimate_and_check(motion: Motion, estimator, options: EstimateOptions) -> tuple[Motion, list]:
-    """:func:`estimate`, and what its body does that a body cannot (frames at the
-    estimator's rate, :func:`stitched_and_checked`), for the caller to report."""
+def estimate_and_check(motion: Motion, estimator, options: EstimateOptions) -> tuple[Motion, Checked]:
+    """:func:`estimate`, and the :class:`Checked` of its path (what its body does that a body
+    cannot, frames at the estimator's rate; whether it was read as unfamiliar content), for
+    the caller to report."""
     if motion.num_frames == 0:
         raise InputError("the clip has no frames", motion.name or None)
     clip = motion if options.fps is None else motion.replace(fps=options.fps)
     scale = cm_per_unit(clip, options.units)
     clip = scaled(clip, scale)
     features = ClipFeatures(clip, estimator, options.joint_map)
-    roots, found = stitched_and_checked(features, estimator, options, clip.fps)
-    roots = on_clip_frames(roots, estimator.fps, clip.fps, clip.num_frames)
+    checked = stitched_and_checked(features, estimator, options, clip.fps)
+    roots = on_clip_frames(checked.roots, estimator.fps, clip.fps, clip.num_frames)
     _, local = place_root(roots, root_track(clip, features.joint), options.keep_start, options.keep_height)
     estimated = motion.replace(root_positions=local / scale)
-    return (estimated if options.root_bone is None else to_root_motion(estimated, options.root_bone, features.joint, options.keep_sway)), found
+    return (estimated if options.root_bone is None else to_root_motion(estimated, options.root_bone, features.joint, options.keep_sway)), checked
 
 
 def root_track(motion: Motion, joint: int | None = None) -> tuple:

@@ -26,7 +26,7 @@ from ..formats.bvh import BVHFrames
 from ..kinematics.resample import resample_at, sample_times
 from ..motion import Motion
 from ..units import cm_per_unit, scaled
-from .estimate import (estimate, estimate_and_check, feature_function, on_clip_frames, place_root, report_implausible, resolve_estimator,
+from .estimate import (estimate_and_check, feature_function, on_clip_frames, place_root, report_implausible, resolve_estimator,
                        root_track, stitched_and_checked)
 from .options import EstimateOptions, options_from
 
@@ -40,6 +40,7 @@ class Estimated(NamedTuple):
     root_positions: np.ndarray
     fps: float
     root: str
+    unfamiliar: bool = False  # read as unfamiliar content (EstimateOptions.unfamiliar): contacts from the feet alone
 
 
 class _NotStreamable(Exception):
@@ -76,12 +77,18 @@ def _estimate_file(source: str, target: str, estimator, block_bytes: int, option
         return _estimate_takes(source, target, estimator, options)
     motion = load_motion(source, options.asf)
     scale = cm_per_unit(motion, options.units)  # told once, for the estimate and what it reports
-    estimated, found = estimate_and_check(motion, estimator, options.replace(units=scale))
-    report_implausible(found, estimator.fps, options.fps or motion.fps, motion.num_frames, options, source)
+    estimated, checked = _estimated_and_reported(motion, estimator, options.replace(units=scale), source)
     estimated.save(target)
     clip_fps = motion.fps if options.fps is None else options.fps
     _, root = scaled(estimated, scale).forward_kinematics([estimated.root])
-    return Estimated(root[:, 0], clip_fps, estimated.joint_names[estimated.root])
+    return Estimated(root[:, 0], clip_fps, estimated.joint_names[estimated.root], checked.unfamiliar)
+
+
+def _estimated_and_reported(motion: Motion, estimator, options: EstimateOptions, source: str):
+    """:func:`.estimate.estimate_and_check`, its implausible frames reported as the file's."""
+    estimated, checked = estimate_and_check(motion, estimator, options)
+    report_implausible(checked.implausible, estimator.fps, options.fps or motion.fps, motion.num_frames, options, source)
+    return estimated, checked
 
 
 def _estimate_root_bone(source: str, target: str, estimator, options: EstimateOptions) -> Estimated:
@@ -92,10 +99,10 @@ def _estimate_root_bone(source: str, target: str, estimator, options: EstimateOp
         raise InputError("--root-bone takes one --action at a time", source)
     motion = load(source, action=options.action)
     scale = cm_per_unit(motion, options.units)
-    estimated = estimate(motion, estimator, options.replace(units=scale, root_bone=None))
+    estimated, checked = _estimated_and_reported(motion, estimator, options.replace(units=scale, root_bone=None), source)
     write_root_bone(estimated, target, options.root_bone, options.keep_sway)
     _, root = scaled(estimated, scale).forward_kinematics([estimated.root])
-    return Estimated(root[:, 0], motion.fps if options.fps is None else options.fps, options.root_bone)
+    return Estimated(root[:, 0], motion.fps if options.fps is None else options.fps, options.root_bone, checked.unfamiliar)
 
 
 def _estimate_takes(source: str, target: str, estimator, options: EstimateOptions) -> Estimated:
@@ -110,10 +117,11 @@ def _estimate_takes(source: str, target: str, estimator, options: EstimateOption
     if not motions:
         raise InputError("no action with more than one frame to estimate", source)
     scale = cm_per_unit(motions[0], options.units)
-    estimated = [estimate(m, estimator, options.replace(units=scale)) for m in motions]
-    write_blender(estimated, target)
+    estimated, checked = zip(*(_estimated_and_reported(m, estimator, options.replace(units=scale), source) for m in motions))
+    write_blender(list(estimated), target)
     _, root = scaled(estimated[0], scale).forward_kinematics([estimated[0].root])
-    return Estimated(root[:, 0], motions[0].fps if options.fps is None else options.fps, estimated[0].joint_names[estimated[0].root])
+    return Estimated(root[:, 0], motions[0].fps if options.fps is None else options.fps, estimated[0].joint_names[estimated[0].root],
+                     any(c.unfamiliar for c in checked))
 
 
 def _estimate_bvh(source: str, target: str, estimator, block_bytes: int, options: EstimateOptions) -> Estimated:
@@ -124,7 +132,7 @@ def _estimate_bvh(source: str, target: str, estimator, block_bytes: int, options
         features = _StreamedFeatures(frames, estimator, options.joint_map, options.units)
         if not frames.root_has_position_channels():
             raise _NotStreamable  # the root gets position channels: the header changes
-        roots, found = stitched_and_checked(features, estimator, options, frames.fps)
+        roots, found, unfamiliar = stitched_and_checked(features, estimator, options, frames.fps)
         features.read_to_end()
         if not frames.root_holds() or frames.frames_read != frames.frames:
             raise _NotStreamable
@@ -133,7 +141,7 @@ def _estimate_bvh(source: str, target: str, estimator, block_bytes: int, options
     roots = on_clip_frames(roots, estimator.fps, frames.fps, frames.frames)
     world, local = place_root(roots, track, options.keep_start, options.keep_height)
     frames.write_with_root(target, local / features.scale)
-    return Estimated(world, frames.fps, features.template.joint_names[frames.root])
+    return Estimated(world, frames.fps, features.template.joint_names[frames.root], unfamiliar)
 
 
 class _StreamedFeatures:
