@@ -4,7 +4,7 @@ Select an armature and press the button: its root bone's location keys are repla
 the estimate, in one undo step, over the action's frames or the range given; the message
 names the model's licence, and says where the clip was read as unfamiliar content. The work
 is rootmotion's own (:mod:`rootmotion.formats.blender` reads the armature as FBX and glTF are
-read, :func:`rootmotion.estimation.estimate.estimate_and_check` estimates,
+read, :func:`rootmotion.estimation.estimate.estimated_and_reported` estimates,
 ``set_root_keys`` writes the keys), so the sidebar and ``rootmotion estimate`` agree.
 Built into an installable zip by ``python -m rootmotion.blender_addon.build``.
 
@@ -162,7 +162,7 @@ def estimate_root(context) -> str:
     """Put the estimate under the active armature; the status line's message."""
     from rootmotion.errors import InputError
     from rootmotion.estimation import resolve_estimator
-    from rootmotion.estimation.estimate import estimate_and_check, report_implausible
+    from rootmotion.estimation.estimate import estimated_and_reported
     from rootmotion.estimation.options import EstimateOptions
     from rootmotion.formats.blender import armature_motion, set_root_keys
 
@@ -185,8 +185,7 @@ def estimate_root(context) -> str:
         options = EstimateOptions(plant=settings.plant_feet, ground="flat" if settings.flat_ground else "network",
                                   floor=settings.floor if settings.use_floor else None, joint_map=joint_map or None,
                                   unfamiliar={"auto": None, "on": True, "off": False}[settings.unfamiliar])
-        estimated, checked = estimate_and_check(motion, estimator, options)
-        report_implausible(checked.implausible, estimator.fps, motion.fps, motion.num_frames, options, motion.name or None)
+        estimated, checked = estimated_and_reported(motion, estimator, options, motion.name or None)
         set_root_keys(armature, estimated, motion.source.first_frame)
     licence = licence or estimator.licence or UNKNOWN_TERMS
     name = settings.model if settings.model != CHECKPOINT else bpy.path.basename(model)

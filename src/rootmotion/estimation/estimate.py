@@ -427,10 +427,15 @@ def estimate(motion: Motion, model: Any = None, options: EstimateOptions | None 
     a root bone (:func:`.rootbone.to_root_motion`).
     """
     options = options_from(options, changes)
-    estimator = resolve_estimator(model)
+    return estimated_and_reported(motion, resolve_estimator(model), options, motion.name or None)[0]
+
+
+def estimated_and_reported(motion: Motion, estimator, options: EstimateOptions, where: str | os.PathLike | None) -> tuple[Motion, Checked]:
+    """:func:`estimate_and_check`, its implausible frames reported (:func:`report_implausible`)
+    as ``where``'s: what every caller that estimates a whole clip does."""
     estimated, checked = estimate_and_check(motion, estimator, options)
-    report_implausible(checked.implausible, estimator.fps, options.fps or motion.fps, motion.num_frames, options, motion.name or None)
-    return estimated
+    report_implausible(checked.implausible, estimator.fps, options.fps or motion.fps, motion.num_frames, options, where)
+    return estimated, checked
 
 
 def estimate_and_check(motion: Motion, estimator, options: EstimateOptions) -> tuple[Motion, Checked]:

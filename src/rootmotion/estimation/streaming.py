@@ -26,7 +26,7 @@ from ..formats.bvh import BVHFrames
 from ..kinematics.resample import resample_at, sample_times
 from ..motion import Motion
 from ..units import cm_per_unit, scaled
-from .estimate import (estimate_and_check, feature_function, on_clip_frames, place_root, report_implausible, resolve_estimator,
+from .estimate import (estimated_and_reported, feature_function, on_clip_frames, place_root, report_implausible, resolve_estimator,
                        root_track, stitched_and_checked)
 from .options import EstimateOptions, options_from
 
@@ -77,18 +77,11 @@ def _estimate_file(source: str, target: str, estimator, block_bytes: int, option
         return _estimate_takes(source, target, estimator, options)
     motion = load_motion(source, options.asf)
     scale = cm_per_unit(motion, options.units)  # told once, for the estimate and what it reports
-    estimated, checked = _estimated_and_reported(motion, estimator, options.replace(units=scale), source)
+    estimated, checked = estimated_and_reported(motion, estimator, options.replace(units=scale), source)
     estimated.save(target)
     clip_fps = motion.fps if options.fps is None else options.fps
     _, root = scaled(estimated, scale).forward_kinematics([estimated.root])
     return Estimated(root[:, 0], clip_fps, estimated.joint_names[estimated.root], checked.unfamiliar)
-
-
-def _estimated_and_reported(motion: Motion, estimator, options: EstimateOptions, source: str):
-    """:func:`.estimate.estimate_and_check`, its implausible frames reported as the file's."""
-    estimated, checked = estimate_and_check(motion, estimator, options)
-    report_implausible(checked.implausible, estimator.fps, options.fps or motion.fps, motion.num_frames, options, source)
-    return estimated, checked
 
 
 def _estimate_root_bone(source: str, target: str, estimator, options: EstimateOptions) -> Estimated:
@@ -99,7 +92,7 @@ def _estimate_root_bone(source: str, target: str, estimator, options: EstimateOp
         raise InputError("--root-bone takes one --action at a time", source)
     motion = load(source, action=options.action)
     scale = cm_per_unit(motion, options.units)
-    estimated, checked = _estimated_and_reported(motion, estimator, options.replace(units=scale, root_bone=None), source)
+    estimated, checked = estimated_and_reported(motion, estimator, options.replace(units=scale, root_bone=None), source)
     write_root_bone(estimated, target, options.root_bone, options.keep_sway)
     _, root = scaled(estimated, scale).forward_kinematics([estimated.root])
     return Estimated(root[:, 0], motion.fps if options.fps is None else options.fps, options.root_bone, checked.unfamiliar)
@@ -117,7 +110,7 @@ def _estimate_takes(source: str, target: str, estimator, options: EstimateOption
     if not motions:
         raise InputError("no action with more than one frame to estimate", source)
     scale = cm_per_unit(motions[0], options.units)
-    estimated, checked = zip(*(_estimated_and_reported(m, estimator, options.replace(units=scale), source) for m in motions))
+    estimated, checked = zip(*(estimated_and_reported(m, estimator, options.replace(units=scale), source) for m in motions))
     write_blender(list(estimated), target)
     _, root = scaled(estimated[0], scale).forward_kinematics([estimated[0].root])
     return Estimated(root[:, 0], motions[0].fps if options.fps is None else options.fps, estimated[0].joint_names[estimated[0].root],
